@@ -1,0 +1,37 @@
+cmake_minimum_required(VERSION 3.18)
+project(funphase VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(FUNPHASE_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(FUNPHASE_BUILD_BENCH "Build the Google Benchmark targets" ON)
+option(FUNPHASE_WERROR "Treat warnings as errors" OFF)
+
+# LibTorch: Debian's libtorch-dev 1.13 by default; point CMAKE_PREFIX_PATH at a
+# PyTorch 2.x wheel's torch.utils.cmake_prefix_path to build against 2.x.
+find_package(Torch REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+include(cmake/funphase.cmake)
+
+# The library is one static archive per module, in dependency order
+# (see docs/architecture.md): a module only links the ones before it.
+add_subdirectory(src)
+add_subdirectory(apps/funphase)
+
+if(FUNPHASE_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(FUNPHASE_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

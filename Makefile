@@ -1,0 +1,38 @@
+# The two commands a fresh Debian 12 machine needs (as root):
+#   make demo   install, build, and run the main job on the embedded synthetic data
+#   make test   install, build, and run the whole test suite through ctest
+BUILD ?= build
+JOBS ?= $(shell nproc)
+CMAKE_FLAGS ?=
+
+.PHONY: all setup configure build test test-fast bench demo clean
+
+all: build
+
+setup:
+	@scripts/setup.sh
+
+$(BUILD)/CMakeCache.txt:
+	@scripts/setup.sh
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+
+configure: $(BUILD)/CMakeCache.txt
+
+build: setup configure
+	cmake --build $(BUILD) -j$(JOBS)
+
+test: build
+	cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
+
+# Everything but the tests labelled "slow".
+test-fast: build
+	cd $(BUILD) && ctest --output-on-failure -j$(JOBS) -LE slow
+
+bench: build
+	scripts/bench.sh $(BUILD)
+
+demo: build
+	scripts/demo.sh $(BUILD)
+
+clean:
+	rm -rf $(BUILD)

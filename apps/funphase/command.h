@@ -1,0 +1,36 @@
+// The subcommand registry of the funphase tool. Each cmd_<name>.cpp defines
+// one subcommand and registers it with a static FUNPHASE_COMMAND block; the
+// options of a command live in one struct inside its own file.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+namespace funphase::cli {
+
+// Adds the command's options to `sub` and returns the action to run once the
+// command line parsed. The action returns the process exit code. It may throw
+// funphase::Error, which main() prints as one line and turns into exit 1.
+using CommandSetup = std::function<std::function<int()>(CLI::App& sub)>;
+
+struct CommandInfo {
+  std::string name;
+  std::string description;
+  int order;  // position in --help
+  CommandSetup setup;
+};
+
+bool register_command(CommandInfo info);
+const std::vector<CommandInfo>& registered_commands();
+
+}  // namespace funphase::cli
+
+#define FUNPHASE_CONCAT_INNER(a, b) a##b
+#define FUNPHASE_CONCAT(a, b) FUNPHASE_CONCAT_INNER(a, b)
+// Usage: FUNPHASE_COMMAND("info", "Describe a BVH file or folder", 10, setup_fn);
+#define FUNPHASE_COMMAND(name, description, order, setup) \
+  static const bool FUNPHASE_CONCAT(funphase_command_registered_, __LINE__) = \
+      ::funphase::cli::register_command({name, description, order, setup})

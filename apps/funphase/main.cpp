@@ -1,0 +1,43 @@
+// funphase: the command-line tool. Subcommands live in cmd_*.cpp.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "command.h"
+#include "funphase/core/error.h"
+#include "funphase/core/runtime.h"
+#include "funphase/core/torch_compat.h"
+
+int main(int argc, char** argv) {
+  using namespace funphase;
+  CLI::App app{"funphase: periodic functional autoencoder for skeletal motion"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("funphase 0.1.0 (LibTorch ") + compat::torch_version() + ")");
+  int threads = 0;
+  app.add_option("--threads", threads, "CPU threads for torch (0 = one per core)")->capture_default_str();
+
+  std::function<int()> action;
+  for (const auto& command : cli::registered_commands()) {
+    CLI::App* sub = app.add_subcommand(command.name, command.description);
+    auto run = command.setup(*sub);
+    sub->final_callback([&action, run] { action = run; });
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    configure_threads(threads);
+    return action ? action() : 0;
+  } catch (const funphase::Error& e) {
+    std::cerr << "funphase: error: " << e.what() << "\n";
+    return 1;
+  } catch (const c10::Error& e) {
+    std::cerr << "funphase: error: " << e.what_without_backtrace() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "funphase: error: " << e.what() << "\n";
+    return 1;
+  }
+}

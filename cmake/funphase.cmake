@@ -1,0 +1,56 @@
+# Shared compile settings for every funphase target.
+
+# Torch's headers are heavy (about 20 s per translation unit): every target
+# reuses one precompiled header built from src/pch.h.
+add_library(funphase_pch OBJECT ${PROJECT_SOURCE_DIR}/src/pch.cpp)
+target_link_libraries(funphase_pch PUBLIC ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
+target_include_directories(funphase_pch PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_precompile_headers(funphase_pch PRIVATE ${PROJECT_SOURCE_DIR}/src/pch.h)
+
+function(funphase_target_settings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  if(FUNPHASE_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  target_precompile_headers(${target} REUSE_FROM funphase_pch)
+endfunction()
+
+# funphase_add_module(NAME SOURCES ... DEPENDS ...): a static library
+# funphase_<NAME> whose public headers live in include/funphase/<NAME>/.
+function(funphase_add_module name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPENDS" ${ARGN})
+  add_library(funphase_${name} STATIC ${ARG_SOURCES})
+  target_include_directories(funphase_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_link_libraries(funphase_${name} PUBLIC ${ARG_DEPENDS} ${TORCH_LIBRARIES}
+                        nlohmann_json::nlohmann_json Threads::Threads)
+  funphase_target_settings(funphase_${name})
+endfunction()
+
+# funphase_add_test(NAME SOURCES ... DEPENDS ... [LABELS ...]): one GoogleTest
+# binary per module; each TEST becomes its own ctest entry.
+function(funphase_add_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPENDS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPENDS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  funphase_target_settings(${name})
+  target_compile_definitions(${name} PRIVATE
+    FUNPHASE_SHARED_DATA="${FUNPHASE_SHARED_DATA}"
+    FUNPHASE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 600)
+  endif()
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS unit)
+  endif()
+  include(GoogleTest)
+  gtest_discover_tests(${name}
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+    DISCOVERY_TIMEOUT 60)
+endfunction()
+
+# Real motion capture lives beside the checkout and is never committed.
+if(NOT FUNPHASE_SHARED_DATA)
+  get_filename_component(FUNPHASE_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+endif()

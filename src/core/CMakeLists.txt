@@ -1,0 +1,2 @@
+funphase_add_module(core
+  SOURCES error.cpp atomic_file.cpp runtime.cpp)

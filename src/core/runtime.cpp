@@ -1,0 +1,43 @@
+#include "funphase/core/runtime.h"
+
+#include <sched.h>
+
+#include <thread>
+
+#include <torch/cuda.h>
+#include <ATen/Parallel.h>
+
+#include "funphase/core/error.h"
+
+namespace funphase {
+
+int configure_threads(int threads) {
+  if (threads <= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (sched_getaffinity(0, sizeof(set), &set) == 0) {
+      threads = CPU_COUNT(&set);
+    } else {
+      threads = static_cast<int>(std::thread::hardware_concurrency());
+    }
+    if (threads <= 0) threads = 1;
+  }
+  at::set_num_threads(threads);
+  return at::get_num_threads();
+}
+
+c10::Device parse_device(const std::string& spec) {
+  if (spec == "auto") return torch::cuda::is_available() ? c10::Device(c10::kCUDA, 0) : c10::Device(c10::kCPU);
+  if (spec == "cpu") return c10::Device(c10::kCPU);
+  if (spec.rfind("cuda", 0) == 0) {
+    if (!torch::cuda::is_available()) throw Error("device '" + spec + "': no CUDA device is available on this machine");
+    try {
+      return c10::Device(spec);
+    } catch (const std::exception&) {
+      throw Error("device '" + spec + "': expected cuda or cuda:N");
+    }
+  }
+  throw Error("device '" + spec + "': expected cpu, cuda, cuda:N or auto");
+}
+
+}  // namespace funphase

@@ -1,0 +1,1 @@
+// Anchors the precompiled header (src/pch.h); has no code of its own.

@@ -1,0 +1,5 @@
+foreach(module core motion io data nn train diffusion eval viz apps)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
+    add_subdirectory(${module})
+  endif()
+endforeach()

@@ -1,0 +1,60 @@
+// Helpers shared by the test suites: finite-difference gradient checks and
+// paths to the real data beside the checkout.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+namespace funphase::testing {
+
+// ../shared/data (or FUNPHASE_SHARED_DATA from the environment).
+inline std::filesystem::path shared_data() {
+  if (const char* env = std::getenv("FUNPHASE_SHARED_DATA")) return env;
+#ifdef FUNPHASE_SHARED_DATA
+  return FUNPHASE_SHARED_DATA;
+#else
+  return "../shared/data";
+#endif
+}
+
+// A fresh, empty temporary folder for one test.
+inline std::filesystem::path temp_dir(const std::string& name) {
+  auto dir = std::filesystem::temp_directory_path() /
+             ("funphase_test_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+// Compares the autograd gradient of sum(f(x) * w) (w a fixed random weight)
+// against central finite differences in float64. Returns the largest
+// absolute difference; EXPECTs it below `tolerance`.
+inline double expect_gradient_matches(const std::function<torch::Tensor(const torch::Tensor&)>& f,
+                                      torch::Tensor x, double eps = 1e-6, double tolerance = 1e-5) {
+  x = x.to(torch::kFloat64).detach().clone().requires_grad_(true);
+  torch::manual_seed(1234);
+  torch::Tensor probe = f(x);
+  torch::Tensor w = torch::randn_like(probe);
+  torch::Tensor loss = (probe * w).sum();
+  torch::Tensor analytic = torch::autograd::grad({loss}, {x})[0].detach();
+  torch::Tensor flat = x.detach().clone().reshape({-1});
+  torch::Tensor numeric = torch::zeros_like(flat);
+  for (int64_t i = 0; i < flat.numel(); ++i) {
+    double orig = flat[i].item<double>();
+    flat[i] = orig + eps;
+    double plus = (f(flat.view(x.sizes())) * w).sum().item<double>();
+    flat[i] = orig - eps;
+    double minus = (f(flat.view(x.sizes())) * w).sum().item<double>();
+    flat[i] = orig;
+    numeric[i] = (plus - minus) / (2 * eps);
+  }
+  double worst = (analytic.reshape({-1}) - numeric).abs().max().item<double>();
+  EXPECT_LT(worst, tolerance) << "analytic and finite-difference gradients differ";
+  return worst;
+}
+
+}  // namespace funphase::testing
