@@ -1,0 +1,3 @@
+funphase_add_module(motion
+  SOURCES rotation.cpp quaternion.cpp skeleton.cpp kinematics.cpp contacts.cpp
+  DEPENDS funphase_core)
