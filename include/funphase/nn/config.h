@@ -1,0 +1,75 @@
+// The architecture of one FunPhase / Function-AE model, as stored in
+// configs/<preset>.json. Every size a checkpoint depends on lives here, so
+// (config, weights) fully define a model. See docs/model.md for the shapes.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+#include <torch/types.h>
+
+namespace funphase::nn {
+
+struct FunPhaseConfig {
+  std::string preset;             // name it was loaded as ("small", or the file stem)
+  bool use_phase = true;          // false = Function AE: the decoder reads the bottleneck directly
+
+  int64_t channels = 0;           // C latent channels (4C phase parameters per window)
+  int64_t latent_length = 0;      // d_latent: samples of the latent axis the sinusoids live on
+
+  int64_t joint_latents = 0;      // L_joints learned latent tokens of the joint encoder
+  int64_t joint_dim = 0;          // d_joints token width
+  int64_t joint_encoder_blocks = 0;  // Perceiver blocks: cross-attention + encoder_depth self-attention
+  int64_t joint_decoder_blocks = 0;  // cross-attention blocks (query <- latents)
+  int64_t root_latents = 0;
+  int64_t root_dim = 0;
+  int64_t root_encoder_blocks = 0;
+  int64_t root_decoder_blocks = 0;
+  int64_t encoder_depth = 1;      // self-attention blocks after each encoder cross-attention
+
+  int64_t heads = 0;              // attention heads; joint_dim and root_dim must be multiples
+  double mlp_ratio = 0;           // MLP hidden width = mlp_ratio * token width
+  int64_t bottleneck_kernel = 0;  // Conv1d kernel over the latent axis, 1..latent_length, circular
+
+  int64_t time_frequencies = 0;   // K Fourier frequencies of time -> 2K features
+  double time_min_freq = 0;       // Hz
+  double time_max_freq = 0;       // Hz
+
+  int64_t joint_code_dim = 0;       // width of the per-joint graph code
+  std::string joint_code = "laplacian";  // "laplacian" (one skeleton) or "heat" (mixed skeletons)
+  std::vector<double> heat_times = {0.5, 1.0, 2.0, 4.0};  // heat codes: diffusion times
+  int64_t heat_probes = 0;          // heat codes: probes per time; 0 = joint_code_dim / heat_times.size()
+  uint64_t heat_seed = 0;           // heat codes: probe seed
+
+  double window_seconds = 1.0;    // window length the model is trained on (data pipeline hint)
+
+  // Throws funphase::Error naming `source` and the offending key when a value
+  // is out of range or the sizes are inconsistent.
+  void validate(const std::string& source = "config") const;
+  // Probes per time for heat codes (heat_probes, or its default).
+  int64_t heat_probe_count() const;
+};
+
+void to_json(nlohmann::json& json, const FunPhaseConfig& config);
+// Every size key is required; use_phase, encoder_depth, joint_code, heat_*,
+// window_seconds are optional. Unknown keys are rejected (typos).
+// Throws funphase::Error "<key>: <problem>".
+void from_json(const nlohmann::json& json, FunPhaseConfig& config);
+
+// Loads "tiny" / "small" / "paper" (or any <name>) from configs/<name>.json,
+// looking in $FUNPHASE_CONFIG_DIR, then the source tree's configs/, then
+// ./configs; a path ending in .json (or containing '/') is read directly.
+// Throws funphase::Error naming the file and key on missing files, bad JSON,
+// missing/unknown keys or invalid values.
+FunPhaseConfig load_preset(const std::string& name_or_path);
+// Writes `config` as pretty JSON, atomically.
+void save_config(const std::string& path, const FunPhaseConfig& config);
+
+// The per-joint code the config asks for, [J, joint_code_dim] float64:
+// laplacian_encoding(adjacency, joint_code_dim) or the heat-diffusion code
+// with heat_times / heat_probe_count() / heat_seed.
+torch::Tensor joint_codes_for(const FunPhaseConfig& config, const torch::Tensor& adjacency);
+
+}  // namespace funphase::nn

@@ -1,0 +1,93 @@
+// The FunPhase autoencoder (paper §4.1, supp. §7.1) and its Function-AE
+// ablation (config.use_phase = false: same network, no phase layer).
+//
+//   joint tokens (t,j): Linear([6D, joint code, time enc]) -> d_j ─ PerceiverEncoder -> [B,Lj,dj] ─ Linear -> [B,Lj,N] ┐
+//   root tokens  (t):   Linear([root, time enc])           -> d_r ─ PerceiverEncoder -> [B,Lr,dr] ─ Linear -> [B,Lr,N] ┤ cat
+//   Conv1d(Lj+Lr -> C, kernel K, circular) over the latent axis -> latent [B,C,N]
+//   phase layer: latent -> (s,a,f,b) [B,C] each -> a·sin(2π(f·τ − s)) + b [B,C,N]    (FunPhase only)
+//   Conv1d(C -> Lj+Lr, kernel K, circular) -> split -> Linear -> [B,Lj,dj], [B,Lr,dr]
+//   joint queries (t',j'): MLP([joint code, time enc]) -> PerceiverDecoder -> 6D
+//   root queries (t'):     MLP(time enc)               -> PerceiverDecoder -> 3
+// Shapes and conventions in docs/model.md; phase conventions in phase_layer.h.
+//
+// All input tensors must be on the model's device; floating inputs are cast
+// to the model's dtype, so float64 joint codes from graph_encoding.h can be
+// passed as they are.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+
+#include <torch/nn/module.h>
+#include <torch/nn/modules/conv.h>
+#include <torch/nn/modules/linear.h>
+#include <torch/nn/pimpl.h>
+
+#include "funphase/nn/config.h"
+#include "funphase/nn/perceiver.h"
+#include "funphase/nn/phase_layer.h"
+#include "funphase/nn/time_encoding.h"
+
+namespace funphase::nn {
+
+struct MotionInput {          // one batch of windows
+  torch::Tensor rot6d;        // [B,T,J,6] local joint rotations, 6D (first two columns)
+  torch::Tensor root;         // [B,T,3] root positions (normalised by the data pipeline)
+  torch::Tensor times;        // [B,T] seconds from window start
+  torch::Tensor joint_codes;  // [B,J,joint_code_dim] graph encodings per joint
+  torch::Tensor joint_mask;   // [B,J] bool, true = real joint; undefined = all real.
+                              // Every element needs at least one real joint.
+};
+
+struct EncodeResult {
+  torch::Tensor latent;                // [B,C,N] bottleneck output before the phase layer
+  std::optional<PhaseParams> params;   // FunPhase only, each [B,C]
+  torch::Tensor decoder_latent;        // [B,C,N] rebuilt sinusoids (FunPhase) or `latent` (Function AE)
+};
+
+struct DecodeQuery {
+  torch::Tensor times;        // [B,Q] seconds (any values: between frames, other frame rates)
+  torch::Tensor joint_codes;  // [B,Jq,joint_code_dim] the joints wanted (any subset, any order)
+};
+
+struct DecodeOutput {
+  torch::Tensor rot6d;  // [B,Q,Jq,6] (raw 6D, not orthonormalised)
+  torch::Tensor root;   // [B,Q,3]
+};
+
+class FunPhaseImpl : public torch::nn::Module {
+ public:
+  // Validates the config (funphase::Error naming the bad key) and builds the
+  // network with xavier-uniform Linear/Conv weights and zero biases.
+  explicit FunPhaseImpl(FunPhaseConfig config);
+
+  EncodeResult encode(const MotionInput& input);
+  // [B,C,N]: a·sin(2π(f·τ − s)) + b on τ_n = 2π n / N. Works for both
+  // variants (e.g. to decode sampled parameters).
+  torch::Tensor latent_from_params(const PhaseParams& params);
+  DecodeOutput decode(const torch::Tensor& decoder_latent, const DecodeQuery& query);
+  DecodeOutput forward(const MotionInput& input, const DecodeQuery& query);
+
+  const FunPhaseConfig& config() const { return config_; }
+  int64_t parameter_count() const;
+  // The phase layer; empty (is_empty() true) for the Function AE.
+  PhaseLayer& phase_layer() { return phase_; }
+  const FourierTimeEncoding& time_encoding() const { return time_encoding_; }
+
+ private:
+  torch::Tensor model_tensor(const torch::Tensor& t) const;  // cast floating inputs to the parameters' dtype
+
+  FunPhaseConfig config_;
+  FourierTimeEncoding time_encoding_;
+  torch::nn::Linear joint_embed{nullptr}, root_embed{nullptr};
+  PerceiverEncoder joint_encoder{nullptr}, root_encoder{nullptr};
+  torch::nn::Linear joint_to_latent{nullptr}, root_to_latent{nullptr};
+  torch::nn::Conv1d bottleneck{nullptr}, unbottleneck{nullptr};
+  PhaseLayer phase_{nullptr};
+  torch::nn::Linear latent_to_joint{nullptr}, latent_to_root{nullptr};
+  Mlp joint_query{nullptr}, root_query{nullptr};
+  PerceiverDecoder joint_decoder{nullptr}, root_decoder{nullptr};
+};
+TORCH_MODULE(FunPhase);
+
+}  // namespace funphase::nn

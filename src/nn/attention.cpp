@@ -1,0 +1,85 @@
+#include "funphase/nn/attention.h"
+
+#include <cmath>
+#include <limits>
+
+#include <torch/torch.h>
+
+namespace funphase::nn {
+
+AttentionImpl::AttentionImpl(int64_t dim, int64_t heads) : heads_(heads) {
+  TORCH_CHECK(heads >= 1 && dim % heads == 0, "Attention: dim ", dim, " not divisible by heads ", heads);
+  to_query = register_module("to_query", torch::nn::Linear(dim, dim));
+  to_key_value = register_module("to_key_value", torch::nn::Linear(dim, 2 * dim));
+  to_out = register_module("to_out", torch::nn::Linear(dim, dim));
+}
+
+torch::Tensor AttentionImpl::forward(const torch::Tensor& query, const torch::Tensor& context,
+                                     const std::optional<torch::Tensor>& key_mask) {
+  TORCH_CHECK(query.dim() == 3 && context.dim() == 3 && query.size(0) == context.size(0),
+              "Attention: query [B,Nq,d] and context [B,Nk,d] expected");
+  const int64_t batch = query.size(0), nq = query.size(1), nk = context.size(1), dim = query.size(2);
+  const int64_t head_dim = dim / heads_;
+  // [B,N,d] -> [B,h,N,d/h]
+  torch::Tensor q = to_query(query).view({batch, nq, heads_, head_dim}).transpose(1, 2);
+  torch::Tensor kv = to_key_value(context).view({batch, nk, 2, heads_, head_dim});
+  torch::Tensor k = kv.select(2, 0).transpose(1, 2);
+  torch::Tensor v = kv.select(2, 1).transpose(1, 2);
+  torch::Tensor scores = torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(head_dim)));
+  if (key_mask && key_mask->defined()) {
+    TORCH_CHECK(key_mask->dim() == 2 && key_mask->size(0) == batch && key_mask->size(1) == nk,
+                "Attention: key_mask must be [B,Nk]");
+    // -inf makes the softmax weight of a padded key exactly zero.
+    torch::Tensor blocked = key_mask->logical_not().view({batch, 1, 1, nk});
+    scores = scores.masked_fill(blocked, -std::numeric_limits<double>::infinity());
+  }
+  torch::Tensor weights = torch::softmax(scores, -1);
+  torch::Tensor out = torch::matmul(weights, v).transpose(1, 2).reshape({batch, nq, dim});
+  return to_out(out);
+}
+
+MlpImpl::MlpImpl(int64_t in, int64_t hidden, int64_t out) {
+  fc1 = register_module("fc1", torch::nn::Linear(in, hidden));
+  fc2 = register_module("fc2", torch::nn::Linear(hidden, out));
+}
+
+torch::Tensor MlpImpl::forward(const torch::Tensor& x) { return fc2(torch::gelu(fc1(x))); }
+
+TransformerBlockImpl::TransformerBlockImpl(int64_t dim, int64_t heads, double mlp_ratio, bool cross)
+    : cross_(cross) {
+  const int64_t hidden = std::max<int64_t>(1, static_cast<int64_t>(std::llround(mlp_ratio * dim)));
+  norm_query = register_module("norm_query", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
+  if (cross_) {
+    norm_context = register_module("norm_context", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
+  }
+  attention = register_module("attention", Attention(dim, heads));
+  norm_mlp = register_module("norm_mlp", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
+  mlp = register_module("mlp", Mlp(dim, hidden, dim));
+}
+
+torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& context,
+                                            const std::optional<torch::Tensor>& key_mask) {
+  torch::Tensor h = norm_query(x);
+  if (cross_) {
+    TORCH_CHECK(context.defined(), "TransformerBlock: a cross block needs a context");
+    h = x + attention(h, norm_context(context), key_mask);
+  } else {
+    h = x + attention(h, h);
+  }
+  return h + mlp(norm_mlp(h));
+}
+
+void xavier_init(torch::nn::Module& module) {
+  torch::NoGradGuard no_grad;
+  for (auto& child : module.modules(/*include_self=*/true)) {
+    if (auto* linear = child->as<torch::nn::Linear>()) {
+      torch::nn::init::xavier_uniform_(linear->weight);
+      if (linear->bias.defined()) torch::nn::init::zeros_(linear->bias);
+    } else if (auto* conv = child->as<torch::nn::Conv1d>()) {
+      torch::nn::init::xavier_uniform_(conv->weight);
+      if (conv->bias.defined()) torch::nn::init::zeros_(conv->bias);
+    }
+  }
+}
+
+}  // namespace funphase::nn

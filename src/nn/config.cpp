@@ -1,0 +1,208 @@
+#include "funphase/nn/config.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "funphase/core/atomic_file.h"
+#include "funphase/core/error.h"
+#include "funphase/nn/graph_encoding.h"
+
+namespace funphase::nn {
+namespace {
+
+namespace fs = std::filesystem;
+
+template <typename T>
+void read_required(const nlohmann::json& json, const char* key, T& out) {
+  auto it = json.find(key);
+  if (it == json.end()) throw Error(std::string(key) + ": missing key");
+  try {
+    out = it->get<T>();
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(std::string(key) + ": wrong type (" + it->type_name() + ")");
+  }
+}
+
+template <typename T>
+void read_optional(const nlohmann::json& json, const char* key, T& out) {
+  if (json.contains(key)) read_required(json, key, out);
+}
+
+const std::set<std::string>& known_keys() {
+  static const std::set<std::string> keys = {
+      "preset", "use_phase", "channels", "latent_length", "joint_latents", "joint_dim",
+      "joint_encoder_blocks", "joint_decoder_blocks", "root_latents", "root_dim", "root_encoder_blocks",
+      "root_decoder_blocks", "encoder_depth", "heads", "mlp_ratio", "bottleneck_kernel", "time_frequencies",
+      "time_min_freq", "time_max_freq", "joint_code_dim", "joint_code", "heat_times", "heat_probes",
+      "heat_seed", "window_seconds"};
+  return keys;
+}
+
+void require(bool ok, const std::string& source, const std::string& key, const std::string& problem) {
+  if (!ok) throw InputError(source, 0, key + ": " + problem);
+}
+
+fs::path find_preset(const std::string& name) {
+  std::vector<fs::path> dirs;
+  if (const char* env = std::getenv("FUNPHASE_CONFIG_DIR")) dirs.emplace_back(env);
+#ifdef FUNPHASE_CONFIG_SOURCE_DIR
+  dirs.emplace_back(FUNPHASE_CONFIG_SOURCE_DIR);
+#endif
+  dirs.emplace_back("configs");
+  std::string tried;
+  for (const auto& dir : dirs) {
+    fs::path candidate = dir / (name + ".json");
+    if (fs::is_regular_file(candidate)) return candidate;
+    tried += (tried.empty() ? "" : ", ") + candidate.string();
+  }
+  throw Error("preset '" + name + "' not found (looked for " + tried + ")");
+}
+
+}  // namespace
+
+int64_t FunPhaseConfig::heat_probe_count() const {
+  if (heat_probes > 0) return heat_probes;
+  if (heat_times.empty()) return 0;
+  return joint_code_dim / static_cast<int64_t>(heat_times.size());
+}
+
+void FunPhaseConfig::validate(const std::string& source) const {
+  auto positive = [&](int64_t value, const char* key) { require(value >= 1, source, key, "must be >= 1"); };
+  positive(channels, "channels");
+  positive(latent_length, "latent_length");
+  require(latent_length >= 4, source, "latent_length", "must be >= 4 for a meaningful spectrum");
+  positive(joint_latents, "joint_latents");
+  positive(joint_dim, "joint_dim");
+  positive(joint_encoder_blocks, "joint_encoder_blocks");
+  positive(joint_decoder_blocks, "joint_decoder_blocks");
+  positive(root_latents, "root_latents");
+  positive(root_dim, "root_dim");
+  positive(root_encoder_blocks, "root_encoder_blocks");
+  positive(root_decoder_blocks, "root_decoder_blocks");
+  require(encoder_depth >= 0, source, "encoder_depth", "must be >= 0");
+  positive(heads, "heads");
+  require(joint_dim % heads == 0, source, "heads", "must divide joint_dim");
+  require(root_dim % heads == 0, source, "heads", "must divide root_dim");
+  require(mlp_ratio > 0 && std::isfinite(mlp_ratio), source, "mlp_ratio", "must be > 0");
+  require(bottleneck_kernel >= 1 && bottleneck_kernel <= latent_length, source, "bottleneck_kernel",
+          "must be in [1, latent_length]");
+  positive(time_frequencies, "time_frequencies");
+  require(time_min_freq > 0 && std::isfinite(time_min_freq), source, "time_min_freq", "must be > 0 (Hz)");
+  require(time_max_freq >= time_min_freq && std::isfinite(time_max_freq), source, "time_max_freq",
+          "must be >= time_min_freq (Hz)");
+  positive(joint_code_dim, "joint_code_dim");
+  require(joint_code == "laplacian" || joint_code == "heat", source, "joint_code",
+          "must be \"laplacian\" or \"heat\", got \"" + joint_code + "\"");
+  if (joint_code == "heat") {
+    require(!heat_times.empty(), source, "heat_times", "must not be empty");
+    for (double t : heat_times) require(t >= 0 && std::isfinite(t), source, "heat_times", "must be >= 0");
+    require(heat_probe_count() >= 1 &&
+                heat_probe_count() * static_cast<int64_t>(heat_times.size()) == joint_code_dim,
+            source, "heat_probes", "heat_times.size() * heat_probes must equal joint_code_dim");
+  }
+  require(window_seconds > 0 && std::isfinite(window_seconds), source, "window_seconds", "must be > 0");
+}
+
+void to_json(nlohmann::json& json, const FunPhaseConfig& c) {
+  json = nlohmann::json{{"preset", c.preset},
+                        {"use_phase", c.use_phase},
+                        {"channels", c.channels},
+                        {"latent_length", c.latent_length},
+                        {"joint_latents", c.joint_latents},
+                        {"joint_dim", c.joint_dim},
+                        {"joint_encoder_blocks", c.joint_encoder_blocks},
+                        {"joint_decoder_blocks", c.joint_decoder_blocks},
+                        {"root_latents", c.root_latents},
+                        {"root_dim", c.root_dim},
+                        {"root_encoder_blocks", c.root_encoder_blocks},
+                        {"root_decoder_blocks", c.root_decoder_blocks},
+                        {"encoder_depth", c.encoder_depth},
+                        {"heads", c.heads},
+                        {"mlp_ratio", c.mlp_ratio},
+                        {"bottleneck_kernel", c.bottleneck_kernel},
+                        {"time_frequencies", c.time_frequencies},
+                        {"time_min_freq", c.time_min_freq},
+                        {"time_max_freq", c.time_max_freq},
+                        {"joint_code_dim", c.joint_code_dim},
+                        {"joint_code", c.joint_code},
+                        {"heat_times", c.heat_times},
+                        {"heat_probes", c.heat_probes},
+                        {"heat_seed", c.heat_seed},
+                        {"window_seconds", c.window_seconds}};
+}
+
+void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
+  if (!json.is_object()) throw Error("config must be a JSON object");
+  for (const auto& item : json.items()) {
+    if (!known_keys().count(item.key())) throw Error(item.key() + ": unknown key");
+  }
+  FunPhaseConfig out;
+  read_optional(json, "preset", out.preset);
+  read_optional(json, "use_phase", out.use_phase);
+  read_required(json, "channels", out.channels);
+  read_required(json, "latent_length", out.latent_length);
+  read_required(json, "joint_latents", out.joint_latents);
+  read_required(json, "joint_dim", out.joint_dim);
+  read_required(json, "joint_encoder_blocks", out.joint_encoder_blocks);
+  read_required(json, "joint_decoder_blocks", out.joint_decoder_blocks);
+  read_required(json, "root_latents", out.root_latents);
+  read_required(json, "root_dim", out.root_dim);
+  read_required(json, "root_encoder_blocks", out.root_encoder_blocks);
+  read_required(json, "root_decoder_blocks", out.root_decoder_blocks);
+  read_optional(json, "encoder_depth", out.encoder_depth);
+  read_required(json, "heads", out.heads);
+  read_required(json, "mlp_ratio", out.mlp_ratio);
+  read_required(json, "bottleneck_kernel", out.bottleneck_kernel);
+  read_required(json, "time_frequencies", out.time_frequencies);
+  read_required(json, "time_min_freq", out.time_min_freq);
+  read_required(json, "time_max_freq", out.time_max_freq);
+  read_required(json, "joint_code_dim", out.joint_code_dim);
+  read_optional(json, "joint_code", out.joint_code);
+  read_optional(json, "heat_times", out.heat_times);
+  read_optional(json, "heat_probes", out.heat_probes);
+  read_optional(json, "heat_seed", out.heat_seed);
+  read_optional(json, "window_seconds", out.window_seconds);
+  c = out;
+}
+
+FunPhaseConfig load_preset(const std::string& name_or_path) {
+  const bool is_path = name_or_path.find('/') != std::string::npos ||
+                       (name_or_path.size() > 5 && name_or_path.substr(name_or_path.size() - 5) == ".json");
+  const fs::path path = is_path ? fs::path(name_or_path) : find_preset(name_or_path);
+  const std::string text = read_file(path);
+  nlohmann::json json;
+  try {
+    json = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path.string(), 0, std::string("invalid JSON: ") + e.what());
+  }
+  FunPhaseConfig config;
+  try {
+    config = json.get<FunPhaseConfig>();
+  } catch (const InputError&) {
+    throw;
+  } catch (const Error& e) {
+    throw InputError(path.string(), 0, e.what());
+  }
+  if (config.preset.empty()) config.preset = path.stem().string();
+  config.validate(path.string());
+  return config;
+}
+
+void save_config(const std::string& path, const FunPhaseConfig& config) {
+  nlohmann::json json = config;
+  write_text_atomically(path, json.dump(2) + "\n");
+}
+
+torch::Tensor joint_codes_for(const FunPhaseConfig& config, const torch::Tensor& adjacency) {
+  if (config.joint_code == "heat") {
+    return heat_diffusion_encoding(adjacency, config.heat_times, config.heat_probe_count(), config.heat_seed);
+  }
+  return laplacian_encoding(adjacency, config.joint_code_dim);
+}
+
+}  // namespace funphase::nn

@@ -1,0 +1,152 @@
+#include "funphase/nn/funphase_model.h"
+
+#include <torch/torch.h>
+
+namespace funphase::nn {
+namespace {
+
+// Same-length circular convolution for any kernel size: pad (K-1)/2 on the
+// left and the rest on the right, wrapping around the latent axis.
+torch::Tensor circular_conv(torch::nn::Conv1d& conv, const torch::Tensor& x) {
+  const int64_t kernel = conv->options.kernel_size()->at(0);
+  const int64_t left = (kernel - 1) / 2, right = kernel - 1 - left;
+  if (kernel == 1) return conv(x);
+  namespace F = torch::nn::functional;
+  return conv(F::pad(x, F::PadFuncOptions({left, right}).mode(torch::kCircular)));
+}
+
+}  // namespace
+
+FunPhaseImpl::FunPhaseImpl(FunPhaseConfig config)
+    : config_((config.validate(config.preset.empty() ? "config" : config.preset), std::move(config))),
+      time_encoding_(config_.time_frequencies, config_.time_min_freq, config_.time_max_freq) {
+  const auto& c = config_;
+  const int64_t time_dim = time_encoding_.dim();
+  const int64_t tokens = c.joint_latents + c.root_latents;
+  joint_embed = register_module("joint_embed", torch::nn::Linear(6 + c.joint_code_dim + time_dim, c.joint_dim));
+  root_embed = register_module("root_embed", torch::nn::Linear(3 + time_dim, c.root_dim));
+  joint_encoder = register_module(
+      "joint_encoder", PerceiverEncoder(c.joint_dim, c.joint_latents, c.joint_encoder_blocks, c.encoder_depth,
+                                        c.heads, c.mlp_ratio));
+  root_encoder = register_module(
+      "root_encoder",
+      PerceiverEncoder(c.root_dim, c.root_latents, c.root_encoder_blocks, c.encoder_depth, c.heads, c.mlp_ratio));
+  joint_to_latent = register_module("joint_to_latent", torch::nn::Linear(c.joint_dim, c.latent_length));
+  root_to_latent = register_module("root_to_latent", torch::nn::Linear(c.root_dim, c.latent_length));
+  bottleneck = register_module("bottleneck", torch::nn::Conv1d(torch::nn::Conv1dOptions(tokens, c.channels,
+                                                                                          c.bottleneck_kernel)));
+  unbottleneck = register_module(
+      "unbottleneck", torch::nn::Conv1d(torch::nn::Conv1dOptions(c.channels, tokens, c.bottleneck_kernel)));
+  if (c.use_phase) phase_ = register_module("phase", PhaseLayer(c.channels, c.latent_length));
+  latent_to_joint = register_module("latent_to_joint", torch::nn::Linear(c.latent_length, c.joint_dim));
+  latent_to_root = register_module("latent_to_root", torch::nn::Linear(c.latent_length, c.root_dim));
+  joint_query = register_module("joint_query", Mlp(c.joint_code_dim + time_dim, c.joint_dim, c.joint_dim));
+  root_query = register_module("root_query", Mlp(time_dim, c.root_dim, c.root_dim));
+  joint_decoder = register_module("joint_decoder",
+                                  PerceiverDecoder(c.joint_dim, c.joint_decoder_blocks, c.heads, c.mlp_ratio, 6));
+  root_decoder = register_module("root_decoder",
+                                 PerceiverDecoder(c.root_dim, c.root_decoder_blocks, c.heads, c.mlp_ratio, 3));
+  xavier_init(*this);
+}
+
+torch::Tensor FunPhaseImpl::model_tensor(const torch::Tensor& t) const {
+  return t.is_floating_point() ? t.to(joint_embed->weight.scalar_type()) : t;
+}
+
+EncodeResult FunPhaseImpl::encode(const MotionInput& input) {
+  const auto& c = config_;
+  TORCH_CHECK(input.rot6d.dim() == 4 && input.rot6d.size(3) == 6, "FunPhase::encode: rot6d [B,T,J,6] expected, got ",
+              input.rot6d.sizes());
+  const int64_t batch = input.rot6d.size(0), frames = input.rot6d.size(1), joints = input.rot6d.size(2);
+  TORCH_CHECK(input.root.dim() == 3 && input.root.size(0) == batch && input.root.size(1) == frames &&
+                  input.root.size(2) == 3,
+              "FunPhase::encode: root [B,T,3] expected, got ", input.root.sizes());
+  TORCH_CHECK(input.times.dim() == 2 && input.times.size(0) == batch && input.times.size(1) == frames,
+              "FunPhase::encode: times [B,T] expected, got ", input.times.sizes());
+  TORCH_CHECK(input.joint_codes.dim() == 3 && input.joint_codes.size(0) == batch &&
+                  input.joint_codes.size(1) == joints && input.joint_codes.size(2) == c.joint_code_dim,
+              "FunPhase::encode: joint_codes [B,J,", c.joint_code_dim, "] expected, got ", input.joint_codes.sizes());
+  torch::Tensor rot6d = model_tensor(input.rot6d);
+  torch::Tensor time_code = time_encoding_(model_tensor(input.times));  // [B,T,2K]
+  torch::Tensor codes = model_tensor(input.joint_codes);
+
+  // Joint tokens, one per (frame, joint), flattened frame-major: index t*J + j.
+  torch::Tensor joint_features = torch::cat(
+      {rot6d, codes.unsqueeze(1).expand({batch, frames, joints, c.joint_code_dim}),
+       time_code.unsqueeze(2).expand({batch, frames, joints, time_code.size(-1)})},
+      -1);
+  torch::Tensor joint_tokens = joint_embed(joint_features).reshape({batch, frames * joints, c.joint_dim});
+  std::optional<torch::Tensor> key_mask;
+  if (input.joint_mask.defined()) {
+    TORCH_CHECK(input.joint_mask.dim() == 2 && input.joint_mask.size(0) == batch && input.joint_mask.size(1) == joints,
+                "FunPhase::encode: joint_mask [B,J] expected, got ", input.joint_mask.sizes());
+    torch::Tensor mask = input.joint_mask.to(torch::kBool);
+    TORCH_CHECK(mask.any(1).all().item<bool>(), "FunPhase::encode: every window needs at least one real joint");
+    key_mask = mask.unsqueeze(1).expand({batch, frames, joints}).reshape({batch, frames * joints});
+  }
+  torch::Tensor joint_latents = joint_encoder(joint_tokens, key_mask);  // [B,Lj,dj]
+  torch::Tensor root_tokens = root_embed(torch::cat({model_tensor(input.root), time_code}, -1));
+  torch::Tensor root_latents = root_encoder(root_tokens);  // [B,Lr,dr]
+
+  // Tokens become the convolution's channels, the latent axis its length.
+  torch::Tensor stacked = torch::cat({joint_to_latent(joint_latents), root_to_latent(root_latents)}, 1);
+  EncodeResult result;
+  result.latent = circular_conv(bottleneck, stacked);  // [B,C,N]
+  if (c.use_phase) {
+    result.params = phase_(result.latent);
+    result.decoder_latent = phase_->rebuild(*result.params);
+  } else {
+    result.decoder_latent = result.latent;
+  }
+  return result;
+}
+
+torch::Tensor FunPhaseImpl::latent_from_params(const PhaseParams& params) {
+  PhaseParams cast{model_tensor(params.shift), model_tensor(params.amplitude), model_tensor(params.frequency),
+                   model_tensor(params.offset)};
+  return PhaseLayerImpl::rebuild(cast, config_.latent_length);
+}
+
+DecodeOutput FunPhaseImpl::decode(const torch::Tensor& decoder_latent, const DecodeQuery& query) {
+  const auto& c = config_;
+  TORCH_CHECK(decoder_latent.dim() == 3 && decoder_latent.size(1) == c.channels &&
+                  decoder_latent.size(2) == c.latent_length,
+              "FunPhase::decode: latent [B,", c.channels, ",", c.latent_length, "] expected, got ",
+              decoder_latent.sizes());
+  const int64_t batch = decoder_latent.size(0);
+  TORCH_CHECK(query.times.dim() == 2 && query.times.size(0) == batch, "FunPhase::decode: times [B,Q] expected, got ",
+              query.times.sizes());
+  TORCH_CHECK(query.joint_codes.dim() == 3 && query.joint_codes.size(0) == batch &&
+                  query.joint_codes.size(2) == c.joint_code_dim,
+              "FunPhase::decode: joint_codes [B,Jq,", c.joint_code_dim, "] expected, got ", query.joint_codes.sizes());
+  const int64_t q_count = query.times.size(1), jq = query.joint_codes.size(1);
+
+  torch::Tensor tokens = circular_conv(unbottleneck, model_tensor(decoder_latent));  // [B,Lj+Lr,N]
+  auto parts = tokens.split_with_sizes({c.joint_latents, c.root_latents}, 1);
+  torch::Tensor joint_latents = latent_to_joint(parts[0]);  // [B,Lj,dj]
+  torch::Tensor root_latents = latent_to_root(parts[1]);    // [B,Lr,dr]
+
+  torch::Tensor time_code = time_encoding_(model_tensor(query.times));  // [B,Q,2K]
+  torch::Tensor codes = model_tensor(query.joint_codes);
+  torch::Tensor joint_features =
+      torch::cat({codes.unsqueeze(1).expand({batch, q_count, jq, c.joint_code_dim}),
+                  time_code.unsqueeze(2).expand({batch, q_count, jq, time_code.size(-1)})},
+                 -1)
+          .reshape({batch, q_count * jq, -1});
+  DecodeOutput out;
+  out.rot6d = joint_decoder(joint_query(joint_features), joint_latents).view({batch, q_count, jq, 6});
+  out.root = root_decoder(root_query(time_code), root_latents);  // [B,Q,3]
+  return out;
+}
+
+DecodeOutput FunPhaseImpl::forward(const MotionInput& input, const DecodeQuery& query) {
+  return decode(encode(input).decoder_latent, query);
+}
+
+int64_t FunPhaseImpl::parameter_count() const {
+  int64_t total = 0;
+  for (const auto& p : parameters()) total += p.numel();
+  return total;
+}
+
+}  // namespace funphase::nn

@@ -1,0 +1,4 @@
+funphase_add_test(nn_test
+  SOURCES graph_encoding_test.cpp time_encoding_test.cpp config_test.cpp attention_test.cpp
+          phase_layer_test.cpp funphase_model_test.cpp
+  DEPENDS funphase_nn)

@@ -1,0 +1,185 @@
+#include "funphase/nn/funphase_model.h"
+
+#include <cmath>
+#include <iostream>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "funphase/core/error.h"
+#include "funphase/nn/graph_encoding.h"
+#include "support/test_support.h"
+
+using namespace funphase;
+using namespace funphase::nn;
+
+namespace {
+
+torch::Tensor chain_codes(int64_t joints, int64_t dim) {
+  torch::Tensor a = torch::zeros({joints, joints});
+  for (int64_t j = 1; j < joints; ++j) a[j - 1][j] = a[j][j - 1] = 1;
+  return laplacian_encoding(a, dim).to(torch::kFloat32);
+}
+
+MotionInput random_input(const FunPhaseConfig& c, int64_t batch, int64_t frames, int64_t joints, uint64_t seed) {
+  torch::manual_seed(seed);
+  MotionInput in;
+  in.rot6d = torch::randn({batch, frames, joints, 6});
+  in.root = torch::randn({batch, frames, 3});
+  in.times = (torch::arange(frames, torch::kFloat32) / 60.0).unsqueeze(0).expand({batch, frames}).contiguous();
+  in.joint_codes = chain_codes(joints, c.joint_code_dim).unsqueeze(0).expand({batch, -1, -1}).contiguous();
+  in.joint_mask = torch::ones({batch, joints}, torch::kBool);
+  return in;
+}
+
+DecodeQuery query_of(const MotionInput& in) { return DecodeQuery{in.times, in.joint_codes}; }
+
+}  // namespace
+
+TEST(FunPhase, RejectsInvalidConfig) {
+  FunPhaseConfig c = load_preset("tiny");
+  c.bottleneck_kernel = c.latent_length + 1;
+  EXPECT_THROW(FunPhase{c}, Error);
+}
+
+TEST(FunPhase, ShapesOfEveryStage) {
+  for (bool use_phase : {true, false}) {
+    FunPhaseConfig c = load_preset("tiny");
+    c.use_phase = use_phase;
+    FunPhase model(c);
+    MotionInput in = random_input(c, 3, 10, 5, 1);
+    EncodeResult enc = model->encode(in);
+    EXPECT_EQ(enc.latent.sizes(), torch::IntArrayRef({3, c.channels, c.latent_length}));
+    EXPECT_EQ(enc.decoder_latent.sizes(), enc.latent.sizes());
+    EXPECT_EQ(enc.params.has_value(), use_phase);
+    if (use_phase) {
+      for (const auto& t : {enc.params->shift, enc.params->amplitude, enc.params->frequency, enc.params->offset}) {
+        EXPECT_EQ(t.sizes(), torch::IntArrayRef({3, c.channels}));
+      }
+      EXPECT_TRUE(torch::allclose(model->latent_from_params(*enc.params), enc.decoder_latent, 1e-5, 1e-6));
+    } else {
+      EXPECT_TRUE(enc.decoder_latent.is_same(enc.latent));
+      EXPECT_TRUE(model->phase_layer().is_empty());
+    }
+    // Decode at other times (between frames) and a subset of joints.
+    DecodeQuery q{torch::rand({3, 7}), in.joint_codes.slice(1, 1, 3)};
+    DecodeOutput out = model->decode(enc.decoder_latent, q);
+    EXPECT_EQ(out.rot6d.sizes(), torch::IntArrayRef({3, 7, 2, 6}));
+    EXPECT_EQ(out.root.sizes(), torch::IntArrayRef({3, 7, 3}));
+    EXPECT_TRUE(torch::isfinite(out.rot6d).all().item<bool>());
+  }
+}
+
+TEST(FunPhase, FunctionAeDropsOnlyThePhaseRegressor) {
+  FunPhaseConfig c = load_preset("tiny");
+  FunPhase with(c);
+  c.use_phase = false;
+  FunPhase without(c);
+  EXPECT_EQ(with->parameter_count() - without->parameter_count(), c.channels * 2 * c.latent_length + 2 * c.channels);
+}
+
+TEST(FunPhase, GradientsReachEveryParameter) {
+  for (bool use_phase : {true, false}) {
+    FunPhaseConfig c = load_preset("tiny");
+    c.use_phase = use_phase;
+    FunPhase model(c);
+    MotionInput in = random_input(c, 2, 6, 4, 2);
+    DecodeOutput out = model->forward(in, query_of(in));
+    (out.rot6d.pow(2).mean() + out.root.pow(2).mean()).backward();
+    for (const auto& p : model->named_parameters()) {
+      ASSERT_TRUE(p.value().grad().defined()) << p.key();
+      EXPECT_TRUE(torch::isfinite(p.value().grad()).all().item<bool>()) << p.key();
+      EXPECT_GT(p.value().grad().abs().sum().item<double>(), 0.0) << p.key();
+    }
+  }
+}
+
+TEST(FunPhase, PaddedJointsDoNotChangeTheEncoding) {
+  FunPhaseConfig c = load_preset("tiny");
+  FunPhase model(c);
+  model->eval();
+  MotionInput real = random_input(c, 1, 8, 4, 3);
+  // Same window padded to 7 joints with garbage in the padding.
+  MotionInput padded = random_input(c, 1, 8, 7, 4);
+  padded.rot6d.slice(2, 0, 4).copy_(real.rot6d);
+  padded.root.copy_(real.root);
+  padded.joint_codes.slice(1, 0, 4).copy_(real.joint_codes);
+  padded.joint_mask.slice(1, 4).fill_(false);
+  torch::Tensor a = model->encode(real).decoder_latent, b = model->encode(padded).decoder_latent;
+  EXPECT_TRUE(torch::allclose(a, b, 1e-5, 1e-6)) << (a - b).abs().max();
+  // Without the mask the padding does change it.
+  padded.joint_mask.fill_(true);
+  EXPECT_FALSE(torch::allclose(a, model->encode(padded).decoder_latent, 1e-3, 1e-4));
+  padded.joint_mask.fill_(false);
+  EXPECT_THROW(model->encode(padded), c10::Error);
+}
+
+TEST(FunPhase, DecodingIsPerQueryAndDeterministic) {
+  FunPhaseConfig c = load_preset("tiny");
+  FunPhase model(c);
+  model->eval();
+  MotionInput in = random_input(c, 2, 9, 6, 5);
+  torch::Tensor latent = model->encode(in).decoder_latent;
+  DecodeOutput full = model->decode(latent, query_of(in));
+  DecodeOutput again = model->decode(latent, query_of(in));
+  EXPECT_TRUE(torch::equal(full.rot6d, again.rot6d));
+  EXPECT_TRUE(torch::equal(full.root, again.root));
+  torch::Tensor picked = torch::tensor({4, 1}, torch::kLong);
+  DecodeOutput subset = model->decode(latent, DecodeQuery{in.times, in.joint_codes.index_select(1, picked)});
+  EXPECT_TRUE(torch::allclose(subset.rot6d, full.rot6d.index_select(2, picked), 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(subset.root, full.root, 1e-5, 1e-6));
+}
+
+TEST(FunPhase, OverfitsOneTinyBatch) {
+  torch::manual_seed(6);
+  FunPhaseConfig c = load_preset("tiny");
+  FunPhase model(c);
+  MotionInput in = random_input(c, 2, 12, 4, 7);
+  // Smooth targets (random 6D would be white noise in time).
+  torch::Tensor t = in.times.unsqueeze(-1).unsqueeze(-1);
+  in.rot6d = torch::sin(2 * M_PI * 1.5 * t + torch::rand({2, 1, 4, 6}) * 6.28) * torch::rand({2, 1, 4, 6});
+  in.root = torch::cos(2 * M_PI * 1.0 * in.times.unsqueeze(-1) + torch::rand({2, 1, 3}) * 6.28);
+  torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(3e-3));
+  auto loss_of = [&] {
+    DecodeOutput out = model->forward(in, query_of(in));
+    return torch::mse_loss(out.rot6d, in.rot6d) + torch::mse_loss(out.root, in.root);
+  };
+  const double first = loss_of().item<double>();
+  double last = first;
+  for (int step = 0; step < 300; ++step) {
+    adam.zero_grad();
+    torch::Tensor loss = loss_of();
+    loss.backward();
+    adam.step();
+    last = loss.item<double>();
+  }
+  EXPECT_LT(last, first / 10.0) << "first " << first << " last " << last;
+}
+
+TEST(FunPhase, SaveLoadReproducesOutputsExactly) {
+  FunPhaseConfig c = load_preset("tiny");
+  FunPhase model(c);
+  model->eval();
+  MotionInput in = random_input(c, 2, 5, 3, 8);
+  DecodeOutput before = model->forward(in, query_of(in));
+  auto dir = testing::temp_dir("nn_save");
+  torch::save(model, (dir / "model.pt").string());
+  torch::manual_seed(99);  // a differently initialised model
+  FunPhase loaded(c);
+  torch::load(loaded, (dir / "model.pt").string());
+  loaded->eval();
+  DecodeOutput after = loaded->forward(in, query_of(in));
+  EXPECT_TRUE(torch::equal(before.rot6d, after.rot6d));
+  EXPECT_TRUE(torch::equal(before.root, after.root));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(FunPhase, PresetParameterCounts) {
+  for (const char* name : {"tiny", "small", "small_function_ae", "paper"}) {
+    FunPhase model(load_preset(name));
+    std::cout << "[params] " << name << " " << model->parameter_count() << "\n";
+    if (std::string(name) == "paper") {
+      EXPECT_NEAR(static_cast<double>(model->parameter_count()), 34e6, 0.15 * 34e6);
+    }
+  }
+}
