@@ -1,0 +1,3 @@
+funphase_add_test(io_test
+  SOURCES bvh_reader_test.cpp bvh_errors_test.cpp bvh_writer_test.cpp bvh_data_test.cpp
+  DEPENDS funphase_io)
