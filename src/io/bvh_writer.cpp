@@ -20,7 +20,20 @@ void append_number(std::string& out, double v) {
     return;
   }
   char shortest[32];
-  const size_t shortest_size = static_cast<size_t>(std::to_chars(shortest, shortest + sizeof shortest, v).ptr - shortest);
+  const char* shortest_end = std::to_chars(shortest, shortest + sizeof shortest, v).ptr;
+  const size_t shortest_size = static_cast<size_t>(shortest_end - shortest);
+  // Plain notation with <= 6 decimals is already what the fixed form would
+  // give: skip computing it (the usual case for values read from files).
+  const char* dot = nullptr;
+  bool exponent = false;
+  for (const char* c = shortest; c < shortest_end; ++c) {
+    if (*c == '.') dot = c;
+    if (*c == 'e') exponent = true;
+  }
+  if (!exponent && (dot == nullptr || shortest_end - dot - 1 <= 6)) {
+    out.append(shortest, shortest_size);
+    return;
+  }
   if (std::fabs(v) < 1e9) {
     char fixed[48];
     char* last = std::to_chars(fixed, fixed + sizeof fixed, v, std::chars_format::fixed, 6).ptr;
