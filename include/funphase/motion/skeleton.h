@@ -39,7 +39,10 @@ struct Skeleton {
   bool same_topology(const Skeleton& other) const;
 };
 
-// Name fragments that mark a foot joint, case-insensitive.
+// Name fragments that mark a foot joint, case-insensitive: toe, toes, foot,
+// ankle, hoof. "hand" is deliberately absent: on humans it is not a foot, so
+// for a quadruped whose front feet are named like hands (the MANN dog:
+// LeftHand/RightHand) pass {"foot", "hand"} to find_foot_joints.
 const std::vector<std::string>& default_foot_patterns();
 
 // Joints whose name contains any of `patterns` (case-insensitive). Where a
