@@ -71,15 +71,18 @@ torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, const torch:
 
 void xavier_init(torch::nn::Module& module) {
   torch::NoGradGuard no_grad;
-  for (auto& child : module.modules(/*include_self=*/true)) {
-    if (auto* linear = child->as<torch::nn::Linear>()) {
+  auto init_one = [](torch::nn::Module& m) {
+    if (auto* linear = m.as<torch::nn::Linear>()) {
       torch::nn::init::xavier_uniform_(linear->weight);
       if (linear->bias.defined()) torch::nn::init::zeros_(linear->bias);
-    } else if (auto* conv = child->as<torch::nn::Conv1d>()) {
+    } else if (auto* conv = m.as<torch::nn::Conv1d>()) {
       torch::nn::init::xavier_uniform_(conv->weight);
       if (conv->bias.defined()) torch::nn::init::zeros_(conv->bias);
     }
-  }
+  };
+  // include_self=false: `module` may be under construction (not yet owned by a shared_ptr).
+  init_one(module);
+  for (auto& child : module.modules(/*include_self=*/false)) init_one(*child);
 }
 
 }  // namespace funphase::nn

@@ -51,11 +51,11 @@ TEST(Attention, BlockGradientsMatchFiniteDifferences) {
   xavier_init(*block);
   block->to(torch::kFloat64);
   torch::Tensor context = torch::randn({1, 4, 8}, torch::kFloat64);
-  testing::expect_gradient_matches([&](const torch::Tensor& x) { return block(x, context); },
+  funphase::testing::expect_gradient_matches([&](const torch::Tensor& x) { return block(x, context); },
                                    torch::randn({1, 3, 8}), 1e-6, 1e-6);
   TransformerBlock self(8, 2, 2.0, /*cross=*/false);
   self->to(torch::kFloat64);
-  testing::expect_gradient_matches([&](const torch::Tensor& x) { return self(x); }, torch::randn({1, 3, 8}), 1e-6,
+  funphase::testing::expect_gradient_matches([&](const torch::Tensor& x) { return self(x); }, torch::randn({1, 3, 8}), 1e-6,
                                    1e-6);
 }
 

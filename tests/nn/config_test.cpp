@@ -26,7 +26,7 @@ std::string message_of(const std::function<void()>& f) {
 }  // namespace
 
 TEST(Config, BadFilesNameFileAndKey) {
-  auto dir = testing::temp_dir("nn_config");
+  auto dir = funphase::testing::temp_dir("nn_config");
   {
     EXPECT_NE(message_of([] { load_preset("no_such_preset_xyz"); }).find("no_such_preset_xyz"), std::string::npos);
   }
@@ -76,7 +76,7 @@ TEST(Config, PresetsLoadAndRoundTrip) {
     EXPECT_EQ(nlohmann::json(again), json) << name;
   }
   EXPECT_FALSE(load_preset("small_function_ae").use_phase);
-  auto dir = testing::temp_dir("nn_config_save");
+  auto dir = funphase::testing::temp_dir("nn_config_save");
   FunPhaseConfig tiny = load_preset("tiny");
   save_config((dir / "saved.json").string(), tiny);
   EXPECT_EQ(nlohmann::json(load_preset((dir / "saved.json").string())), nlohmann::json(tiny));

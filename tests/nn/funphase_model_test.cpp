@@ -98,6 +98,7 @@ TEST(FunPhase, PaddedJointsDoNotChangeTheEncoding) {
   FunPhaseConfig c = load_preset("tiny");
   FunPhase model(c);
   model->eval();
+  model->to(torch::kFloat64);  // float64 so that only real leaks could exceed the tolerance
   MotionInput real = random_input(c, 1, 8, 4, 3);
   // Same window padded to 7 joints with garbage in the padding.
   MotionInput padded = random_input(c, 1, 8, 7, 4);
@@ -106,7 +107,7 @@ TEST(FunPhase, PaddedJointsDoNotChangeTheEncoding) {
   padded.joint_codes.slice(1, 0, 4).copy_(real.joint_codes);
   padded.joint_mask.slice(1, 4).fill_(false);
   torch::Tensor a = model->encode(real).decoder_latent, b = model->encode(padded).decoder_latent;
-  EXPECT_TRUE(torch::allclose(a, b, 1e-5, 1e-6)) << (a - b).abs().max();
+  EXPECT_TRUE(torch::allclose(a, b, 1e-10, 1e-12)) << (a - b).abs().max();
   // Without the mask the padding does change it.
   padded.joint_mask.fill_(true);
   EXPECT_FALSE(torch::allclose(a, model->encode(padded).decoder_latent, 1e-3, 1e-4));
@@ -146,13 +147,14 @@ TEST(FunPhase, OverfitsOneTinyBatch) {
   };
   const double first = loss_of().item<double>();
   double last = first;
-  for (int step = 0; step < 300; ++step) {
+  for (int step = 0; step < 200; ++step) {
     adam.zero_grad();
     torch::Tensor loss = loss_of();
     loss.backward();
     adam.step();
     last = loss.item<double>();
   }
+  std::cout << "[overfit] first " << first << " last " << last << "\n";
   EXPECT_LT(last, first / 10.0) << "first " << first << " last " << last;
 }
 
@@ -162,7 +164,7 @@ TEST(FunPhase, SaveLoadReproducesOutputsExactly) {
   model->eval();
   MotionInput in = random_input(c, 2, 5, 3, 8);
   DecodeOutput before = model->forward(in, query_of(in));
-  auto dir = testing::temp_dir("nn_save");
+  auto dir = funphase::testing::temp_dir("nn_save");
   torch::save(model, (dir / "model.pt").string());
   torch::manual_seed(99);  // a differently initialised model
   FunPhase loaded(c);

@@ -101,7 +101,7 @@ TEST(PhaseLayer, GradientMatchesFiniteDifferences) {
   torch::manual_seed(5);
   PhaseLayer layer(2, 8);
   layer->to(torch::kFloat64);
-  testing::expect_gradient_matches(
+  funphase::testing::expect_gradient_matches(
       [&](const torch::Tensor& x) {
         PhaseParams p = layer(x);
         return torch::cat({p.shift, p.amplitude, p.frequency, p.offset, layer->rebuild(p).flatten(1)}, 1);
