@@ -91,12 +91,10 @@ torch::Tensor matrix_to_euler(const torch::Tensor& matrix, const std::string& or
   // Gimbal lock (cos b ~ 0): R = Ri(a') Rj(b) with c = 0; column j of R is
   // Ri(a') e_j, which gives a'.
   const double lock = matrix.scalar_type() == torch::kFloat64 ? 1e-9 : 1e-5;
+  // Always evaluated (no host sync on .any() for CUDA tensors).
   torch::Tensor locked = cos_b < lock;
-  if (locked.any().item<bool>()) {
-    torch::Tensor a_locked = torch::atan2(sign * at(k, j), at(j, j));
-    a = torch::where(locked, a_locked, a);
-    c = torch::where(locked, torch::zeros_like(c), c);
-  }
+  a = torch::where(locked, torch::atan2(sign * at(k, j), at(j, j)), a);
+  c = torch::where(locked, torch::zeros_like(c), c);
   return torch::stack({a, b, c}, -1);
 }
 
