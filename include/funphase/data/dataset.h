@@ -1,0 +1,144 @@
+// Clips cut into fixed-length windows for training, split by clip into
+// train / validation / test, with normalisation statistics.
+//
+// Usage:
+//   auto clips = load_clips_cached("/data/mann_dog", {}).clips;
+//   MotionDataset dataset(std::move(clips), {.fps = 60, .window_frames = 121});
+//   Batch batch = make_batch(dataset, dataset.windows(Split::Train), torch::kCPU);  // batch.h
+//   save_dataset_meta(run_dir, dataset.meta());
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <torch/types.h>
+
+#include "funphase/data/canonical.h"
+#include "funphase/data/clip.h"
+#include "funphase/motion/skeleton.h"
+
+namespace funphase::data {
+
+enum class Split : uint8_t { Train = 0, Val = 1, Test = 2 };
+const char* split_name(Split split);  // "train", "val", "test"
+
+struct DatasetOptions {
+  double fps = 0.0;              // resample every clip to this rate; 0 keeps each clip's own
+  int64_t window_frames = 60;    // T >= 2 frames per window
+  int64_t stride = 10;           // frames between window starts, >= 1
+  double val_fraction = 0.1;     // share of clips, in [0, 1)
+  double test_fraction = 0.1;    // share of clips, in [0, 1); val + test < 1
+  uint64_t seed = 0;             // decides the split; same seed and clips, same split
+};
+// Throws funphase::Error naming the first bad field.
+void validate_dataset_options(const DatasetOptions& options);
+
+// Split of every clip, by clip (windows of one clip never cross splits).
+// When any clip has a predefined_split, "test" clips form the test set and
+// val_fraction of the others (rounded, drawn by the seed) the validation set;
+// test_fraction is then unused. Otherwise the clips are shuffled with the
+// seed (mt19937_64, Fisher-Yates: identical on every platform) and the first
+// round(test_fraction * N) are test, the next round(val_fraction * N) val,
+// keeping at least one train clip.
+std::vector<Split> split_clips(const std::vector<Clip>& clips, const DatasetOptions& options);
+
+// A window: `clip` index into MotionDataset::clips(), first frame `start`.
+struct WindowRef {
+  int64_t clip = 0;
+  int64_t start = 0;
+  bool operator==(const WindowRef& o) const { return clip == o.clip && start == o.start; }
+};
+
+// One window in its canonical frame (canonical.h), float32 on the CPU.
+struct Window {
+  torch::Tensor rot6d;      // [T, J, 6] local rotations, root turned to face +Z at frame 0
+  torch::Tensor root;       // [T, 3] root position, cm; x = z = 0 at frame 0
+  torch::Tensor positions;  // [T, J, 3] global joint positions (FK), canonical frame, cm
+  torch::Tensor times;      // [T] seconds from the window start: t / fps
+  int64_t clip_index = 0;
+  int64_t start_frame = 0;
+  int64_t skeleton_index = 0;  // into MotionDataset::skeletons()
+  std::map<std::string, std::string> labels;
+};
+
+// Normalisation statistics computed over the train windows (after
+// canonicalisation). Standard deviations are floored (root 1e-3 cm, 6D 1e-4)
+// so constant channels do not divide by zero; with no train windows the
+// means are 0 and the deviations 1.
+struct NormalizationStats {
+  std::vector<double> root_mean{0, 0, 0};  // per axis, cm
+  std::vector<double> root_std{1, 1, 1};
+  struct Topology {
+    std::vector<std::string> names;  // joint names and parents identify the topology
+    std::vector<int64_t> parents;
+    torch::Tensor rot6d_mean;        // [J, 6] float32
+    torch::Tensor rot6d_std;         // [J, 6] float32
+  };
+  std::vector<Topology> topologies;
+  // Index of the topology of `skeleton`, or -1.
+  int64_t topology_of(const motion::Skeleton& skeleton) const;
+};
+
+// What a trained model needs to read new data like its training data.
+struct DatasetMeta {
+  DatasetOptions options;
+  NormalizationStats stats;
+  std::map<std::string, std::vector<std::string>> label_values;  // kind -> sorted distinct values
+};
+
+// Writes `dir`/dataset_meta.json atomically (creating `dir`).
+void save_dataset_meta(const std::filesystem::path& dir, const DatasetMeta& meta);
+// Reads it back; throws funphase::InputError naming the file when missing or malformed.
+DatasetMeta load_dataset_meta(const std::filesystem::path& dir);
+
+class MotionDataset {
+ public:
+  // Resamples (options.fps > 0), splits, enumerates windows and computes the
+  // statistics. Clips shorter than window_frames give no windows. Throws
+  // funphase::Error for bad options or an invalid clip. When `reuse` is
+  // given its statistics and label vocabulary replace the computed ones
+  // (evaluation with the training set's normalisation); every topology of
+  // the clips must then be in it.
+  MotionDataset(std::vector<Clip> clips, DatasetOptions options, const DatasetMeta* reuse = nullptr);
+
+  const DatasetOptions& options() const { return options_; }
+  const std::vector<Clip>& clips() const { return clips_; }
+  Split split_of(int64_t clip) const { return splits_[clip]; }
+  // One skeleton per distinct topology + offsets, in first-seen clip order.
+  const std::vector<motion::Skeleton>& skeletons() const { return skeletons_; }
+  int64_t skeleton_index_of(int64_t clip) const { return clip_skeleton_[clip]; }
+  int64_t max_joints() const;
+
+  // Windows of one split, clip-major, start-ascending.
+  const std::vector<WindowRef>& windows(Split split) const { return windows_[static_cast<int>(split)]; }
+  // Builds a window (canonicalisation and FK slices); throws funphase::Error
+  // for a ref outside the dataset.
+  Window window(const WindowRef& ref) const;
+
+  const NormalizationStats& stats() const { return meta_.stats; }
+  const std::map<std::string, std::vector<std::string>>& label_values() const { return meta_.label_values; }
+  // Index of `value` in the vocabulary of `kind`, -1 when unknown.
+  int64_t label_index(const std::string& kind, const std::string& value) const;
+  const DatasetMeta& meta() const { return meta_; }
+
+  // Global positions of a whole clip [T, J, 3] (FK, original frame, cm).
+  const torch::Tensor& clip_positions(int64_t clip) const { return positions_[clip]; }
+
+ private:
+  void compute_statistics();
+
+  DatasetOptions options_;
+  std::vector<Clip> clips_;
+  std::vector<Split> splits_;
+  std::vector<motion::Skeleton> skeletons_;
+  std::vector<int64_t> clip_skeleton_;
+  std::vector<FacingJoints> clip_facing_;
+  std::vector<torch::Tensor> positions_;
+  std::vector<WindowRef> windows_[3];
+  DatasetMeta meta_;
+};
+
+}  // namespace funphase::data

@@ -1,0 +1,76 @@
+// Little helpers to write and read plain values into a byte string, for the
+// clip cache. The reader checks every length against what is left, so a
+// truncated or corrupt payload throws instead of reading past the end.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <type_traits>
+
+#include "funphase/core/error.h"
+
+namespace funphase::data::codec {
+
+class ByteWriter {
+ public:
+  template <typename T>
+  void put(T value) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    bytes_.append(reinterpret_cast<const char*>(&value), sizeof(T));
+  }
+  void put_string(const std::string& s) {
+    put<uint64_t>(s.size());
+    bytes_.append(s);
+  }
+  void put_raw(const void* data, size_t size) { bytes_.append(static_cast<const char*>(data), size); }
+  std::string& bytes() { return bytes_; }
+
+ private:
+  std::string bytes_;
+};
+
+class ByteReader {
+ public:
+  ByteReader(const char* data, size_t size) : data_(data), size_(size) {}
+  template <typename T>
+  T get() {
+    static_assert(std::is_trivially_copyable_v<T>);
+    T value;
+    std::memcpy(&value, take(sizeof(T)), sizeof(T));
+    return value;
+  }
+  std::string get_string() {
+    uint64_t n = get<uint64_t>();
+    return std::string(take(n), n);
+  }
+  const char* take(uint64_t n) {
+    if (n > size_ - pos_) throw Error("payload ends early (needs " + std::to_string(n) + " more bytes)");
+    const char* at = data_ + pos_;
+    pos_ += n;
+    return at;
+  }
+  bool done() const { return pos_ == size_; }
+
+ private:
+  const char* data_;
+  size_t size_;
+  size_t pos_ = 0;
+};
+
+// FNV-1a over 64-bit words (then the tail bytes): fast enough for tens of
+// megabytes and catches flipped or shifted bytes.
+inline uint64_t checksum(const char* data, size_t size) {
+  uint64_t h = 1469598103934665603ull;
+  const uint64_t prime = 1099511628211ull;
+  size_t i = 0;
+  for (; i + 8 <= size; i += 8) {
+    uint64_t word;
+    std::memcpy(&word, data + i, 8);
+    h = (h ^ word) * prime;
+  }
+  for (; i < size; ++i) h = (h ^ static_cast<unsigned char>(data[i])) * prime;
+  return h;
+}
+
+}  // namespace funphase::data::codec

@@ -1,0 +1,188 @@
+#include "funphase/data/dataset.h"
+
+#include <algorithm>
+#include <set>
+#include <string>
+
+#include <torch/torch.h>
+
+#include "funphase/core/error.h"
+#include "funphase/data/resample.h"
+#include "funphase/motion/kinematics.h"
+#include "funphase/motion/rotation.h"
+
+namespace funphase::data {
+
+const char* split_name(Split split) {
+  switch (split) {
+    case Split::Train: return "train";
+    case Split::Val: return "val";
+    case Split::Test: return "test";
+  }
+  return "?";
+}
+
+void validate_dataset_options(const DatasetOptions& o) {
+  if (!(o.fps >= 0) || !std::isfinite(o.fps)) throw Error("dataset options: fps must be >= 0 (0 = native)");
+  if (o.window_frames < 2) throw Error("dataset options: window_frames must be >= 2");
+  if (o.stride < 1) throw Error("dataset options: stride must be >= 1");
+  if (!(o.val_fraction >= 0 && o.val_fraction < 1)) throw Error("dataset options: val_fraction must be in [0, 1)");
+  if (!(o.test_fraction >= 0 && o.test_fraction < 1)) throw Error("dataset options: test_fraction must be in [0, 1)");
+  if (o.val_fraction + o.test_fraction >= 1) throw Error("dataset options: val_fraction + test_fraction must be < 1");
+}
+
+namespace {
+
+bool same_offsets(const motion::Skeleton& a, const motion::Skeleton& b) { return a.offsets == b.offsets; }
+
+}  // namespace
+
+MotionDataset::MotionDataset(std::vector<Clip> clips, DatasetOptions options, const DatasetMeta* reuse)
+    : options_(options), clips_(std::move(clips)) {
+  validate_dataset_options(options_);
+  for (auto& clip : clips_) {
+    validate_clip(clip);
+    if (options_.fps > 0 && clip.fps != options_.fps) clip = resample(clip, options_.fps);
+  }
+  splits_ = split_clips(clips_, options_);
+
+  for (const auto& clip : clips_) {
+    int64_t index = -1;
+    for (size_t s = 0; s < skeletons_.size(); ++s)
+      if (skeletons_[s].same_topology(clip.skeleton) && same_offsets(skeletons_[s], clip.skeleton)) {
+        index = static_cast<int64_t>(s);
+        break;
+      }
+    if (index < 0) {
+      index = static_cast<int64_t>(skeletons_.size());
+      skeletons_.push_back(clip.skeleton);
+    }
+    clip_skeleton_.push_back(index);
+    clip_facing_.push_back(find_facing_joints(clip.skeleton));
+    torch::NoGradGuard no_grad;
+    positions_.push_back(motion::forward_kinematics(motion::quat_to_matrix(clip.rotations), clip.root_positions,
+                                                    clip.skeleton)
+                             .positions.contiguous());
+  }
+
+  for (size_t c = 0; c < clips_.size(); ++c) {
+    const int64_t frames = clips_[c].num_frames();
+    auto& list = windows_[static_cast<int>(splits_[c])];
+    for (int64_t start = 0; start + options_.window_frames <= frames; start += options_.stride)
+      list.push_back({static_cast<int64_t>(c), start});
+  }
+
+  meta_.options = options_;
+  if (reuse) {
+    meta_.stats = reuse->stats;
+    meta_.label_values = reuse->label_values;
+    for (const auto& clip : clips_)
+      if (meta_.stats.topology_of(clip.skeleton) < 0)
+        throw Error("clip '" + clip.name + "': its skeleton topology is not in the reused dataset statistics");
+  } else {
+    std::map<std::string, std::set<std::string>> values;
+    for (const auto& clip : clips_)
+      for (const auto& [kind, value] : clip.labels) values[kind].insert(value);
+    for (const auto& [kind, set] : values) meta_.label_values[kind].assign(set.begin(), set.end());
+    compute_statistics();
+  }
+}
+
+int64_t MotionDataset::max_joints() const {
+  int64_t most = 0;
+  for (const auto& s : skeletons_) most = std::max(most, s.num_joints());
+  return most;
+}
+
+int64_t MotionDataset::label_index(const std::string& kind, const std::string& value) const {
+  auto it = meta_.label_values.find(kind);
+  if (it == meta_.label_values.end()) return -1;
+  auto pos = std::lower_bound(it->second.begin(), it->second.end(), value);
+  return pos != it->second.end() && *pos == value ? pos - it->second.begin() : -1;
+}
+
+Window MotionDataset::window(const WindowRef& ref) const {
+  if (ref.clip < 0 || ref.clip >= static_cast<int64_t>(clips_.size()))
+    throw Error("window: clip " + std::to_string(ref.clip) + " is not in the dataset of " +
+                std::to_string(clips_.size()) + " clips");
+  const Clip& clip = clips_[ref.clip];
+  const int64_t frames = options_.window_frames;
+  if (ref.start < 0 || ref.start + frames > clip.num_frames())
+    throw Error("window: frames [" + std::to_string(ref.start) + ", " + std::to_string(ref.start + frames) +
+                ") are not inside clip '" + clip.name + "' of " + std::to_string(clip.num_frames()) + " frames");
+  torch::NoGradGuard no_grad;
+  CanonicalMotion canonical =
+      canonicalize(clip.rotations.narrow(0, ref.start, frames), clip.root_positions.narrow(0, ref.start, frames),
+                   positions_[ref.clip].narrow(0, ref.start, frames), clip_facing_[ref.clip]);
+  Window w;
+  w.rot6d = motion::matrix_to_6d(motion::quat_to_matrix(canonical.rotations)).contiguous();
+  w.root = canonical.root_positions.contiguous();
+  w.positions = canonical.positions.contiguous();
+  w.times = torch::arange(frames, torch::kFloat64).div(clip.fps).to(torch::kFloat32);
+  w.clip_index = ref.clip;
+  w.start_frame = ref.start;
+  w.skeleton_index = clip_skeleton_[ref.clip];
+  w.labels = clip.labels;
+  return w;
+}
+
+void MotionDataset::compute_statistics() {
+  NormalizationStats& stats = meta_.stats;
+  stats = NormalizationStats{};
+  // Running sums in float64, per topology for the 6D channels.
+  std::vector<torch::Tensor> sum6, sq6;
+  std::vector<int64_t> count6;
+  torch::Tensor root_sum = torch::zeros({3}, torch::kFloat64), root_sq = torch::zeros({3}, torch::kFloat64);
+  int64_t root_count = 0;
+  for (const auto& clip : clips_) {
+    if (stats.topology_of(clip.skeleton) >= 0) continue;
+    stats.topologies.push_back({clip.skeleton.names, clip.skeleton.parents, {}, {}});
+    sum6.push_back(torch::zeros({clip.num_joints(), 6}, torch::kFloat64));
+    sq6.push_back(torch::zeros({clip.num_joints(), 6}, torch::kFloat64));
+    count6.push_back(0);
+  }
+  for (const WindowRef& ref : windows(Split::Train)) {
+    Window w = window(ref);
+    const int64_t topology = stats.topology_of(clips_[ref.clip].skeleton);
+    torch::Tensor r6 = w.rot6d.to(torch::kFloat64), root = w.root.to(torch::kFloat64);
+    sum6[topology] += r6.sum(0);
+    sq6[topology] += r6.square().sum(0);
+    count6[topology] += r6.size(0);
+    root_sum += root.sum(0);
+    root_sq += root.square().sum(0);
+    root_count += root.size(0);
+  }
+  auto mean_std = [](const torch::Tensor& sum, const torch::Tensor& sq, int64_t n, double floor) {
+    torch::Tensor mean = sum / static_cast<double>(n);
+    torch::Tensor var = (sq / static_cast<double>(n) - mean.square()).clamp_min(0);
+    return std::pair{mean, var.sqrt().clamp_min(floor)};
+  };
+  if (root_count > 0) {
+    auto [mean, std] = mean_std(root_sum, root_sq, root_count, 1e-3);
+    for (int a = 0; a < 3; ++a) {
+      stats.root_mean[a] = mean[a].item<double>();
+      stats.root_std[a] = std[a].item<double>();
+    }
+  }
+  for (size_t t = 0; t < stats.topologies.size(); ++t) {
+    auto& topo = stats.topologies[t];
+    const int64_t joints = static_cast<int64_t>(topo.names.size());
+    if (count6[t] > 0) {
+      auto [mean, std] = mean_std(sum6[t], sq6[t], count6[t], 1e-4);
+      topo.rot6d_mean = mean.to(torch::kFloat32);
+      topo.rot6d_std = std.to(torch::kFloat32);
+    } else {
+      topo.rot6d_mean = torch::zeros({joints, 6});
+      topo.rot6d_std = torch::ones({joints, 6});
+    }
+  }
+}
+
+int64_t NormalizationStats::topology_of(const motion::Skeleton& skeleton) const {
+  for (size_t t = 0; t < topologies.size(); ++t)
+    if (topologies[t].names == skeleton.names && topologies[t].parents == skeleton.parents)
+      return static_cast<int64_t>(t);
+  return -1;
+}
+
+}  // namespace funphase::data

@@ -1,0 +1,116 @@
+#include <nlohmann/json.hpp>
+
+#include "funphase/core/atomic_file.h"
+#include "funphase/core/error.h"
+#include "funphase/data/dataset.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace funphase::data {
+namespace {
+
+constexpr int kMetaVersion = 1;
+constexpr const char* kMetaFile = "dataset_meta.json";
+
+json tensor_rows(const torch::Tensor& t) {
+  torch::Tensor c = t.to(torch::kFloat64).contiguous();
+  json rows = json::array();
+  for (int64_t i = 0; i < c.size(0); ++i) {
+    std::vector<double> row(c[i].data_ptr<double>(), c[i].data_ptr<double>() + c.size(1));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+torch::Tensor rows_tensor(const json& rows, int64_t joints, const std::string& file, const char* what) {
+  if (!rows.is_array() || static_cast<int64_t>(rows.size()) != joints)
+    throw InputError(file, 0, std::string(what) + " must have one row per joint (" + std::to_string(joints) + ")");
+  torch::Tensor t = torch::empty({joints, 6}, torch::kFloat64);
+  for (int64_t j = 0; j < joints; ++j) {
+    auto row = rows[j].get<std::vector<double>>();
+    if (row.size() != 6) throw InputError(file, 0, std::string(what) + " rows must have 6 values");
+    for (int k = 0; k < 6; ++k) t[j][k] = row[k];
+  }
+  return t.to(torch::kFloat32);
+}
+
+}  // namespace
+
+void save_dataset_meta(const fs::path& dir, const DatasetMeta& meta) {
+  json j;
+  j["format"] = "funphase-dataset-meta";
+  j["version"] = kMetaVersion;
+  const DatasetOptions& o = meta.options;
+  j["options"] = {{"fps", o.fps},
+                  {"window_frames", o.window_frames},
+                  {"stride", o.stride},
+                  {"val_fraction", o.val_fraction},
+                  {"test_fraction", o.test_fraction},
+                  {"seed", o.seed}};
+  j["label_values"] = meta.label_values;
+  j["stats"]["root_mean"] = meta.stats.root_mean;
+  j["stats"]["root_std"] = meta.stats.root_std;
+  json topologies = json::array();
+  for (const auto& t : meta.stats.topologies)
+    topologies.push_back({{"names", t.names},
+                          {"parents", t.parents},
+                          {"rot6d_mean", tensor_rows(t.rot6d_mean)},
+                          {"rot6d_std", tensor_rows(t.rot6d_std)}});
+  j["stats"]["topologies"] = topologies;
+  // 17 significant digits: the statistics read back bit for bit.
+  write_text_atomically(dir / kMetaFile, j.dump(1) + "\n");
+}
+
+DatasetMeta load_dataset_meta(const fs::path& dir) {
+  const fs::path path = dir / kMetaFile;
+  const std::string file = path.string();
+  json j;
+  try {
+    j = json::parse(read_file(path));
+  } catch (const json::exception& e) {
+    throw InputError(file, 0, std::string("not valid JSON: ") + e.what());
+  } catch (const Error& e) {
+    throw InputError(file, 0, "cannot read the dataset metadata");
+  }
+  DatasetMeta meta;
+  try {
+    if (j.value("format", "") != "funphase-dataset-meta") throw InputError(file, 0, "not a funphase dataset meta file");
+    if (j.value("version", 0) != kMetaVersion)
+      throw InputError(file, 0, "version " + std::to_string(j.value("version", 0)) + " is not supported (expected " +
+                                    std::to_string(kMetaVersion) + ")");
+    const json& o = j.at("options");
+    meta.options.fps = o.at("fps").get<double>();
+    meta.options.window_frames = o.at("window_frames").get<int64_t>();
+    meta.options.stride = o.at("stride").get<int64_t>();
+    meta.options.val_fraction = o.at("val_fraction").get<double>();
+    meta.options.test_fraction = o.at("test_fraction").get<double>();
+    meta.options.seed = o.at("seed").get<uint64_t>();
+    meta.label_values = j.at("label_values").get<std::map<std::string, std::vector<std::string>>>();
+    const json& s = j.at("stats");
+    meta.stats.root_mean = s.at("root_mean").get<std::vector<double>>();
+    meta.stats.root_std = s.at("root_std").get<std::vector<double>>();
+    if (meta.stats.root_mean.size() != 3 || meta.stats.root_std.size() != 3)
+      throw InputError(file, 0, "root_mean and root_std must have 3 values");
+    for (const json& t : s.at("topologies")) {
+      NormalizationStats::Topology topo;
+      topo.names = t.at("names").get<std::vector<std::string>>();
+      topo.parents = t.at("parents").get<std::vector<int64_t>>();
+      if (topo.names.size() != topo.parents.size()) throw InputError(file, 0, "names and parents differ in length");
+      const int64_t joints = static_cast<int64_t>(topo.names.size());
+      topo.rot6d_mean = rows_tensor(t.at("rot6d_mean"), joints, file, "rot6d_mean");
+      topo.rot6d_std = rows_tensor(t.at("rot6d_std"), joints, file, "rot6d_std");
+      meta.stats.topologies.push_back(std::move(topo));
+    }
+  } catch (const json::exception& e) {
+    throw InputError(file, 0, std::string("malformed dataset metadata: ") + e.what());
+  }
+  try {
+    validate_dataset_options(meta.options);
+  } catch (const Error& e) {
+    throw InputError(file, 0, e.what());
+  }
+  return meta;
+}
+
+}  // namespace funphase::data

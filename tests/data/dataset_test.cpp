@@ -1,0 +1,214 @@
+#include "funphase/data/dataset.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "data/data_test_util.h"
+#include "funphase/core/atomic_file.h"
+#include "funphase/core/error.h"
+#include "funphase/motion/kinematics.h"
+#include "funphase/motion/rotation.h"
+
+using namespace funphase;
+using namespace funphase::testing;
+
+namespace {
+
+std::vector<data::Clip> many_clips(int n, int64_t frames = 40) {
+  std::vector<data::Clip> clips;
+  for (int i = 0; i < n; ++i) {
+    clips.push_back(walking_clip("clip" + std::to_string(i), frames, 5, 0.3 * i, 1.0 + i));
+    clips.back().labels["style"] = i % 2 ? "odd" : "even";
+  }
+  return clips;
+}
+
+data::DatasetOptions small_options() {
+  data::DatasetOptions o;
+  o.window_frames = 10;
+  o.stride = 5;
+  return o;
+}
+
+}  // namespace
+
+TEST(DatasetOptions, RejectsBadValues) {
+  data::DatasetOptions o;
+  EXPECT_NO_THROW(data::validate_dataset_options(o));
+  o.window_frames = 1;
+  EXPECT_THROW(data::validate_dataset_options(o), Error);
+  o = {};
+  o.stride = 0;
+  EXPECT_THROW(data::validate_dataset_options(o), Error);
+  o = {};
+  o.val_fraction = 0.6;
+  o.test_fraction = 0.4;
+  EXPECT_THROW(data::validate_dataset_options(o), Error);
+  o = {};
+  o.fps = -1;
+  EXPECT_THROW(data::validate_dataset_options(o), Error);
+}
+
+TEST(SplitClips, SeededCountsAndDeterminism) {
+  auto clips = many_clips(20, 3);
+  data::DatasetOptions o;
+  o.seed = 3;
+  auto a = data::split_clips(clips, o), b = data::split_clips(clips, o);
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(std::count(a.begin(), a.end(), data::Split::Test), 2);
+  EXPECT_EQ(std::count(a.begin(), a.end(), data::Split::Val), 2);
+  EXPECT_EQ(std::count(a.begin(), a.end(), data::Split::Train), 16);
+  o.seed = 4;
+  EXPECT_NE(data::split_clips(clips, o), a);
+  // A tiny set keeps a training clip.
+  auto two = many_clips(2, 3);
+  o.val_fraction = 0.4;
+  o.test_fraction = 0.4;
+  auto s = data::split_clips(two, o);
+  EXPECT_EQ(std::count(s.begin(), s.end(), data::Split::Train), 1);
+}
+
+TEST(SplitClips, PredefinedTestListWinsAndValComesFromTheRest) {
+  auto clips = many_clips(12, 3);
+  for (int i = 0; i < 12; ++i) clips[i].predefined_split = i < 3 ? "test" : "train";
+  data::DatasetOptions o;
+  o.val_fraction = 0.2;  // of the 9 others: round(1.8) = 2
+  o.test_fraction = 0.5; // unused
+  for (uint64_t seed : {0, 1, 2}) {
+    o.seed = seed;
+    auto s = data::split_clips(clips, o);
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(s[i], data::Split::Test);
+    EXPECT_EQ(std::count(s.begin(), s.end(), data::Split::Test), 3);
+    EXPECT_EQ(std::count(s.begin(), s.end(), data::Split::Val), 2);
+  }
+}
+
+TEST(MotionDataset, WindowsStayInsideTheirClipsSplit) {
+  auto clips = many_clips(10, 40);
+  clips[4] = walking_clip("short", 9, 5, 0.0, 1.0);  // shorter than a window: no windows
+  data::MotionDataset ds(clips, small_options());
+  int64_t total = 0;
+  for (auto split : {data::Split::Train, data::Split::Val, data::Split::Test}) {
+    for (const auto& ref : ds.windows(split)) {
+      EXPECT_EQ(ds.split_of(ref.clip), split);
+      EXPECT_NE(ref.clip, 4);
+      EXPECT_LE(ref.start + 10, ds.clips()[ref.clip].num_frames());
+      EXPECT_EQ(ref.start % 5, 0);
+    }
+    total += static_cast<int64_t>(ds.windows(split).size());
+  }
+  EXPECT_EQ(total, 9 * 7);  // starts 0, 5, ..., 30 in each 40-frame clip
+}
+
+TEST(MotionDataset, WindowIsCanonicalAndConsistent) {
+  auto clips = many_clips(3, 40);
+  data::MotionDataset ds(clips, small_options());
+  data::WindowRef ref{2, 15};
+  data::Window w = ds.window(ref);
+  ASSERT_EQ(w.rot6d.sizes(), (std::vector<int64_t>{10, 5, 6}));
+  ASSERT_EQ(w.positions.sizes(), (std::vector<int64_t>{10, 5, 3}));
+  EXPECT_NEAR(w.root[0][0].item<double>(), 0.0, 1e-4);
+  EXPECT_NEAR(w.root[0][2].item<double>(), 0.0, 1e-4);
+  EXPECT_NEAR(w.root[0][1].item<double>(), 90.0, 1e-4);
+  EXPECT_NEAR(w.times[9].item<double>(), 9.0 / 30.0, 1e-6);
+  EXPECT_EQ(w.labels.at("style"), "even");
+  // Clip 2 walks along its facing direction at 3 cm/frame: canonically along +Z.
+  EXPECT_NEAR(w.root[9][2].item<double>(), 27.0, 1e-3);
+  EXPECT_NEAR(w.root[9][0].item<double>(), 0.0, 1e-3);
+  // Non-root rotations are the clip's own; positions are FK of the window's rotations.
+  torch::Tensor local = motion::matrix_to_6d(motion::quat_to_matrix(clips[2].rotations.slice(0, 15, 25)));
+  EXPECT_TRUE(torch::allclose(w.rot6d.slice(1, 1), local.slice(1, 1), 0, 1e-6));
+  torch::Tensor fk = motion::forward_kinematics(motion::sixd_to_matrix(w.rot6d), w.root, clips[2].skeleton).positions;
+  EXPECT_TRUE(torch::allclose(fk, w.positions, 0, 1e-3));
+  EXPECT_THROW(ds.window({2, 31}), Error);
+  EXPECT_THROW(ds.window({7, 0}), Error);
+}
+
+TEST(MotionDataset, ResamplesToTheRequestedFps) {
+  auto clips = many_clips(2, 31);
+  auto o = small_options();
+  o.fps = 60;
+  data::MotionDataset ds(clips, o);
+  EXPECT_EQ(ds.clips()[0].num_frames(), 61);
+  EXPECT_DOUBLE_EQ(ds.clips()[0].fps, 60.0);
+  data::Window w = ds.window({0, 0});
+  EXPECT_NEAR(w.times[1].item<double>(), 1.0 / 60.0, 1e-7);
+}
+
+TEST(MotionDataset, StatisticsAreOverTrainWindowsOnly) {
+  auto clips = many_clips(10, 30);
+  data::MotionDataset ds(clips, small_options());
+  torch::Tensor roots = torch::cat([&] {
+    std::vector<torch::Tensor> r;
+    for (const auto& ref : ds.windows(data::Split::Train)) r.push_back(ds.window(ref).root.to(torch::kFloat64));
+    return r;
+  }());
+  const auto& stats = ds.stats();
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(stats.root_mean[a], roots.select(1, a).mean().item<double>(), 1e-6);
+    double sd = roots.select(1, a).std(/*unbiased=*/false).item<double>();
+    EXPECT_NEAR(stats.root_std[a], std::max(sd, 1e-3), 1e-6);
+  }
+  ASSERT_EQ(stats.topologies.size(), 1u);
+  // Every window starts at x = z = 0, the root's 6D at frame 0 is the identity: the mean is near it.
+  EXPECT_EQ(stats.topologies[0].rot6d_mean.sizes(), (std::vector<int64_t>{5, 6}));
+  EXPECT_TRUE((stats.topologies[0].rot6d_std >= 1e-4).all().item<bool>());
+  EXPECT_EQ(ds.label_index("style", "odd"), 1);
+  EXPECT_EQ(ds.label_index("style", "even"), 0);
+  EXPECT_EQ(ds.label_index("style", "purple"), -1);
+  EXPECT_EQ(ds.label_index("mood", "odd"), -1);
+}
+
+TEST(MotionDataset, KeepsOneSkeletonPerTopologyAndOffsets) {
+  auto clips = many_clips(4, 20);
+  clips[1].skeleton.offsets[3] = {0, 13, 1};  // another actor
+  clips.push_back(walking_clip("small", 20, 3, 0.0, 1.0));
+  data::MotionDataset ds(clips, small_options());
+  ASSERT_EQ(ds.skeletons().size(), 3u);
+  EXPECT_EQ(ds.skeleton_index_of(0), 0);
+  EXPECT_EQ(ds.skeleton_index_of(1), 1);
+  EXPECT_EQ(ds.skeleton_index_of(2), 0);
+  EXPECT_EQ(ds.skeleton_index_of(4), 2);
+  EXPECT_EQ(ds.max_joints(), 5);
+  EXPECT_EQ(ds.stats().topologies.size(), 2u);
+}
+
+TEST(DatasetMeta, SavesAndLoadsExactly) {
+  auto clips = many_clips(6, 30);
+  auto o = small_options();
+  o.seed = 17;
+  data::MotionDataset ds(clips, o);
+  auto dir = temp_dir("dataset_meta");
+  data::save_dataset_meta(dir, ds.meta());
+  data::DatasetMeta back = data::load_dataset_meta(dir);
+  EXPECT_EQ(back.options.seed, 17u);
+  EXPECT_EQ(back.options.window_frames, 10);
+  EXPECT_EQ(back.options.stride, 5);
+  EXPECT_EQ(back.stats.root_mean, ds.stats().root_mean);
+  EXPECT_EQ(back.stats.root_std, ds.stats().root_std);
+  ASSERT_EQ(back.stats.topologies.size(), 1u);
+  EXPECT_EQ(back.stats.topologies[0].names, ds.stats().topologies[0].names);
+  EXPECT_TRUE(torch::equal(back.stats.topologies[0].rot6d_mean, ds.stats().topologies[0].rot6d_mean));
+  EXPECT_TRUE(torch::equal(back.stats.topologies[0].rot6d_std, ds.stats().topologies[0].rot6d_std));
+  EXPECT_EQ(back.label_values, ds.label_values());
+  // Reusing the meta reproduces the statistics on other clips.
+  data::MotionDataset eval(many_clips(2, 30), o, &back);
+  EXPECT_EQ(eval.stats().root_mean, ds.stats().root_mean);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(DatasetMeta, MalformedFileNamesIt) {
+  auto dir = temp_dir("dataset_meta_bad");
+  EXPECT_THROW(data::load_dataset_meta(dir), InputError);  // missing
+  write_text_atomically(dir / "dataset_meta.json", "{\"format\": \"funphase-dataset-meta\", \"version\": 1}");
+  try {
+    data::load_dataset_meta(dir);
+    FAIL() << "expected an error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("dataset_meta.json"), std::string::npos);
+  }
+  write_text_atomically(dir / "dataset_meta.json", "{not json");
+  EXPECT_THROW(data::load_dataset_meta(dir), InputError);
+  std::filesystem::remove_all(dir);
+}

@@ -1,0 +1,108 @@
+#include "funphase/data/resample.h"
+
+#include <gtest/gtest.h>
+
+#include "data/data_test_util.h"
+#include "funphase/core/error.h"
+#include "funphase/motion/rotation.h"
+
+using namespace funphase;
+using namespace funphase::testing;
+
+namespace {
+
+// Rotation about a fixed tilted axis at `omega` rad/s: q(t) = (cos(wt/2), sin(wt/2) * axis).
+torch::Tensor spinning(const torch::Tensor& seconds, double omega) {
+  const double n = std::sqrt(1.0 + 4.0 + 9.0);
+  torch::Tensor half = seconds * (omega / 2);
+  return torch::stack({half.cos(), half.sin() * (1 / n), half.sin() * (2 / n), half.sin() * (3 / n)}, -1);
+}
+
+}  // namespace
+
+TEST(Resample, RejectsBadFps) {
+  data::Clip clip = walking_clip("w", 10, 4, 0.3, 2.0);
+  EXPECT_THROW(data::resample(clip, 0.0), Error);
+  EXPECT_THROW(data::resample(clip, -30.0), Error);
+  EXPECT_THROW(data::resample(clip, std::nan("")), Error);
+}
+
+TEST(Resample, SameFpsIsIdentity) {
+  data::Clip clip = walking_clip("w", 37, 5, 0.7, 3.0);
+  data::Clip same = data::resample(clip, clip.fps);
+  EXPECT_TRUE(torch::equal(same.rotations, clip.rotations));
+  EXPECT_TRUE(torch::equal(same.root_positions, clip.root_positions));
+  EXPECT_DOUBLE_EQ(same.fps, clip.fps);
+}
+
+TEST(Resample, UpAndDownReturnsTheOriginalExactly) {
+  data::Clip clip = walking_clip("w", 31, 5, -1.2, 4.0, 30.0);
+  data::Clip up = data::resample(clip, 60.0);
+  EXPECT_EQ(up.num_frames(), 2 * 31 - 1);
+  EXPECT_DOUBLE_EQ(up.fps, 60.0);
+  // Every other 60 fps frame is an original frame.
+  EXPECT_TRUE(torch::equal(up.rotations.slice(0, 0, up.num_frames(), 2), clip.rotations));
+  data::Clip back = data::resample(up, 30.0);
+  EXPECT_EQ(back.num_frames(), 31);
+  EXPECT_TRUE(torch::equal(back.rotations, clip.rotations));
+  EXPECT_TRUE(torch::equal(back.root_positions, clip.root_positions));
+}
+
+TEST(Resample, ConstantAngularVelocityLandsOnTheAnalyticRotation) {
+  // 30 fps samples of a steady spin (1.5 rad/s) and a steady root velocity, resampled to 45 fps:
+  // frames between the originals must be the rotation at their exact time.
+  const int64_t frames = 40;
+  const double omega = 1.5;
+  data::Clip clip = walking_clip("spin", frames, 3, 0.0, 0.0, 30.0);
+  torch::Tensor t = torch::arange(frames, torch::kFloat64) / 30.0;
+  clip.rotations = clip.rotations.clone();
+  clip.rotations.select(1, 1).copy_(spinning(t, omega));
+  clip.root_positions = torch::stack({t * 100, t * 0 + 90, t * -50}, -1).to(torch::kFloat32);
+
+  data::Clip fine = data::resample(clip, 45.0);
+  // Last original time 39/30 = 1.3 s holds 58.5 frames at 45 fps: frames 0..58.
+  ASSERT_EQ(fine.num_frames(), 59);
+  torch::Tensor t45 = torch::arange(59, torch::kFloat64) / 45.0;
+  torch::Tensor expected = spinning(t45, omega);
+  torch::Tensor got = fine.rotations.select(1, 1).to(torch::kFloat64);
+  // q and -q are the same rotation: compare |dot|.
+  torch::Tensor dot = (got * expected).sum(-1).abs();
+  EXPECT_GT(dot.min().item<double>(), 1 - 1e-6);
+  torch::Tensor root = torch::stack({t45 * 100, t45 * 0 + 90, t45 * -50}, -1);
+  EXPECT_TRUE(torch::allclose(fine.root_positions.to(torch::kFloat64), root, 0, 1e-3));
+}
+
+TEST(Resample, SlerpTakesTheShortWay) {
+  // Consecutive samples stored with opposite signs must not swing through 360 degrees.
+  data::Clip clip = walking_clip("flip", 2, 3, 0.0, 0.0, 10.0);
+  clip.rotations = clip.rotations.clone();
+  const double a = 0.2;
+  clip.rotations[0][1] = torch::tensor({std::cos(a / 2), std::sin(a / 2), 0.0, 0.0});
+  clip.rotations[1][1] = -torch::tensor({std::cos(3 * a / 2), std::sin(3 * a / 2), 0.0, 0.0});
+  data::Clip fine = data::resample(clip, 20.0);
+  ASSERT_EQ(fine.num_frames(), 3);
+  torch::Tensor mid = fine.rotations[1][1].to(torch::kFloat64);
+  double angle = 2 * std::atan2(std::abs(mid[1].item<double>()), std::abs(mid[0].item<double>()));
+  EXPECT_NEAR(angle, 2 * a, 1e-5);
+}
+
+TEST(Cut, KeepsHalfOpenRange) {
+  data::Clip clip = walking_clip("w", 20, 4, 0.0, 1.0);
+  data::Clip part = data::cut(clip, 5, 12);
+  EXPECT_EQ(part.num_frames(), 7);
+  EXPECT_TRUE(torch::equal(part.rotations, clip.rotations.slice(0, 5, 12)));
+  EXPECT_TRUE(torch::equal(part.root_positions, clip.root_positions.slice(0, 5, 12)));
+}
+
+TEST(Cut, RejectsBadRanges) {
+  data::Clip clip = walking_clip("w", 20, 4, 0.0, 1.0);
+  EXPECT_THROW(data::cut(clip, -1, 5), Error);
+  EXPECT_THROW(data::cut(clip, 5, 5), Error);
+  EXPECT_THROW(data::cut(clip, 8, 3), Error);
+  EXPECT_THROW(data::cut(clip, 0, 21), Error);
+  try {
+    data::cut(clip, 0, 21);
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'w'"), std::string::npos);
+  }
+}
