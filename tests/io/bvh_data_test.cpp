@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <iostream>
 
 #include "bvh_test_util.h"
 #include "funphase/core/atomic_file.h"
@@ -33,20 +34,28 @@ TEST(BvhSharedData, EveryFileParsesAndRoundTrips) {
   }
   const std::vector<fs::path> files = shared_bvh_files();
   EXPECT_GE(files.size(), 300u) << "expected the ~387 shared BVH files";
-  int64_t frames = 0;
+  int64_t frames = 0, bytes_in = 0, bytes_out = 0;
   for (const fs::path& path : files) {
     SCOPED_TRACE(path.string());
+    const std::string text = read_file(path);
     Bvh original;
-    ASSERT_NO_THROW(original = read_bvh(path));
+    ASSERT_NO_THROW(original = parse_bvh(text, path.string()));
     EXPECT_GT(original.num_frames, 0);
     EXPECT_GT(original.num_channels(), 0);
     ASSERT_EQ(original.values.size(), static_cast<size_t>(original.num_frames * original.num_channels()));
-    Bvh again = parse_bvh(format_bvh(original), path.string() + " (formatted)");
+    const std::string formatted = format_bvh(original);
+    // Written files stay about as small as the originals (no 17-digit noise).
+    EXPECT_LE(formatted.size(), text.size() * 21 / 20);
+    Bvh again = parse_bvh(formatted, path.string() + " (formatted)");
     funphase::testing::expect_same_bvh(original, again, 1e-4);
     frames += original.num_frames;
+    bytes_in += static_cast<int64_t>(text.size());
+    bytes_out += static_cast<int64_t>(formatted.size());
     if (::testing::Test::HasFailure()) break;  // one broken file is enough to read
   }
   EXPECT_GT(frames, 100000);
+  std::cout << files.size() << " files, " << frames << " frames, " << bytes_in << " bytes read, " << bytes_out
+            << " bytes written\n";
 }
 
 TEST(BvhSharedData, KnownFilesHaveTheDocumentedLayout) {

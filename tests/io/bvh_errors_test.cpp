@@ -267,5 +267,10 @@ TEST(BvhErrors, HierarchyWithoutRoot) {
 }
 
 TEST(BvhErrors, ReadMissingFileNamesIt) {
-  EXPECT_THROW(read_bvh("/nonexistent/funphase/walk.bvh"), Error);
+  try {
+    read_bvh("/nonexistent/funphase/walk.bvh");
+    FAIL() << "expected Error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/funphase/walk.bvh"), std::string::npos) << e.what();
+  }
 }
