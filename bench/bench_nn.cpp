@@ -1,0 +1,122 @@
+// Speed of the nn module at the small preset's size on a dog-sized batch:
+// 16 windows x 60 frames x 21 joints (the MANN dog skeleton), every frame and
+// joint decoded. Also compares our Attention with torch::nn::MultiheadAttention
+// at the two shapes the model uses (latents <- tokens, queries <- latents).
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include "funphase/core/runtime.h"
+#include "funphase/nn/attention.h"
+#include "funphase/nn/funphase_model.h"
+#include "funphase/nn/graph_encoding.h"
+
+namespace {
+
+using namespace funphase::nn;
+
+constexpr int64_t kFrames = 60, kJoints = 21;
+
+void set_threads(benchmark::State& state) { funphase::configure_threads(static_cast<int>(state.range(0))); }
+
+MotionInput make_input(const FunPhaseConfig& c, int64_t batch) {
+  torch::manual_seed(0);
+  torch::Tensor a = torch::zeros({kJoints, kJoints});
+  for (int64_t j = 1; j < kJoints; ++j) a[j][(j - 1) / 2] = a[(j - 1) / 2][j] = 1;  // a binary tree
+  MotionInput in;
+  in.rot6d = torch::randn({batch, kFrames, kJoints, 6});
+  in.root = torch::randn({batch, kFrames, 3});
+  in.times = (torch::arange(kFrames, torch::kFloat32) / 60.0).expand({batch, kFrames}).contiguous();
+  in.joint_codes = joint_codes_for(c, a).to(torch::kFloat32).expand({batch, kJoints, c.joint_code_dim}).contiguous();
+  in.joint_mask = torch::ones({batch, kJoints}, torch::kBool);
+  return in;
+}
+
+void BM_SmallTrainStep(benchmark::State& state) {
+  set_threads(state);
+  FunPhaseConfig c = load_preset("small");
+  c.use_phase = state.range(1) != 0;
+  FunPhase model(c);
+  MotionInput in = make_input(c, 16);
+  DecodeQuery q{in.times, in.joint_codes};
+  for (auto _ : state) {
+    model->zero_grad();
+    DecodeOutput out = model->forward(in, q);
+    torch::Tensor loss = torch::mse_loss(out.rot6d, in.rot6d) + torch::mse_loss(out.root, in.root);
+    loss.backward();
+    benchmark::DoNotOptimize(loss.item<float>());
+  }
+  state.SetItemsProcessed(state.iterations() * 16);
+  state.counters["params"] = static_cast<double>(model->parameter_count());
+}
+
+void BM_SmallDecodeOneWindow(benchmark::State& state) {
+  set_threads(state);
+  FunPhaseConfig c = load_preset("small");
+  FunPhase model(c);
+  model->eval();
+  torch::NoGradGuard no_grad;
+  MotionInput in = make_input(c, 1);
+  torch::Tensor latent = model->encode(in).decoder_latent;
+  DecodeQuery q{in.times, in.joint_codes};
+  for (auto _ : state) {
+    DecodeOutput out = model->decode(latent, q);
+    benchmark::DoNotOptimize(out.rot6d.data_ptr<float>());
+  }
+}
+
+void BM_SmallEncodeOneWindow(benchmark::State& state) {
+  set_threads(state);
+  FunPhaseConfig c = load_preset("small");
+  FunPhase model(c);
+  model->eval();
+  torch::NoGradGuard no_grad;
+  MotionInput in = make_input(c, 1);
+  for (auto _ : state) {
+    EncodeResult enc = model->encode(in);
+    benchmark::DoNotOptimize(enc.decoder_latent.data_ptr<float>());
+  }
+}
+
+// range(1): 0 = encoder shape (16 latents <- 1260 tokens), 1 = decoder shape (1260 queries <- 16 latents).
+std::pair<torch::Tensor, torch::Tensor> attention_inputs(benchmark::State& state) {
+  torch::manual_seed(0);
+  const int64_t few = 16, many = kFrames * kJoints;
+  const bool decoder = state.range(1) != 0;
+  torch::Tensor q = torch::randn({16, decoder ? many : few, 64}).requires_grad_(true);
+  torch::Tensor kv = torch::randn({16, decoder ? few : many, 64}).requires_grad_(true);
+  return {q, kv};
+}
+
+void BM_OurAttention(benchmark::State& state) {
+  set_threads(state);
+  auto [q, kv] = attention_inputs(state);
+  Attention attention(64, 4);
+  for (auto _ : state) {
+    torch::Tensor out = attention(q, kv);
+    out.sum().backward();
+    benchmark::DoNotOptimize(out.data_ptr<float>());
+  }
+}
+
+void BM_TorchMultiheadAttention(benchmark::State& state) {
+  set_threads(state);
+  auto [q, kv] = attention_inputs(state);
+  torch::nn::MultiheadAttention attention(torch::nn::MultiheadAttentionOptions(64, 4));
+  for (auto _ : state) {
+    // torch wants [N,B,d]
+    torch::Tensor kv_t = kv.transpose(0, 1);
+    auto [out, weights] = attention(q.transpose(0, 1), kv_t, kv_t, {}, /*need_weights=*/false);
+    out.sum().backward();
+    benchmark::DoNotOptimize(out.data_ptr<float>());
+  }
+}
+
+}  // namespace
+
+// Arguments: torch intra-op threads[, variant].
+BENCHMARK(BM_SmallTrainStep)->Args({2, 1})->Args({2, 0})->Args({1, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SmallDecodeOneWindow)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SmallEncodeOneWindow)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_OurAttention)->Args({2, 0})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_TorchMultiheadAttention)->Args({2, 0})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_MAIN();
