@@ -1,44 +1,23 @@
-// Kinematic gait synthesis (synthetic.h): joint angles as closed-form
-// functions of the gait phase, converted to quaternions with the motion
-// module, then placed on the ground with forward kinematics.
+// Kinematic gait synthesis (synthetic.h): foot and pelvis paths as
+// closed-form functions of the gait cycle, legs solved by two-bone inverse
+// kinematics, rotations converted to quaternions with the motion module.
 #include "funphase/data/synthetic.h"
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include <torch/torch.h>
 
 #include "funphase/core/error.h"
-#include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
 
 namespace funphase::data {
 namespace {
-
-// SplitMix64: a tiny generator whose output is the same on every platform
-// (std::uniform_real_distribution is not specified bit for bit).
-class Random {
- public:
-  explicit Random(uint64_t seed) : state_(seed) {}
-  uint64_t next() {
-    uint64_t z = (state_ += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    return z ^ (z >> 31);
-  }
-  // Uniform in [0, 1).
-  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
-  double uniform(double low, double high) { return low + (high - low) * uniform(); }
-
- private:
-  uint64_t state_;
-};
-
-uint64_t mix_seed(uint64_t a, uint64_t b) { return Random(a * 0x100000001B3ULL ^ (b + 0x632BE59BD9B4E019ULL)).next(); }
 
 std::string decimal(double value) {
   char buffer[40];
@@ -46,9 +25,14 @@ std::string decimal(double value) {
   return buffer;
 }
 
-// Smooth one-per-cycle pulse in [0, 1], peak 1 at phase == center, about a
-// third of the cycle wide at half height.
-double pulse(double phase, double center) { return std::pow(0.5 * (1.0 + std::cos(phase - center)), 3); }
+constexpr double kTwoPi = 2.0 * M_PI;
+
+// Cosine ease from 0 to 1 over x in [0, 1], flat at both ends.
+double ease(double x) { return 0.5 * (1.0 - std::cos(M_PI * std::clamp(x, 0.0, 1.0))); }
+double smoothstep(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * (3.0 - 2.0 * x);
+}
 
 // Joint indices of synthetic_biped(), looked up once by name so the angle
 // code reads by joint and cannot drift from the skeleton.
@@ -82,70 +66,196 @@ struct BipedJoints {
   }
 };
 
+// Leg dimensions read from the skeleton, cm.
+struct LegGeometry {
+  std::array<motion::Vec3, 2> hip_offset;  // hip joint from Hips, [left, right]
+  double thigh, shin;                      // bone lengths
+  double ankle_height;                     // ankle above the sole with the foot flat
+  double ball_forward;                     // ball (toe joint) ahead of the ankle
+  double heel_back = 3.0;                  // heel behind the ankle (no joint there)
+
+  LegGeometry(const motion::Skeleton& s, const BipedJoints& b) {
+    auto length = [&s](int64_t j) {
+      const motion::Vec3& o = s.offsets[static_cast<size_t>(j)];
+      return std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]);
+    };
+    for (size_t i = 0; i < 2; ++i) hip_offset[i] = s.offsets[static_cast<size_t>(b.up_leg[i])];
+    thigh = length(b.leg[0]);
+    shin = length(b.foot[0]);
+    ankle_height = -s.offsets[static_cast<size_t>(b.toe[0])][1];
+    ball_forward = s.offsets[static_cast<size_t>(b.toe[0])][2];
+  }
+};
+
 // Euler angles (z, x, y) of one joint in the skeleton's "ZXY" order.
 struct Euler {
   double z = 0.0, x = 0.0, y = 0.0;
 };
 
-// Sets the local angles of every joint at gait phase `phase` (left leg).
-// Axis signs (Y up, facing +Z, left = +X): a limb pointing down swings
-// forward under a NEGATIVE X rotation; a bone pointing up leans forward under
-// a positive one; a positive Y rotation turns +X (the left side) backward.
-void pose_at_phase(const GaitStyle& g, const BipedJoints& b, double phase, std::vector<Euler>& pose) {
-  // Left leg, then right half a cycle behind; side_sign mirrors X-side motions.
-  for (size_t i = 0; i < 2; ++i) {
-    const double psi = phase + (i == 0 ? 0.0 : M_PI);
-    const double side_sign = i == 0 ? 1.0 : -1.0;
-    // Swing runs over cos(psi) > 0 (the thigh moves forward); mid-swing at psi = 0.
-    const double hip_flexion = g.hip_swing_rad * std::sin(psi) + 0.5 * g.knee_bend_rad +
-                               0.25 * g.knee_lift_rad * pulse(psi, M_PI / 8);
-    const double knee_flexion = g.knee_bend_rad + g.knee_lift_rad * pulse(psi, -M_PI / 4);
-    const double push_off = 0.25 * pulse(psi, -M_PI / 2);
-    const double pelvis_roll = -g.pelvis_tilt_rad * std::cos(phase);
-    pose[b.up_leg[i]] = {side_sign * 0.03 - pelvis_roll, -hip_flexion, side_sign * 0.06};
-    pose[b.leg[i]] = {0.0, knee_flexion, 0.0};
-    // Keep the sole about parallel to the ground; plantarflex at push-off
-    // (a positive X rotation tips the toe down) and let the toes bend back.
-    pose[b.foot[i]] = {0.0, hip_flexion - knee_flexion + push_off, 0.0};
-    pose[b.toe[i]] = {0.0, -push_off, 0.0};
+// Where one foot is at cycle fraction u (0 = heel strike), in the frame
+// that rides along the root's ground track: `forward` of the root along the
+// heading and `height` above the ground, of the ankle; `pitch` of the foot
+// (positive tips the toe down); `toe_bend` of the toe joint.
+struct FootPlan {
+  double forward, height, pitch, toe_bend;
+  bool planted;  // on the ground (stance)
+};
 
+// Stance: the foot is fixed in the world while the root passes over it; it
+// rolls over the heel (first 15 %), lies flat, then rolls over the ball
+// (second half). Swing: the foot goes from its toe-off to its next
+// heel-strike pose, lifted in between, the lift peaking early (at about 30 %
+// of the swing) as in human gait.
+FootPlan plan_foot(const GaitStyle& g, const LegGeometry& leg, double u) {
+  const double beta = g.duty_factor;
+  const double stance_length = g.speed_cm_s * beta / g.stride_hz;  // root travel while the foot is down
+  // Feet land a little closer than they leave: humans plant ahead of the
+  // hip by less than they push off behind it.
+  const double centre = -0.12 * stance_length;
+  auto stance = [&](double q) {
+    const double flat = centre + stance_length * (0.5 - q);  // ankle position if the foot were flat
+    FootPlan plan{flat, leg.ankle_height, 0.0, 0.0, true};
+    if (q < 0.15) {
+      const double p = -g.heel_strike_rad * (1.0 - ease(q / 0.15));  // pivot on the heel
+      plan.pitch = p;
+      plan.height = leg.ankle_height * std::cos(p) - leg.heel_back * std::sin(p);
+      plan.forward = flat - leg.heel_back + leg.ankle_height * std::sin(p) + leg.heel_back * std::cos(p);
+    } else if (q > 0.5) {
+      const double p = g.toe_off_rad * ease((q - 0.5) / 0.5);  // pivot on the ball
+      plan.pitch = p;
+      plan.toe_bend = -p;  // the toes stay flat on the ground
+      plan.height = leg.ankle_height * std::cos(p) + leg.ball_forward * std::sin(p);
+      plan.forward = flat + leg.ball_forward + leg.ankle_height * std::sin(p) - leg.ball_forward * std::cos(p);
+    }
+    return plan;
+  };
+  if (u < beta) return stance(u / beta);
+  const double s = (u - beta) / (1.0 - beta);
+  const FootPlan off = stance(1.0);
+  const FootPlan strike = stance(0.0);
+  const double track_travel = stance_length * (1.0 - beta) / beta;  // root travel during the swing
+  const double lift = leg.shin * (1.0 - std::cos(g.knee_lift_rad));
+  // Cubic Hermite in the track frame: the foot leaves at the root's speed
+  // (no backward drag behind the body) and lands at rest in the world.
+  const double s2 = s * s, s3 = s2 * s;
+  FootPlan plan;
+  plan.planted = false;
+  plan.forward = (-2 * s3 + 3 * s2) * (strike.forward - off.forward) + off.forward - (s3 - s2) * track_travel;
+  const double raise = std::sin(M_PI * std::pow(s, 0.6));
+  plan.height = off.height + (strike.height - off.height) * smoothstep(s) + lift * raise * raise;
+  const double turn = ease(1.6 * s);  // the foot comes up to its landing pose early in the swing
+  plan.pitch = off.pitch + (strike.pitch - off.pitch) * turn;
+  plan.toe_bend = off.toe_bend * (1.0 - turn);
+  return plan;
+}
+
+// The pose of the root at left-leg cycle fraction u, in the heading frame.
+struct PelvisPlan {
+  double lateral, bounce, roll, yaw;
+};
+
+// thigh_forward: the cycle fraction where the left thigh's fundamental
+// (its stride_hz component) peaks, i.e. the thigh is furthest forward.
+PelvisPlan plan_pelvis(const GaitStyle& g, double u, double thigh_forward) {
+  const double beta = g.duty_factor;
+  PelvisPlan p;
+  p.lateral = g.hip_sway_cm * std::cos(kTwoPi * (u - beta / 2.0));  // toward the stance foot (+X = left)
+  p.bounce = g.bounce_cm * std::cos(2.0 * kTwoPi * (u - beta / 2.0) + g.bounce_phase_rad);
+  p.roll = -g.pelvis_tilt_rad * std::cos(kTwoPi * (u - (1.0 + beta) / 2.0));  // swing-side hip drops
+  p.yaw = -g.pelvis_twist_rad * std::cos(kTwoPi * (u - thigh_forward));       // the forward leg's hip leads
+  return p;
+}
+
+// Pelvis rotation Rz(roll) * Ry(yaw) applied to v.
+motion::Vec3 rotate_pelvis(const PelvisPlan& p, const motion::Vec3& v) {
+  const double cy = std::cos(p.yaw), sy = std::sin(p.yaw), cr = std::cos(p.roll), sr = std::sin(p.roll);
+  const double x = cy * v[0] + sy * v[2], y = v[1], z = -sy * v[0] + cy * v[2];
+  return {cr * x - sr * y, sr * x + cr * y, z};
+}
+
+// Ankle target minus hip joint, heading frame, for a root at height
+// root_height above the ground.
+motion::Vec3 hip_to_ankle(const FootPlan& foot, const PelvisPlan& pelvis, const motion::Vec3& hip_offset,
+                          double root_height) {
+  const motion::Vec3 hip = rotate_pelvis(pelvis, hip_offset);
+  // Feet stay on the line under the hips' rest position while the root sways.
+  return {hip_offset[0] - pelvis.lateral - hip[0], foot.height - root_height - hip[1], foot.forward - hip[2]};
+}
+
+// Upper body at left-leg cycle fraction u (legs are solved separately).
+void pose_upper_body(const GaitStyle& g, const BipedJoints& b, const PelvisPlan& pelvis, double u,
+                     double thigh_forward, std::vector<Euler>& pose) {
+  for (size_t i = 0; i < 2; ++i) {
+    const double side_sign = i == 0 ? 1.0 : -1.0;
     // Arms swing opposite to the leg of their side; elbows bend more in front.
-    const double arm_flexion = -g.arm_swing_rad * std::sin(psi);
+    const double leg_forward = std::cos(kTwoPi * (u + 0.5 * static_cast<double>(i) - thigh_forward));
     pose[b.shoulder[i]] = {0.0, 0.0, 0.0};
-    pose[b.arm[i]] = {side_sign * 0.12, -arm_flexion, 0.0};
-    pose[b.forearm[i]] = {0.0, -(g.elbow_bend_rad + 0.4 * g.arm_swing_rad * (1.0 + std::sin(psi))), 0.0};
+    pose[b.arm[i]] = {side_sign * 0.12, g.arm_swing_rad * leg_forward, 0.0};
+    pose[b.forearm[i]] = {0.0, -(g.elbow_bend_rad + 0.4 * g.arm_swing_rad * (1.0 - leg_forward)), 0.0};
     pose[b.hand[i]] = {0.0, 0.0, 0.0};
   }
-  // The pelvis yaws with the forward leg; the thorax turns the other way.
-  const double pelvis_yaw = -g.pelvis_twist_rad * std::sin(phase);
-  pose[b.hips] = {-g.pelvis_tilt_rad * std::cos(phase), 0.0, pelvis_yaw};
-  pose[b.spine] = {0.0, 0.5 * g.lean_rad, -0.6 * pelvis_yaw};
-  pose[b.chest] = {0.0, 0.5 * g.lean_rad, -0.6 * pelvis_yaw};
+  // The thorax turns against the pelvis; the head looks ahead over the lean.
+  pose[b.hips] = {pelvis.roll, 0.0, pelvis.yaw};
+  pose[b.spine] = {0.0, 0.5 * g.lean_rad, -0.6 * pelvis.yaw};
+  pose[b.chest] = {0.0, 0.5 * g.lean_rad, -0.6 * pelvis.yaw};
   pose[b.neck] = {0.0, -0.4 * g.lean_rad, 0.0};
   pose[b.head] = {0.0, -0.3 * g.lean_rad, 0.0};
 }
 
-// Lowest sole point per frame [T]: heel (under the ankle), ball (toe joint)
-// and tip (toe end site) of both feet.
-torch::Tensor sole_height(const motion::FkResult& fk, const BipedJoints& b, const motion::Skeleton& s) {
-  std::vector<torch::Tensor> heights;
-  const auto opts = fk.positions.options();
-  for (size_t i = 0; i < 2; ++i) {
-    const int64_t foot = b.foot[i];
-    const int64_t toe = b.toe[i];
-    const motion::Vec3 ball = s.offsets[static_cast<size_t>(toe)];
-    const motion::Vec3 tip = s.end_sites[static_cast<size_t>(toe)].at(0);
-    // The heel sits straight below the ankle, 3 cm behind it.
-    torch::Tensor heel_offset = torch::tensor({0.0, ball[1], -3.0}, opts);
-    torch::Tensor tip_offset = torch::tensor({tip[0], tip[1], tip[2]}, opts);
-    auto global = [&](int64_t joint, const torch::Tensor& offset) {
-      return fk.positions.select(1, joint) + torch::matmul(fk.rotations.select(1, joint), offset);
-    };
-    heights.push_back(global(foot, heel_offset).select(-1, 1));
-    heights.push_back(fk.positions.select(1, toe).select(-1, 1));
-    heights.push_back(global(toe, tip_offset).select(-1, 1));
+// Two-bone inverse kinematics of one leg for the hip-to-ankle vector v
+// (heading frame). The thigh's rotation there is Rz(roll) * Rx(-thigh_pitch):
+// Rz(roll) * Rx(-pitch) turns the rest direction (0, -1, 0) onto v, and the
+// thigh leans thigh_ahead further forward so the knee bends forward. Out of
+// reach, the leg stretches straight toward the target.
+struct LegSolution {
+  double roll, thigh_pitch, knee_flexion;
+};
+
+LegSolution solve_leg(const LegGeometry& leg, const motion::Vec3& v) {
+  const double a = leg.thigh, b = leg.shin;
+  const double reach = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  const double d = std::clamp(reach, std::abs(a - b) + 1e-3, 0.9999 * (a + b));
+  const double pitch = std::asin(std::clamp(v[2] / std::max(reach, 1e-9), -1.0, 1.0));
+  const double thigh_ahead = std::acos(std::clamp((a * a + d * d - b * b) / (2 * a * d), -1.0, 1.0));
+  const double knee = M_PI - std::acos(std::clamp((a * a + b * b - d * d) / (2 * a * b), -1.0, 1.0));
+  return {std::atan2(v[0], -v[1]), pitch + thigh_ahead, knee};
+}
+
+// The highest root base (root height minus bounce) at which both legs reach
+// their planted feet at every sampled cycle fraction (0.5 % to spare).
+double highest_root_base(const GaitStyle& g, const LegGeometry& leg, double thigh_forward) {
+  const double max_reach = 0.995 * (leg.thigh + leg.shin);
+  double base = std::numeric_limits<double>::infinity();
+  constexpr int kSamples = 720;
+  for (int k = 0; k < kSamples; ++k) {
+    const double u = static_cast<double>(k) / kSamples;
+    const PelvisPlan pelvis = plan_pelvis(g, u, thigh_forward);
+    for (size_t i = 0; i < 2; ++i) {
+      double ui = u + 0.5 * static_cast<double>(i);
+      const FootPlan foot = plan_foot(g, leg, ui - std::floor(ui));
+      if (!foot.planted) continue;
+      const motion::Vec3 v = hip_to_ankle(foot, pelvis, leg.hip_offset[i], pelvis.bounce);
+      base = std::min(base, v[1] + std::sqrt(std::max(0.0, max_reach * max_reach - v[0] * v[0] - v[2] * v[2])));
+    }
   }
-  return std::get<0>(torch::stack(heights, 1).min(1));
+  return base;
+}
+
+// Where the left thigh's fundamental peaks (cycle fraction), from one cycle
+// of the left leg's IK at the given root base.
+double thigh_forward_fraction(const GaitStyle& g, const LegGeometry& leg, double root_base, double thigh_forward) {
+  double c = 0.0, s = 0.0;
+  constexpr int kSamples = 256;
+  for (int k = 0; k < kSamples; ++k) {
+    const double u = static_cast<double>(k) / kSamples;
+    const PelvisPlan pelvis = plan_pelvis(g, u, thigh_forward);
+    const FootPlan foot = plan_foot(g, leg, u);
+    const double pitch =
+        solve_leg(leg, hip_to_ankle(foot, pelvis, leg.hip_offset[0], root_base + pelvis.bounce)).thigh_pitch;
+    c += pitch * std::cos(kTwoPi * u);
+    s += pitch * std::sin(kTwoPi * u);
+  }
+  return std::atan2(s, c) / kTwoPi;
 }
 
 }  // namespace
@@ -168,54 +278,87 @@ Clip synthesize_gait(const GaitStyle& style, double seconds, double fps, uint64_
   const BipedJoints b(clip.skeleton);
   const int64_t joints = clip.skeleton.num_joints();
 
-  Random random(seed);
-  const double phase0 = random.uniform(0.0, 2.0 * M_PI);
+  const LegGeometry leg(clip.skeleton, b);
+
+  SplitMix64 random(seed);
+  const double cycle0 = random.uniform();  // left-leg cycle fraction at t = 0
   const double start_x = random.uniform(-100.0, 100.0);
   const double start_z = random.uniform(-100.0, 100.0);
-  // An actor's idiosyncrasy: constant offsets up to 2 degrees on every
-  // non-root joint (constant, so no frequency content is added).
+  // An actor's idiosyncrasy: constant offsets up to 2 degrees on the upper
+  // body (constant, so no frequency content is added; the legs are left
+  // exact so the feet stay planted).
   std::vector<Euler> quirk(static_cast<size_t>(joints));
   const double quirk_max = 2.0 * M_PI / 180.0;
-  for (int64_t j = 1; j < joints; ++j) {
+  for (int64_t j : {b.spine, b.chest, b.neck, b.head, b.shoulder[0], b.shoulder[1], b.arm[0], b.arm[1], b.forearm[0],
+                    b.forearm[1], b.hand[0], b.hand[1]}) {
     quirk[j] = {random.uniform(-quirk_max, quirk_max), random.uniform(-quirk_max, quirk_max),
                 random.uniform(-quirk_max, quirk_max)};
   }
+  auto cycle_at = [&](int64_t t, double shift) {
+    const double u = style.stride_hz * static_cast<double>(t) / fps + cycle0 + shift;
+    return u - std::floor(u);
+  };
 
-  const double omega = 2.0 * M_PI * style.stride_hz;
+  // The root is as high as lets both legs reach their planted feet, less
+  // the crouch asked for by knee_bend_rad; a swing foot out of reach would
+  // only be lifted a little less. The pelvis twist and the arms follow the
+  // thigh's fundamental, which shifts with the root height: one refinement
+  // of the first guess (a triangle wave's peak) settles it to < 1e-3 cycles.
+  double thigh_forward = (style.duty_factor - 0.5) / 2.0;
+  double root_base = highest_root_base(style, leg, thigh_forward);
+  thigh_forward = thigh_forward_fraction(style, leg, root_base, thigh_forward);
+  root_base = highest_root_base(style, leg, thigh_forward);
+  const double a = leg.thigh, s = leg.shin;
+  root_base -= (a + s) - std::sqrt(a * a + s * s + 2 * a * s * std::cos(style.knee_bend_rad));
+
   const double forward_x = std::sin(heading_rad), forward_z = std::cos(heading_rad);
   const double left_x = std::cos(heading_rad), left_z = -std::sin(heading_rad);
   torch::Tensor angles = torch::empty({frames, joints, 3}, torch::kFloat64);
+  torch::Tensor thighs = torch::empty({frames, 2, 3}, torch::kFloat64);  // heading-frame thigh rotations
   torch::Tensor root = torch::empty({frames, 3}, torch::kFloat64);
   auto angle_acc = angles.accessor<double, 3>();
+  auto thigh_acc = thighs.accessor<double, 3>();
   auto root_acc = root.accessor<double, 2>();
   std::vector<Euler> pose(static_cast<size_t>(joints));
   for (int64_t t = 0; t < frames; ++t) {
-    const double time = static_cast<double>(t) / fps;
-    const double phase = omega * time + phase0;
-    pose_at_phase(style, b, phase, pose);
+    const double u = cycle_at(t, 0.0);
+    const PelvisPlan pelvis = plan_pelvis(style, u, thigh_forward);
+    const double root_height = root_base + pelvis.bounce;
+    pose_upper_body(style, b, pelvis, u, thigh_forward, pose);
+    for (size_t i = 0; i < 2; ++i) {
+      const FootPlan foot = plan_foot(style, leg, cycle_at(t, 0.5 * static_cast<double>(i)));
+      const motion::Vec3 v = hip_to_ankle(foot, pelvis, leg.hip_offset[i], root_height);
+      const LegSolution ik = solve_leg(leg, v);
+      pose[b.leg[i]] = {0.0, ik.knee_flexion, 0.0};
+      // The foot keeps its planned pitch in the leg's plane, toes turned out a little.
+      const double toe_out = (i == 0 ? 1.0 : -1.0) * 0.06;
+      pose[b.foot[i]] = {0.0, ik.thigh_pitch - ik.knee_flexion + foot.pitch, toe_out};
+      pose[b.toe[i]] = {0.0, foot.toe_bend, 0.0};
+      thigh_acc[t][i][0] = ik.roll;
+      thigh_acc[t][i][1] = -ik.thigh_pitch;
+      thigh_acc[t][i][2] = 0.0;
+    }
     for (int64_t j = 0; j < joints; ++j) {
       angle_acc[t][j][0] = pose[j].z + quirk[j].z;
       angle_acc[t][j][1] = pose[j].x + quirk[j].x;
       angle_acc[t][j][2] = pose[j].y + quirk[j].y;
     }
-    // Sway toward the stance leg: the left foot is in mid-stance at phase = pi.
-    const double along = style.speed_cm_s * time;
-    const double sideways = -style.hip_sway_cm * std::cos(phase);
-    root_acc[t][0] = start_x + along * forward_x + sideways * left_x;
-    root_acc[t][1] = style.bounce_cm * std::cos(2.0 * phase + style.bounce_phase_rad);
-    root_acc[t][2] = start_z + along * forward_z + sideways * left_z;
+    const double along = style.speed_cm_s * static_cast<double>(t) / fps;
+    root_acc[t][0] = start_x + along * forward_x + pelvis.lateral * left_x;
+    root_acc[t][1] = root_height;
+    root_acc[t][2] = start_z + along * forward_z + pelvis.lateral * left_z;
   }
 
   torch::Tensor local = motion::euler_to_matrix(angles, "ZXY");
+  // Thighs relative to the pelvis: L_thigh = R_pelvis^T * G_thigh.
+  torch::Tensor pelvis_transposed = local.select(1, b.hips).transpose(-1, -2);
+  torch::Tensor thigh_global = motion::euler_to_matrix(thighs, "ZXY");
+  for (size_t i = 0; i < 2; ++i) {
+    local.select(1, b.up_leg[i]).copy_(torch::matmul(pelvis_transposed, thigh_global.select(1, static_cast<int64_t>(i))));
+  }
   // The heading turns the whole body: it is composed in front of the pelvis.
   torch::Tensor heading = motion::rotation_about_y(torch::tensor(heading_rad, torch::kFloat64));
-  local.select(1, 0).copy_(torch::matmul(heading, local.select(1, 0)));
-
-  // Lift the root so the lowest sole point of the clip lies on y = 0.
-  const motion::FkResult fk =
-      motion::forward_kinematics(local, root, clip.skeleton.offset_tensor(torch::kFloat64), clip.skeleton.parents);
-  const double lowest = sole_height(fk, b, clip.skeleton).min().item<double>();
-  root.select(1, 1).sub_(lowest);
+  local.select(1, b.hips).copy_(torch::matmul(heading, local.select(1, b.hips)));
 
   clip.rotations = motion::quat_normalize(motion::matrix_to_quat(local)).to(torch::kFloat32).contiguous();
   clip.root_positions = root.to(torch::kFloat32).contiguous();
@@ -225,49 +368,6 @@ Clip synthesize_gait(const GaitStyle& style, double seconds, double fps, uint64_
   clip.labels["speed_cm_s"] = decimal(style.speed_cm_s);
   clip.labels["heading_rad"] = decimal(heading_rad);
   return clip;
-}
-
-GaitStyle jittered_style(const GaitStyle& style, const SyntheticOptions& options, uint64_t seed) {
-  Random random(seed);
-  const double fj = options.frequency_jitter;
-  const double aj = options.amplitude_jitter;
-  GaitStyle out = style;
-  out.stride_hz *= 1.0 + random.uniform(-fj, fj);
-  for (double* value : {&out.speed_cm_s, &out.arm_swing_rad, &out.bounce_cm, &out.lean_rad, &out.knee_lift_rad,
-                        &out.hip_swing_rad, &out.knee_bend_rad, &out.elbow_bend_rad, &out.hip_sway_cm,
-                        &out.pelvis_twist_rad, &out.pelvis_tilt_rad}) {
-    *value *= 1.0 + random.uniform(-aj, aj);
-  }
-  // Scaling may not carry the hip past its limit.
-  out.hip_swing_rad = std::min(out.hip_swing_rad, 1.5);
-  return out;
-}
-
-std::vector<Clip> synthetic_dataset(const SyntheticOptions& options) {
-  if (options.clips_per_style < 1) throw Error("synthetic_dataset: clips_per_style must be >= 1");
-  if (options.styles.empty()) throw Error("synthetic_dataset: no styles");
-  for (const auto& [value, field] : {std::pair<double, const char*>{options.frequency_jitter, "frequency_jitter"},
-                                     {options.amplitude_jitter, "amplitude_jitter"}}) {
-    if (!std::isfinite(value) || value < 0.0 || value >= 0.5) {
-      throw Error(std::string("synthetic_dataset: ") + field + " must be in [0, 0.5)");
-    }
-  }
-  std::vector<Clip> clips;
-  clips.reserve(options.styles.size() * static_cast<size_t>(options.clips_per_style));
-  for (size_t s = 0; s < options.styles.size(); ++s) {
-    validate_gait_style(options.styles[s]);
-    for (int64_t k = 0; k < options.clips_per_style; ++k) {
-      // One independent stream per clip, so adding styles or clips leaves
-      // the earlier clips unchanged.
-      Random random(mix_seed(mix_seed(options.seed, s), static_cast<uint64_t>(k)));
-      const GaitStyle style = jittered_style(options.styles[s], options, random.next());
-      const double heading = options.random_heading ? random.uniform(-M_PI, M_PI) : 0.0;
-      Clip clip = synthesize_gait(style, options.seconds, options.fps, random.next(), heading);
-      clip.name = "synthetic_" + style.name + "_" + std::to_string(k);
-      clips.push_back(std::move(clip));
-    }
-  }
-  return clips;
 }
 
 }  // namespace funphase::data

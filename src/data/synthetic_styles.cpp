@@ -57,11 +57,11 @@ motion::Skeleton synthetic_biped() {
 }
 
 const std::vector<GaitStyle>& default_gait_styles() {
-  // Hip swing follows from speed and cadence where the feet are not to skate:
-  // one stride covers 4 * L * sin(hip_swing) with L ~ 91 cm from hip joint to
-  // sole, so speed ~ 4 * L * sin(hip_swing) * stride_hz (the jog adds flight).
-  // Frequencies are spaced so that no two styles' jittered ranges overlap at
-  // the default 5 % jitter (each neighbour ratio exceeds 1.05 / 0.95).
+  // Cadence, speed and duty factor follow human gait data roughly: walking
+  // about 108 steps a minute at 1.3 m/s with 60 % stance, jogging with a
+  // flight phase (stance under half the cycle). Frequencies are spaced so
+  // that no two styles' jittered ranges overlap at the default 5 % jitter
+  // (each neighbour ratio exceeds 1.05 / 0.95).
   static const std::vector<GaitStyle> styles = [] {
     std::vector<GaitStyle> list;
     GaitStyle walk;
@@ -69,15 +69,17 @@ const std::vector<GaitStyle>& default_gait_styles() {
     walk.stride_hz = 0.90;
     walk.speed_cm_s = 130.0;
     walk.arm_swing_rad = 0.35;
-    walk.bounce_cm = 3.5;
+    walk.bounce_cm = 2.5;
     walk.lean_rad = 0.05;
-    walk.knee_lift_rad = 0.9;
-    walk.hip_swing_rad = 0.41;
-    walk.knee_bend_rad = 0.05;
+    walk.knee_lift_rad = 0.7;
+    walk.knee_bend_rad = 0.15;
     walk.elbow_bend_rad = 0.25;
     walk.hip_sway_cm = 2.5;
     walk.pelvis_twist_rad = 0.10;
     walk.pelvis_tilt_rad = 0.06;
+    walk.duty_factor = 0.6;
+    walk.heel_strike_rad = 0.25;
+    walk.toe_off_rad = 0.9;
     list.push_back(walk);
 
     GaitStyle march = walk;
@@ -88,12 +90,14 @@ const std::vector<GaitStyle>& default_gait_styles() {
     march.bounce_cm = 3.0;
     march.lean_rad = -0.02;
     march.knee_lift_rad = 1.5;
-    march.hip_swing_rad = 0.34;
-    march.knee_bend_rad = 0.0;
+    march.knee_bend_rad = 0.05;
     march.elbow_bend_rad = 0.10;
     march.hip_sway_cm = 1.5;
     march.pelvis_twist_rad = 0.05;
     march.pelvis_tilt_rad = 0.04;
+    march.duty_factor = 0.58;
+    march.heel_strike_rad = 0.1;
+    march.toe_off_rad = 0.6;
     list.push_back(march);
 
     GaitStyle jog = walk;
@@ -103,14 +107,16 @@ const std::vector<GaitStyle>& default_gait_styles() {
     jog.arm_swing_rad = 0.45;
     jog.bounce_cm = 4.5;
     jog.lean_rad = 0.15;
-    jog.knee_lift_rad = 1.6;
-    jog.hip_swing_rad = 0.55;
-    jog.knee_bend_rad = 0.25;
+    jog.knee_lift_rad = 1.3;
+    jog.knee_bend_rad = 0.45;
     jog.elbow_bend_rad = 1.4;
     jog.hip_sway_cm = 1.5;
     jog.pelvis_twist_rad = 0.12;
     jog.pelvis_tilt_rad = 0.05;
     jog.bounce_phase_rad = M_PI;  // lowest at mid-stance, highest in flight
+    jog.duty_factor = 0.38;
+    jog.heel_strike_rad = 0.05;
+    jog.toe_off_rad = 0.8;
     list.push_back(jog);
 
     GaitStyle sneak = walk;
@@ -121,12 +127,14 @@ const std::vector<GaitStyle>& default_gait_styles() {
     sneak.bounce_cm = 1.0;
     sneak.lean_rad = 0.35;
     sneak.knee_lift_rad = 0.8;
-    sneak.hip_swing_rad = 0.28;
-    sneak.knee_bend_rad = 0.55;
+    sneak.knee_bend_rad = 0.6;
     sneak.elbow_bend_rad = 0.9;
     sneak.hip_sway_cm = 3.0;
     sneak.pelvis_twist_rad = 0.06;
     sneak.pelvis_tilt_rad = 0.04;
+    sneak.duty_factor = 0.72;
+    sneak.heel_strike_rad = 0.05;
+    sneak.toe_off_rad = 0.5;
     list.push_back(sneak);
 
     GaitStyle shuffle = walk;
@@ -137,12 +145,14 @@ const std::vector<GaitStyle>& default_gait_styles() {
     shuffle.bounce_cm = 1.2;
     shuffle.lean_rad = 0.30;
     shuffle.knee_lift_rad = 0.45;
-    shuffle.hip_swing_rad = 0.24;
-    shuffle.knee_bend_rad = 0.20;
+    shuffle.knee_bend_rad = 0.25;
     shuffle.elbow_bend_rad = 0.5;
     shuffle.hip_sway_cm = 3.5;
     shuffle.pelvis_twist_rad = 0.04;
     shuffle.pelvis_tilt_rad = 0.03;
+    shuffle.duty_factor = 0.72;
+    shuffle.heel_strike_rad = 0.05;
+    shuffle.toe_off_rad = 0.3;
     list.push_back(shuffle);
     return list;
   }();
@@ -171,14 +181,23 @@ void validate_gait_style(const GaitStyle& style) {
   non_negative(style.bounce_cm, "bounce_cm");
   finite(style.lean_rad, "lean_rad");
   non_negative(style.knee_lift_rad, "knee_lift_rad");
-  non_negative(style.hip_swing_rad, "hip_swing_rad");
-  if (style.hip_swing_rad >= M_PI / 2) throw Error(where + "hip_swing_rad must be < pi/2");
+  if (style.knee_lift_rad >= M_PI) throw Error(where + "knee_lift_rad must be < pi");
   non_negative(style.knee_bend_rad, "knee_bend_rad");
+  if (style.knee_bend_rad > M_PI / 2) throw Error(where + "knee_bend_rad must be <= pi/2");
   non_negative(style.elbow_bend_rad, "elbow_bend_rad");
   non_negative(style.hip_sway_cm, "hip_sway_cm");
   non_negative(style.pelvis_twist_rad, "pelvis_twist_rad");
   non_negative(style.pelvis_tilt_rad, "pelvis_tilt_rad");
   finite(style.bounce_phase_rad, "bounce_phase_rad");
+  finite(style.duty_factor, "duty_factor");
+  if (style.duty_factor <= 0.2 || style.duty_factor >= 0.9) {
+    throw Error(where + "duty_factor = " + std::to_string(style.duty_factor) + " must be in (0.2, 0.9)");
+  }
+  non_negative(style.heel_strike_rad, "heel_strike_rad");
+  non_negative(style.toe_off_rad, "toe_off_rad");
+  if (style.heel_strike_rad >= 1.0 || style.toe_off_rad >= 1.2) {
+    throw Error(where + "heel_strike_rad must be < 1 and toe_off_rad < 1.2");
+  }
 }
 
 }  // namespace funphase::data

@@ -48,6 +48,16 @@ motion::FkResult fk_of(const Clip& clip) {
                                     clip.root_positions.to(torch::kFloat64), clip.skeleton);
 }
 
+// Phase (radians) of b's component at frequency f minus a's, in (-pi, pi].
+double phase_difference(const torch::Tensor& a, const torch::Tensor& b, double fps, double f) {
+  auto phase = [&](const torch::Tensor& x) {
+    torch::Tensor t = torch::arange(x.size(0), torch::kFloat64) * (2.0 * M_PI * f / fps);
+    torch::Tensor centred = x - x.mean();
+    return std::atan2(-(centred * torch::sin(t)).sum().item<double>(), (centred * torch::cos(t)).sum().item<double>());
+  };
+  return std::remainder(phase(b) - phase(a), 2.0 * M_PI);
+}
+
 double stride_label(const Clip& clip) { return std::stod(clip.labels.at("stride_hz")); }
 
 constexpr double kSeconds = 8.0;
@@ -69,7 +79,7 @@ TEST(SyntheticStyles, RejectsBadValues) {
   }
   {
     GaitStyle s = good;
-    s.hip_swing_rad = 2.0;
+    s.duty_factor = 0.95;
     EXPECT_THROW(validate_gait_style(s), Error);
   }
   {
@@ -212,9 +222,38 @@ TEST(SyntheticGait, LegsInAntiPhaseAndArmsOppositeToLegs) {
   for (const auto& style : default_gait_styles()) {
     const Clip clip = synthesize_gait(style, kSeconds, kFps, 5);
     const torch::Tensor left_hip = flexion(clip, "LeftUpLeg");
-    EXPECT_LT(correlation(left_hip, flexion(clip, "RightUpLeg")), -0.9) << style.name;
-    EXPECT_LT(correlation(left_hip, flexion(clip, "LeftArm")), -0.9) << style.name;
-    EXPECT_LT(correlation(flexion(clip, "RightUpLeg"), flexion(clip, "RightArm")), -0.9) << style.name;
+    const torch::Tensor right_hip = flexion(clip, "RightUpLeg");
+    const double f = style.stride_hz;
+    // The right leg repeats the left half a cycle later ...
+    const auto half = static_cast<int64_t>(std::round(kFps / f / 2.0));
+    EXPECT_GT(correlation(left_hip.slice(0, 0, -half), right_hip.slice(0, half)), 0.99) << style.name;
+    // ... so their fundamentals are pi apart, and each arm swings opposite
+    // to the leg of its side.
+    EXPECT_NEAR(std::abs(phase_difference(left_hip, right_hip, kFps, f)), M_PI, 0.1) << style.name;
+    EXPECT_NEAR(std::abs(phase_difference(left_hip, flexion(clip, "LeftArm"), kFps, f)), M_PI, 0.2) << style.name;
+    EXPECT_NEAR(std::abs(phase_difference(right_hip, flexion(clip, "RightArm"), kFps, f)), M_PI, 0.2) << style.name;
+  }
+  // With feet planted for 60 % of a cycle the hip angle is not a pure
+  // sinusoid; for the walk it is close enough that the plain correlation of
+  // the two hips is strongly negative.
+  const Clip walk = synthesize_gait(default_gait_styles().front(), kSeconds, kFps, 5);
+  EXPECT_LT(correlation(flexion(walk, "LeftUpLeg"), flexion(walk, "RightUpLeg")), -0.9);
+}
+
+TEST(SyntheticGait, PlantedFeetDoNotSkate) {
+  for (const auto& style : default_gait_styles()) {
+    const Clip clip = synthesize_gait(style, kSeconds, kFps, 9, -1.2);
+    const motion::FkResult fk = fk_of(clip);
+    for (const char* toe : {"LeftToe", "RightToe"}) {
+      torch::Tensor p = fk.positions.select(1, clip.skeleton.index_of(toe));
+      torch::Tensor on_ground = (p.select(-1, 1) < 0.1);
+      torch::Tensor both = on_ground.slice(0, 1) & on_ground.slice(0, 0, -1);
+      torch::Tensor step = (p.slice(0, 1) - p.slice(0, 0, -1)).index({torch::indexing::Slice(), torch::tensor({0, 2})});
+      torch::Tensor speed = step.norm(2, -1) * kFps;
+      ASSERT_GT(both.sum().item<int64_t>(), 0) << style.name;
+      // The root moves at speed_cm_s; a planted ball of the foot stays put.
+      EXPECT_LT(speed.masked_select(both).max().item<double>(), 5.0) << style.name << " " << toe;
+    }
   }
 }
 

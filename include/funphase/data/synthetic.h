@@ -6,16 +6,18 @@
 //   auto clips = funphase::data::synthetic_dataset();          // 5 styles x 4 clips, 8 s at 60 fps
 //   double truth = std::stod(clips[0].labels.at("stride_hz"));  // cycles per second
 //
-// The motion is a kinematic walk cycle, not a simulation. With the gait
-// phase phi = 2*pi*stride_hz*t + phase0 (left leg; the right leg runs half a
-// cycle behind):
-//   left hip flexion  = hip_swing_rad * sin(phi)            (dominant frequency stride_hz)
-//   root height       = base + bounce_cm * cos(2*phi + bounce_phase_rad)  (2*stride_hz)
-//   root ground track = start + speed_cm_s * t along the heading, plus a lateral sway
-// knees flex during swing, ankles keep the foot about flat, arms swing
+// The motion is a kinematic gait cycle, not a simulation. Each foot is
+// planted on the ground (y = 0) for duty_factor of a cycle and fixed in the
+// world there, rolling from heel to ball; in the swing it travels forward
+// and lifts. The root moves at speed_cm_s along the heading, bounces at
+// 2 * stride_hz and sways toward the stance leg at stride_hz; the legs reach
+// the feet by two-bone inverse kinematics, so the hip flexion (the thigh
+// swinging forward and back) oscillates at stride_hz, the right leg half a
+// cycle behind the left, and the feet do not skate. The root height is
+// chosen from the leg length: as high as lets both legs reach their feet in
+// every frame, lowered by the crouch that knee_bend_rad asks for. Arms swing
 // opposite to the legs, the pelvis twists and tilts, the trunk leans
-// forward. `base` is chosen with forward kinematics so the lowest foot
-// point of the clip touches the ground plane y = 0.
+// forward. Stride length is speed_cm_s / stride_hz.
 //
 // Skeleton axes follow architecture.md: Y up, the character faces +Z at
 // heading 0 and its left side is +X. Lengths in cm, angles in radians, times
@@ -31,6 +33,25 @@
 
 namespace funphase::data {
 
+// SplitMix64 (Steele et al. 2014): a tiny generator whose stream is the same
+// on every platform and standard library (std::uniform_real_distribution is
+// not specified bit for bit), so synthetic data is reproducible everywhere.
+class SplitMix64 {
+ public:
+  explicit SplitMix64(uint64_t seed) : state_(seed) {}
+  uint64_t next() {
+    uint64_t z = (state_ += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+  }
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
+  double uniform(double low, double high) { return low + (high - low) * uniform(); }  // [low, high)
+
+ private:
+  uint64_t state_;
+};
+
 // One gait style. Amplitudes are peak values (a sinusoid's amplitude), all >= 0.
 struct GaitStyle {
   std::string name;             // label, e.g. "walk"; non-empty
@@ -39,9 +60,11 @@ struct GaitStyle {
   double arm_swing_rad = 0.0;   // shoulder flexion amplitude (arm opposite to the leg of its side)
   double bounce_cm = 0.0;       // vertical root oscillation amplitude, at 2 * stride_hz (two steps a cycle)
   double lean_rad = 0.0;        // constant forward trunk lean (posture), may be negative
-  double knee_lift_rad = 0.0;   // extra knee flexion at the peak of the swing
-  double hip_swing_rad = 0.0;   // hip flexion amplitude (thigh forward/back), < pi/2
-  double knee_bend_rad = 0.0;   // constant knee flexion of the whole cycle (crouched gaits)
+  // Swing foot clearance, given as the knee flexion that would lift the
+  // ankle this high under a vertical thigh: lift = shin * (1 - cos(knee_lift_rad)).
+  // The knee flexion itself follows from the leg's inverse kinematics. In [0, pi).
+  double knee_lift_rad = 0.0;
+  double knee_bend_rad = 0.0;   // knee flexion at mid-stance: how crouched the gait is, in [0, pi/2]
   double elbow_bend_rad = 0.0;  // constant elbow flexion
   double hip_sway_cm = 0.0;     // lateral root sway amplitude toward the stance leg, at stride_hz
   double pelvis_twist_rad = 0.0;  // pelvis yaw amplitude (hip of the forward leg leads), at stride_hz
@@ -50,6 +73,9 @@ struct GaitStyle {
   // mid-stance (walking, the vaulting leg); pi puts it lowest there (running,
   // the leg as a spring with a flight phase).
   double bounce_phase_rad = 0.0;
+  double duty_factor = 0.6;       // share of a cycle each foot is on the ground, in (0.2, 0.9)
+  double heel_strike_rad = 0.0;   // foot dorsiflexion (toe up) as the heel touches down, >= 0
+  double toe_off_rad = 0.0;       // foot plantarflexion (heel up) as the toe leaves, >= 0
 };
 
 // The built-in styles: walk, march, jog, sneak, shuffle (an elderly gait).
@@ -71,8 +97,8 @@ double synthetic_hip_height_cm();
 
 // Synthesizes one clip of `style` exactly as given (no jitter). The seed
 // picks the start phase of the cycle, the start position on the ground and
-// small constant per-joint posture offsets (an actor's idiosyncrasy, <= 2
-// degrees); same arguments give identical clips. heading_rad turns the
+// small constant posture offsets of the upper-body joints (an actor's
+// idiosyncrasy, <= 2 degrees); same arguments give identical clips. heading_rad turns the
 // walking direction about +Y (0 walks along +Z, pi/2 along +X).
 // Returns T = round(seconds * fps) frames (at least 2). Labels: "style",
 // "stride_hz", "speed_cm_s", "heading_rad" (decimal strings, full
