@@ -302,8 +302,8 @@ Clip synthesize_gait(const GaitStyle& style, double seconds, double fps, uint64_
   // The root is as high as lets both legs reach their planted feet, less
   // the crouch asked for by knee_bend_rad; a swing foot out of reach would
   // only be lifted a little less. The pelvis twist and the arms follow the
-  // thigh's fundamental, which shifts with the root height: one refinement
-  // of the first guess (a triangle wave's peak) settles it to < 1e-3 cycles.
+  // thigh's fundamental, which depends (weakly) on the root height and the
+  // pelvis: start from a triangle wave's peak, measure it once on the IK legs.
   double thigh_forward = (style.duty_factor - 0.5) / 2.0;
   double root_base = highest_root_base(style, leg, thigh_forward);
   thigh_forward = thigh_forward_fraction(style, leg, root_base, thigh_forward);

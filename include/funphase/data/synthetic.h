@@ -54,7 +54,7 @@ class SplitMix64 {
 
 // One gait style. Amplitudes are peak values (a sinusoid's amplitude), all >= 0.
 struct GaitStyle {
-  std::string name;             // label, e.g. "walk"; non-empty
+  std::string name;             // label, e.g. "walk"; non-empty, letters, digits, '_' and '-' only
   double stride_hz = 0.0;       // full gait cycles per second (left + right step), > 0: the true frequency
   double speed_cm_s = 0.0;      // forward root speed along the heading, >= 0
   double arm_swing_rad = 0.0;   // shoulder flexion amplitude (arm opposite to the leg of its side)
@@ -79,7 +79,8 @@ struct GaitStyle {
 };
 
 // The built-in styles: walk, march, jog, sneak, shuffle (an elderly gait).
-// Every pair differs in stride_hz by more than twice the default jitter.
+// Every pair's stride_hz ratio exceeds 1.05 / 0.95, so their ranges never
+// overlap under the default 5 % frequency jitter. See docs/synthetic.md.
 const std::vector<GaitStyle>& default_gait_styles();
 
 // Throws funphase::Error naming the style and the field when a value is out
@@ -98,12 +99,12 @@ double synthetic_hip_height_cm();
 // Synthesizes one clip of `style` exactly as given (no jitter). The seed
 // picks the start phase of the cycle, the start position on the ground and
 // small constant posture offsets of the upper-body joints (an actor's
-// idiosyncrasy, <= 2 degrees); same arguments give identical clips. heading_rad turns the
-// walking direction about +Y (0 walks along +Z, pi/2 along +X).
-// Returns T = round(seconds * fps) frames (at least 2). Labels: "style",
+// idiosyncrasy, <= 2 degrees); same arguments give identical clips.
+// heading_rad turns the walking direction about +Y (0 walks along +Z, pi/2
+// along +X). Returns T = round(seconds * fps) frames (2 to 1e7). Labels: "style",
 // "stride_hz", "speed_cm_s", "heading_rad" (decimal strings, full
 // precision). Throws funphase::Error for a bad style, seconds or fps <= 0
-// or not finite, or fewer than 2 frames.
+// or not finite, or a frame count out of range.
 Clip synthesize_gait(const GaitStyle& style, double seconds, double fps, uint64_t seed, double heading_rad = 0.0);
 
 struct SyntheticOptions {
