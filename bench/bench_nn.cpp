@@ -105,7 +105,7 @@ void BM_TorchMultiheadAttention(benchmark::State& state) {
   for (auto _ : state) {
     // torch wants [N,B,d]
     torch::Tensor kv_t = kv.transpose(0, 1);
-    auto [out, weights] = attention(q.transpose(0, 1), kv_t, kv_t, {}, /*need_weights=*/false);
+    auto [out, weights] = attention->forward(q.transpose(0, 1), kv_t, kv_t, torch::Tensor(), /*need_weights=*/false);
     out.sum().backward();
     benchmark::DoNotOptimize(out.data_ptr<float>());
   }
@@ -117,6 +117,6 @@ void BM_TorchMultiheadAttention(benchmark::State& state) {
 BENCHMARK(BM_SmallTrainStep)->Args({2, 1})->Args({2, 0})->Args({1, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SmallDecodeOneWindow)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SmallEncodeOneWindow)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_OurAttention)->Args({2, 0})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_TorchMultiheadAttention)->Args({2, 0})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_OurAttention)->Args({1, 0})->Args({1, 1})->Args({2, 0})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_TorchMultiheadAttention)->Args({1, 0})->Args({1, 1})->Args({2, 0})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_MAIN();
