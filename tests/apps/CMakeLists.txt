@@ -11,7 +11,8 @@ function(funphase_app_test name rc regex)
   if(ARG_LINES)
     set(extra -DEXPECT_LINES=${ARG_LINES})
   endif()
-  string(REPLACE ";" "\\;" command "${FP};${ARG_COMMAND}")
+  # ';' would split the -D value: arguments travel joined by '|'.
+  string(REPLACE ";" "|" command "${FP};${ARG_COMMAND}")
   add_test(NAME app_${name}
     COMMAND ${CMAKE_COMMAND} "-DCOMMAND=${command}" -DEXPECT_RC=${rc} "-DEXPECT_REGEX=${regex}" ${extra} -P ${CHECK})
   set_tests_properties(app_${name} PROPERTIES LABELS unit TIMEOUT 300

@@ -1,6 +1,7 @@
 # Runs one command and checks its exit code and output (stdout + stderr):
-#   cmake -DCOMMAND="exe;arg;..." -DEXPECT_RC=1 -DEXPECT_REGEX="..." -P run_and_check.cmake
+#   cmake -DCOMMAND="exe|arg|..." -DEXPECT_RC=1 -DEXPECT_REGEX="..." -P run_and_check.cmake
 # ctest's PASS_REGULAR_EXPRESSION ignores the exit code; this checks both.
+string(REPLACE "|" ";" COMMAND "${COMMAND}")
 execute_process(COMMAND ${COMMAND} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 set(all "${out}${err}")
 message("${all}")

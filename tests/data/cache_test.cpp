@@ -82,7 +82,8 @@ TEST(ClipCache, SecondLoadComesFromTheCacheAndEqualsAFreshParse) {
   auto second = f.load();
   EXPECT_TRUE(second.from_cache);
   expect_same_clips(second.clips, data::load_clips(f.data));
-  EXPECT_EQ(second.clips[1].predefined_split, "test");  // D1_010_KAN01_001 sorts second
+  EXPECT_EQ(second.clips[0].predefined_split, "test");  // D1_010_KAN01_001 sorts first
+  EXPECT_EQ(second.clips[1].predefined_split, "train");
   // Other load options, other cache file.
   data::LoadOptions generic;
   generic.format = data::DatasetFormat::Generic;

@@ -89,7 +89,7 @@ TEST(ClipFromBvh, StaticRootIsFoldedIntoItsChild) {
   EXPECT_NEAR(fk.positions[1][1][0].item<double>(), 1.0, 1e-4);
   EXPECT_NEAR(fk.positions[1][1][2].item<double>(), -15.0, 1e-4);
   // Two rotation channels (X then Z) compose in file order: Rz(90) on frame 1.
-  torch::Tensor expected = motion::euler_to_matrix(torch::tensor({{0.0, 0.0, M_PI / 2}}), "XYZ");
+  torch::Tensor expected = motion::euler_to_matrix(torch::tensor({{0.0, 0.0, M_PI / 2}}, torch::kFloat64), "XYZ");
   EXPECT_TRUE(torch::allclose(motion::quat_to_matrix(clip.rotations[1][1].unsqueeze(0)).to(torch::kFloat64),
                               expected, 1e-5, 1e-5));
 }

@@ -109,13 +109,13 @@ TEST(LoadClips, Style100StyleFromTheFileName) {
   EXPECT_DOUBLE_EQ(clip.fps, 60.0);
   // Forced format without style_names.txt: the name as written.
   auto dir = temp_dir("style100_forced");
-  copy_into(style100_file(), dir, "Zombie_FW.bvh");
+  copy_into(style100_file(), dir, "Purple_FW.bvh");
   data::LoadOptions o;
   o.format = data::DatasetFormat::Style100;
-  EXPECT_EQ(data::load_clips(dir, o).at(0).labels.at("style"), "Zombie");
+  EXPECT_EQ(data::load_clips(dir, o).at(0).labels.at("style"), "Purple");
   // With the list present, an unknown style is an error naming the file.
   fs::copy_file(shared_data() / "100style_sample" / "style_names.txt", dir / "style_names.txt");
-  EXPECT_NE(error_of([&] { data::load_clips(dir); }).find("Zombie_FW.bvh"), std::string::npos);
+  EXPECT_NE(error_of([&] { data::load_clips(dir); }).find("Purple_FW.bvh"), std::string::npos);
   fs::remove_all(dir);
 }
 
