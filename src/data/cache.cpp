@@ -109,6 +109,18 @@ std::string build_file(const std::string& key, const std::vector<FileStamp>& sta
   return std::move(file.bytes());
 }
 
+// One sized read: the cache is tens of megabytes and a stream copy doubles the load time.
+std::string read_whole_file(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw Error(file.string() + ": cannot open for reading");
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  in.seekg(0, std::ios::beg);
+  std::string bytes(static_cast<size_t>(std::max<std::streamoff>(size, 0)), '\0');
+  if (!in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) throw Error(file.string() + ": read failed");
+  return bytes;
+}
+
 // Why a cache is not usable; `corrupt` distinguishes damage from staleness.
 struct Rejection {
   std::string reason;
@@ -121,7 +133,7 @@ std::variant<std::vector<Clip>, Rejection> read_cache(const fs::path& file, cons
   if (!fs::exists(file, ec)) return Rejection{"no cache", false};
   std::string bytes;
   try {
-    bytes = read_file(file);
+    bytes = read_whole_file(file);
   } catch (const Error& e) {
     return Rejection{std::string("unreadable: ") + e.what(), true};
   }
@@ -161,7 +173,10 @@ std::variant<std::vector<Clip>, Rejection> read_cache(const fs::path& file, cons
       for (size_t i = 0; i < current.size(); ++i)
         if (!(recorded[i] == current[i])) return Rejection{"stale: " + current[i].path + " changed", false};
     }
-    std::vector<Clip> clips = decode_clips(r.get_string());
+    // Decoded in place: the clip bytes are most of the file, no copy.
+    const uint64_t clip_size = r.get<uint64_t>();
+    const char* clip_bytes = r.take(clip_size);
+    std::vector<Clip> clips = decode_clips(clip_bytes, clip_size);
     if (!r.done()) throw Error("bytes after the clips");
     return clips;
   } catch (const Error& e) {

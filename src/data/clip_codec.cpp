@@ -67,11 +67,13 @@ std::string encode_clips(const std::vector<Clip>& clips) {
   return std::move(w.bytes());
 }
 
-std::vector<Clip> decode_clips(const std::string& bytes) {
-  ByteReader r(bytes.data(), bytes.size());
+std::vector<Clip> decode_clips(const std::string& bytes) { return decode_clips(bytes.data(), bytes.size()); }
+
+std::vector<Clip> decode_clips(const char* data, size_t size) {
+  ByteReader r(data, size);
   const uint64_t count = r.get<uint64_t>();
   // Each clip takes well over 8 bytes: a bigger count is corruption.
-  if (count > bytes.size() / 8) throw Error("clip count is implausible");
+  if (count > size / 8) throw Error("clip count is implausible");
   std::vector<Clip> clips;
   clips.reserve(count);
   for (uint64_t i = 0; i < count; ++i) {
@@ -81,7 +83,7 @@ std::vector<Clip> decode_clips(const std::string& bytes) {
     c.predefined_split = r.get_string();
     c.fps = r.get<double>();
     const uint64_t joints = r.get<uint64_t>();
-    if (joints == 0 || joints > bytes.size()) throw Error("joint count is implausible");
+    if (joints == 0 || joints > size) throw Error("joint count is implausible");
     motion::Skeleton& s = c.skeleton;
     for (uint64_t j = 0; j < joints; ++j) {
       s.names.push_back(r.get_string());
@@ -89,18 +91,18 @@ std::vector<Clip> decode_clips(const std::string& bytes) {
       s.offsets.push_back(get_vec3(r));
       s.euler_orders.push_back(r.get_string());
       const uint64_t ends = r.get<uint64_t>();
-      if (ends > bytes.size()) throw Error("end site count is implausible");
+      if (ends > size) throw Error("end site count is implausible");
       s.end_sites.emplace_back();
       for (uint64_t e = 0; e < ends; ++e) s.end_sites.back().push_back(get_vec3(r));
     }
     const uint64_t labels = r.get<uint64_t>();
-    if (labels > bytes.size()) throw Error("label count is implausible");
+    if (labels > size) throw Error("label count is implausible");
     for (uint64_t l = 0; l < labels; ++l) {
       std::string k = r.get_string();
       c.labels[k] = r.get_string();
     }
     const int64_t frames = r.get<int64_t>();
-    if (frames <= 0 || static_cast<uint64_t>(frames) > bytes.size()) throw Error("frame count is implausible");
+    if (frames <= 0 || static_cast<uint64_t>(frames) > size) throw Error("frame count is implausible");
     c.rotations = get_floats(r, {frames, static_cast<int64_t>(joints), 4});
     c.root_positions = get_floats(r, {frames, 3});
     validate_clip(c);

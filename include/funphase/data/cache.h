@@ -56,5 +56,6 @@ std::filesystem::path cache_file_for(const std::filesystem::path& path, const Lo
 // inconsistency.
 std::string encode_clips(const std::vector<Clip>& clips);
 std::vector<Clip> decode_clips(const std::string& bytes);
+std::vector<Clip> decode_clips(const char* bytes, size_t size);
 
 }  // namespace funphase::data
