@@ -22,7 +22,7 @@ TEST(FullFolders, BandaiNamcoEveryClipLabelledOnOneTopology) {
   }
   data::MotionDataset ds(std::move(clips), {});
   EXPECT_EQ(ds.stats().topologies.size(), 1u);
-  EXPECT_EQ(ds.label_values().at("style").size(), 15u + 7u - 2u);  // feminine and normal are in both subsets
+  EXPECT_EQ(ds.label_values().at("style").size(), 15u + 7u - 3u);  // active, feminine and normal are in both subsets
 }
 
 TEST(FullFolders, MannDogPanSplitAndCachedLoadEqualsParse) {
