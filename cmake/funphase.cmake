@@ -27,7 +27,7 @@ function(funphase_add_module name)
 endfunction()
 
 # funphase_add_test(NAME SOURCES ... DEPENDS ... [LABELS ...]): one GoogleTest
-# binary per module; each TEST becomes its own ctest entry.
+# binary per module, registered as one ctest entry.
 function(funphase_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPENDS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -43,11 +43,12 @@ function(funphase_add_test name)
   if(NOT ARG_LABELS)
     set(ARG_LABELS unit)
   endif()
-  include(GoogleTest)
-  gtest_discover_tests(${name}
-    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
-    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
-    DISCOVERY_TIMEOUT 60)
+  # One ctest entry per binary: every process start loads libtorch (seconds
+  # on a busy 2-core machine), so one process per TEST would cost minutes.
+  # Run a binary with --gtest_filter to pick single tests.
+  add_test(NAME ${name} COMMAND ${name} --gtest_brief=1
+           WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
 endfunction()
 
 # Real motion capture lives beside the checkout and is never committed.
