@@ -1,2 +1,2 @@
 funphase_add_module(core
-  SOURCES error.cpp atomic_file.cpp runtime.cpp)
+  SOURCES error.cpp atomic_file.cpp runtime.cpp progress.cpp)
