@@ -1,0 +1,64 @@
+// Whole clips through a trained model: sliding windows in, periodic
+// parameters or decoded motion out. Sequences longer than a window go
+// through windows overlapping by half, decoded at any frame rate and blended
+// with raised-cosine weights (rotations in 6D then re-orthonormalised, the
+// root linearly, both in world space), so there are no seams.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+#include <torch/types.h>
+
+#include "funphase/data/clip.h"
+#include "funphase/train/run.h"
+
+namespace funphase::train {
+
+// One encoded window: its place in the clip, its canonical frame, its
+// periodic parameters (FunPhase; each [C]) or bottleneck latent (Function
+// AE; [C, N]).
+struct WindowCode {
+  int64_t start_frame = 0;     // at the model's frame rate
+  double yaw = 0, origin_x = 0, origin_z = 0;  // canonical frame (data/canonical.h)
+  torch::Tensor shift, amplitude, frequency, offset;  // FunPhase: each [C]
+  torch::Tensor latent;        // [C, N] what the decoder reads
+};
+
+struct ClipCode {
+  double fps = 0;              // the model's frame rate the windows are counted in
+  int64_t frames = 0;          // clip length at that rate
+  int64_t window_frames = 0;
+  int64_t skeleton = 0;        // index into the run's skeletons
+  std::vector<WindowCode> windows;
+};
+
+// Frame rate the run's model works at for `clip` (the dataset's, or the
+// clip's own when the dataset kept native rates).
+double model_fps(const TrainedModel& trained, const data::Clip& clip);
+
+// Encodes `clip` in windows overlapping by half. With `keyframe_every` > 1
+// the encoder sees only the frames whose index (at the model rate) is a
+// multiple of it, plus each window's last frame (in-betweening).
+ClipCode encode_clip(TrainedModel& trained, const data::Clip& clip, int64_t keyframe_every = 1);
+
+// Decodes `code` at `fps` over the clip's duration for `skeleton` (its
+// offsets are used for nothing but the output clip). Joints listed in
+// `joints` (indices; empty = all) are decoded; the others are copied from
+// `fill` (resampled to `fps`) when given, else set to identity.
+data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion::Skeleton& skeleton, double fps,
+                       const std::vector<int64_t>& joints = {}, const data::Clip* fill = nullptr);
+
+// Per-frame phase manifold (paper Eq. 2-3): for every frame (model rate) a
+// window centred on it (edge frames repeated) is encoded and each channel
+// gives (a·sin 2πs, a·cos 2πs). Returns [T, 2C]. FunPhase runs only.
+torch::Tensor phase_manifold(TrainedModel& trained, const data::Clip& clip, int64_t batch_windows = 64);
+
+// phases.json: fps, frames, window_frames, skeleton, and per window its frame
+// and parameters; `manifold` ([T, 2C]) is added when defined.
+nlohmann::json clip_code_to_json(const ClipCode& code, const torch::Tensor& manifold);
+// Throws funphase::InputError naming `source` for a malformed file.
+ClipCode clip_code_from_json(const nlohmann::json& json, const std::string& source);
+
+}  // namespace funphase::train

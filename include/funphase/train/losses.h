@@ -1,0 +1,61 @@
+// The FunPhase training objective (paper Eq. 8):
+//   L = w_rot·L_rot + w_root·L_root + w_fk·L_FK + w_foot·L_foot
+// with the paper's weights 0.5, 0.5, 0.5, 0.5·0.01 as defaults.
+//
+// Units: L_rot is the mean geodesic angle (radians); L_root the MSE of the
+// normalised root positions; L_FK the MSE of global joint positions in
+// METRES (cm / 100, so that it is of the same order as the other terms);
+// L_foot the squared horizontal speed (m/s) of predicted feet on frames where
+// the target foot is in contact, plus the squared depth (m) of predicted feet
+// below the target's ground. Eq. 7 as printed (FP of the target minus FS of
+// the prediction) is not a usable loss; this is the reading the reference
+// notes give.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <torch/types.h>
+
+namespace funphase::train {
+
+struct LossWeights {
+  double rotation = 0.5;
+  double root = 0.5;
+  double fk = 0.5;
+  double foot = 0.005;
+};
+
+struct LossTerms {
+  torch::Tensor total, rotation, root, fk, foot;  // scalars
+  torch::Tensor pred_positions;                   // [B,Q,J,3] cm: FK of the prediction
+};
+
+// Everything the loss needs for one batch of decoded queries. Q query times
+// per window (sorted ascending), all J joints of the padded skeleton.
+struct LossInputs {
+  torch::Tensor pred_rot6d;       // [B,Q,Jq,6] decoded rotations of the queried joints
+  torch::Tensor pred_root;        // [B,Q,3] decoded root, normalised units
+  torch::Tensor target_rot6d;     // [B,Q,J,6] ground truth at the query times, all joints
+  torch::Tensor target_root;      // [B,Q,3] normalised units
+  torch::Tensor target_positions; // [B,Q,J,3] cm, global (canonical window frame)
+  torch::Tensor query_joints;     // [Jq] int64 indices of the decoded joints into J
+  torch::Tensor query_times;      // [B,Q] seconds
+  torch::Tensor joint_mask;       // [B,J] bool
+  torch::Tensor offsets;          // [B,J,3] cm
+  torch::Tensor root_mean;        // [3] cm, for de-normalising the root
+  torch::Tensor root_std;         // [3] cm
+  torch::Tensor skeleton_index;   // [B] int64 into `parents` / `feet`
+  // Per skeleton: parents padded to J (padding joints hang off joint 0) and
+  // foot joint indices.
+  std::vector<std::vector<int64_t>> parents;
+  std::vector<std::vector<int64_t>> feet;
+  double contact_height_cm = 5.0; // target foot within this height of its ground -> contact
+  double contact_speed_cm_s = 50.0;
+};
+
+// Joints that were not decoded keep their ground-truth rotation in the FK of
+// the prediction, so L_FK measures only the decoded joints' effect.
+LossTerms funphase_loss(const LossInputs& in, const LossWeights& weights = {});
+
+}  // namespace funphase::train

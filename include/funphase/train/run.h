@@ -1,0 +1,102 @@
+// A run folder: everything needed to reproduce, resume and use a training
+// run.
+//
+//   RUN/config.json        model architecture, training options, data source, seed
+//   RUN/dataset_meta.json  dataset options and normalisation statistics (data/dataset.h)
+//   RUN/skeletons.json     the training skeletons and their joint codes, stored so a
+//                          checkpoint decodes identically on any machine
+//   RUN/log.jsonl          one JSON object per logged step (loss terms, lr, step time, validation)
+//   RUN/checkpoint.pt      model + optimizer + step (train/checkpoint.h), written atomically
+//   RUN/metrics.json       final reconstruction metrics on the validation and test splits
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+#include <torch/types.h>
+
+#include "funphase/data/dataset.h"
+#include "funphase/data/loaders.h"
+#include "funphase/motion/skeleton.h"
+#include "funphase/nn/config.h"
+#include "funphase/nn/funphase_model.h"
+#include "funphase/train/losses.h"
+
+namespace funphase::train {
+
+struct TrainOptions {
+  int64_t steps = 2000;           // optimizer steps in total (a resumed run continues to this)
+  int64_t batch_size = 32;        // windows per step
+  double lr = 1e-4;               // AdamW peak learning rate (paper: 1e-4)
+  double min_lr = 1e-6;           // end of the cosine schedule
+  int64_t warmup_steps = 100;
+  double weight_decay = 1e-4;
+  double grad_clip = 0.5;         // max global gradient norm (paper: 0.5)
+  double query_time_fraction = 0.5;   // share of a window's frames decoded per step (>= 2 frames)
+  double query_joint_fraction = 1.0;  // share of joints decoded per step (the rest keep the truth in FK)
+  int64_t val_every = 100;        // steps between validations (0: only at the end)
+  int64_t val_windows = 64;       // validation windows, spread evenly over the val split
+  int64_t checkpoint_every = 200; // steps between checkpoints (and always at the end)
+  int64_t log_every = 10;         // steps between log.jsonl lines
+  uint64_t seed = 0;              // initialisation, batch and query sampling
+  LossWeights weights;
+};
+
+void to_json(nlohmann::json& j, const TrainOptions& o);
+void from_json(const nlohmann::json& j, TrainOptions& o);
+
+struct RunConfig {
+  nn::FunPhaseConfig model;
+  TrainOptions train;
+  std::string data_path;           // what `--data` was ("synthetic" for the embedded set)
+  std::string data_format = "auto";
+  std::string label_pattern;
+  data::DatasetOptions dataset;
+};
+
+namespace run_files {
+inline constexpr const char* kConfig = "config.json";
+inline constexpr const char* kSkeletons = "skeletons.json";
+inline constexpr const char* kLog = "log.jsonl";
+inline constexpr const char* kCheckpoint = "checkpoint.pt";
+inline constexpr const char* kMetrics = "metrics.json";
+}  // namespace run_files
+
+void save_run_config(const std::filesystem::path& dir, const RunConfig& config);
+// Throws funphase::InputError naming the file when missing or malformed.
+RunConfig load_run_config(const std::filesystem::path& dir);
+
+// Skeletons with their joint codes ([J, joint_code_dim] float32).
+struct SkeletonCodes {
+  motion::Skeleton skeleton;
+  torch::Tensor codes;
+};
+void save_skeletons(const std::filesystem::path& dir, const std::vector<SkeletonCodes>& skeletons);
+std::vector<SkeletonCodes> load_skeletons(const std::filesystem::path& dir);
+
+// The joint codes of every skeleton of a dataset, per the model config.
+std::vector<SkeletonCodes> compute_skeleton_codes(const nn::FunPhaseConfig& config,
+                                                  const std::vector<motion::Skeleton>& skeletons);
+
+// A trained model loaded for inference (eval mode, no gradients needed).
+struct TrainedModel {
+  std::filesystem::path dir;
+  RunConfig config;
+  data::DatasetMeta meta;
+  std::vector<SkeletonCodes> skeletons;
+  nn::FunPhase model{nullptr};
+  torch::Device device{torch::kCPU};
+  int64_t step = 0;
+};
+
+// Throws funphase::Error naming the run folder and what is missing.
+TrainedModel load_trained_model(const std::filesystem::path& dir, torch::Device device);
+
+// Index of the training skeleton with the same topology as `skeleton`;
+// throws funphase::Error naming `source` when none matches.
+int64_t match_skeleton(const TrainedModel& trained, const motion::Skeleton& skeleton, const std::string& source);
+
+}  // namespace funphase::train

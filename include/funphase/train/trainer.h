@@ -1,0 +1,61 @@
+// The autoencoder training loop: AdamW with warm-up + cosine schedule,
+// gradient clipping, random subsampling of the decoded query times and
+// joints, periodic validation, log.jsonl, atomic checkpoints and exact resume.
+//
+// Every random choice of step s (its windows, its query times and joints)
+// comes from a generator seeded with (seed, s), so a resumed run draws
+// exactly what the uninterrupted run would have drawn.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <vector>
+
+#include <torch/types.h>
+
+#include "funphase/data/batch.h"
+#include "funphase/data/dataset.h"
+#include "funphase/train/run.h"
+
+namespace funphase::train {
+
+// Reconstruction quality of a set of windows, decoded at every frame and joint.
+struct ReconstructionMetrics {
+  double loss = 0;                // the training objective (all frames, all joints)
+  double position_error_cm = 0;   // mean Euclidean joint position error after FK
+  double rotation_error_rad = 0;  // mean geodesic angle of local joint rotations
+  double root_error_cm = 0;       // mean Euclidean root position error
+  int64_t windows = 0;
+};
+
+// Model input tensors of a batch (joint codes gathered per window).
+nn::MotionInput model_input(const data::Batch& batch, const std::vector<SkeletonCodes>& skeletons);
+
+// The loss inputs for decoding `batch` at frame indices `frames` [Q] and
+// joints `joints` [Jq] (both int64, ascending), given the decoded output.
+LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, const torch::Tensor& frames,
+                       const torch::Tensor& joints, const data::MotionDataset& dataset);
+
+// Decodes every window of `refs` at all frames and joints and averages the
+// metrics (batches of `batch_size`).
+ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::MotionDataset& dataset,
+                                              const std::vector<SkeletonCodes>& skeletons,
+                                              const std::vector<data::WindowRef>& refs, const LossWeights& weights,
+                                              torch::Device device, int64_t batch_size = 32);
+
+struct TrainResult {
+  int64_t first_step = 0;     // 0, or where a resumed run continued
+  int64_t steps_done = 0;     // optimizer steps taken by this call
+  double windows_per_second = 0;
+  ReconstructionMetrics val;  // at the end
+};
+
+// Trains `config` on `dataset` into run folder `dir`. With `resume`, the
+// run's checkpoint is loaded and training continues at the next step (the
+// config must be the run's own). Writes config, dataset meta, skeletons,
+// log.jsonl and checkpoints. Progress goes to stderr.
+TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset& dataset,
+                              const std::filesystem::path& dir, torch::Device device, bool resume);
+
+}  // namespace funphase::train

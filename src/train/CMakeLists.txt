@@ -1,0 +1,3 @@
+funphase_add_module(train
+  SOURCES schedule.cpp losses.cpp checkpoint.cpp run.cpp trainer.cpp clip_codec.cpp
+  DEPENDS funphase_data funphase_nn funphase_motion funphase_core)

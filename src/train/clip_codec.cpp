@@ -1,0 +1,324 @@
+#include "funphase/train/clip_codec.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "funphase/core/error.h"
+#include "funphase/data/canonical.h"
+#include "funphase/data/resample.h"
+#include "funphase/motion/kinematics.h"
+#include "funphase/motion/rotation.h"
+
+namespace funphase::train {
+using nlohmann::json;
+
+namespace {
+
+// A clip at the model's frame rate with what windowing needs.
+struct Prepared {
+  data::Clip clip;
+  torch::Tensor positions;  // [T, J, 3] cm
+  data::FacingJoints facing;
+  int64_t skeleton = 0;
+};
+
+Prepared prepare(TrainedModel& trained, const data::Clip& clip) {
+  Prepared p;
+  const double fps = model_fps(trained, clip);
+  p.clip = std::abs(clip.fps - fps) > 1e-9 ? data::resample(clip, fps) : clip;
+  p.skeleton = match_skeleton(trained, p.clip.skeleton, clip.source.empty() ? clip.name : clip.source);
+  p.positions = motion::forward_kinematics(motion::quat_to_matrix(p.clip.rotations), p.clip.root_positions,
+                                           p.clip.skeleton)
+                    .positions;
+  p.facing = data::find_facing_joints(p.clip.skeleton);
+  return p;
+}
+
+// Window starts overlapping by half; the last window ends at the last frame.
+std::vector<int64_t> window_starts(int64_t frames, int64_t window) {
+  if (frames <= window) return {0};
+  std::vector<int64_t> starts;
+  const int64_t hop = std::max<int64_t>(1, window / 2);
+  for (int64_t s = 0; s + window <= frames; s += hop) starts.push_back(s);
+  if (starts.back() + window < frames) starts.push_back(frames - window);
+  return starts;
+}
+
+struct CanonicalWindow {
+  torch::Tensor rot6d, root_normalized, times;  // [n,J,6], [n,3], [n]
+  double yaw, origin_x, origin_z;
+};
+
+// Frames `idx` of the prepared clip in their canonical frame, model units.
+CanonicalWindow canonical_window(const TrainedModel& trained, const Prepared& p, const torch::Tensor& idx) {
+  auto c = data::canonicalize(p.clip.rotations.index_select(0, idx), p.clip.root_positions.index_select(0, idx),
+                              p.positions.index_select(0, idx), p.facing);
+  const auto& stats = trained.meta.stats;
+  auto mean = torch::tensor(stats.root_mean, torch::kFloat64).to(torch::kFloat32);
+  auto std = torch::tensor(stats.root_std, torch::kFloat64).to(torch::kFloat32);
+  CanonicalWindow w;
+  w.rot6d = motion::matrix_to_6d(motion::quat_to_matrix(c.rotations));
+  w.root_normalized = (c.root_positions - mean) / std;
+  w.times = torch::arange(idx.size(0), torch::kFloat32) / static_cast<float>(p.clip.fps);
+  w.yaw = c.yaw;
+  w.origin_x = c.origin_x;
+  w.origin_z = c.origin_z;
+  return w;
+}
+
+// Encodes windows (stacked, equal lengths) on the model's device.
+nn::EncodeResult encode_windows(TrainedModel& trained, const std::vector<CanonicalWindow>& windows,
+                                const torch::Tensor& times, int64_t skeleton, const torch::Tensor& rows) {
+  std::vector<torch::Tensor> rot, root;
+  for (const auto& w : windows) {
+    rot.push_back(rows.defined() ? w.rot6d.index_select(0, rows) : w.rot6d);
+    root.push_back(rows.defined() ? w.root_normalized.index_select(0, rows) : w.root_normalized);
+  }
+  const auto B = static_cast<int64_t>(windows.size());
+  const auto& codes = trained.skeletons[static_cast<size_t>(skeleton)].codes;
+  nn::MotionInput in;
+  in.rot6d = torch::stack(rot).to(trained.device);
+  in.root = torch::stack(root).to(trained.device);
+  in.times = times.unsqueeze(0).expand({B, times.size(0)}).to(trained.device);
+  in.joint_codes = codes.unsqueeze(0).expand({B, codes.size(0), codes.size(1)}).to(trained.device);
+  in.joint_mask = torch::ones({B, codes.size(0)}, torch::TensorOptions().dtype(torch::kBool).device(trained.device));
+  return trained.model->encode(in);
+}
+
+torch::Tensor yaw_matrix(double yaw) { return motion::rotation_about_y(torch::tensor(yaw, torch::kFloat32)); }
+
+std::vector<double> to_vector(const torch::Tensor& t) {
+  auto c = t.to(torch::kFloat64).contiguous().cpu();
+  return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
+}
+
+}  // namespace
+
+double model_fps(const TrainedModel& trained, const data::Clip& clip) {
+  return trained.meta.options.fps > 0 ? trained.meta.options.fps : clip.fps;
+}
+
+ClipCode encode_clip(TrainedModel& trained, const data::Clip& clip, int64_t keyframe_every) {
+  torch::NoGradGuard no_grad;
+  if (keyframe_every < 1) throw Error("keyframe distance must be >= 1, got " + std::to_string(keyframe_every));
+  Prepared p = prepare(trained, clip);
+  ClipCode code;
+  code.fps = p.clip.fps;
+  code.frames = p.clip.num_frames();
+  code.window_frames = std::min<int64_t>(trained.meta.options.window_frames, code.frames);
+  code.skeleton = p.skeleton;
+  for (int64_t start : window_starts(code.frames, code.window_frames)) {
+    auto idx = torch::arange(start, start + code.window_frames, torch::kInt64);
+    auto w = canonical_window(trained, p, idx);
+    torch::Tensor rows;
+    if (keyframe_every > 1) {
+      std::vector<int64_t> keep;
+      for (int64_t k = 0; k < code.window_frames; ++k) {
+        if ((start + k) % keyframe_every == 0 || k == code.window_frames - 1) keep.push_back(k);
+      }
+      rows = torch::tensor(keep, torch::kInt64);
+    }
+    auto times = rows.defined() ? w.times.index_select(0, rows) : w.times;
+    auto enc = encode_windows(trained, {w}, times, p.skeleton, rows);
+    WindowCode wc;
+    wc.start_frame = start;
+    wc.yaw = w.yaw;
+    wc.origin_x = w.origin_x;
+    wc.origin_z = w.origin_z;
+    wc.latent = enc.decoder_latent[0].cpu();
+    if (enc.params) {
+      wc.shift = enc.params->shift[0].cpu();
+      wc.amplitude = enc.params->amplitude[0].cpu();
+      wc.frequency = enc.params->frequency[0].cpu();
+      wc.offset = enc.params->offset[0].cpu();
+    }
+    code.windows.push_back(std::move(wc));
+  }
+  return code;
+}
+
+data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion::Skeleton& skeleton, double fps,
+                       const std::vector<int64_t>& joints, const data::Clip* fill) {
+  torch::NoGradGuard no_grad;
+  if (!(fps > 0)) throw Error("output frame rate must be > 0");
+  if (code.windows.empty()) throw Error("nothing to decode: no windows");
+  const int64_t J = skeleton.num_joints();
+  std::vector<int64_t> decoded = joints;
+  if (decoded.empty()) {
+    for (int64_t j = 0; j < J; ++j) decoded.push_back(j);
+  }
+  for (int64_t j : decoded) {
+    if (j < 0 || j >= J) throw Error("joint index " + std::to_string(j) + " outside the skeleton");
+  }
+  const double duration = (code.frames - 1) / code.fps;
+  const int64_t out_frames = static_cast<int64_t>(std::floor(duration * fps + 1e-6)) + 1;
+  const double span = (code.window_frames - 1) / code.fps;
+  const double edge = 1.0 / code.fps;  // keeps window edges at a small, non-zero weight
+
+  auto joint_index = torch::tensor(decoded, torch::kInt64);
+  const auto& codes = trained.skeletons[static_cast<size_t>(code.skeleton)].codes;
+  auto query_codes = codes.index_select(0, joint_index).unsqueeze(0).to(trained.device);
+  const auto& stats = trained.meta.stats;
+  auto mean = torch::tensor(stats.root_mean, torch::kFloat64).to(torch::kFloat32);
+  auto stdv = torch::tensor(stats.root_std, torch::kFloat64).to(torch::kFloat32);
+
+  auto rot_acc = torch::zeros({out_frames, static_cast<int64_t>(decoded.size()), 6});
+  auto root_acc = torch::zeros({out_frames, 3});
+  auto weight_acc = torch::zeros({out_frames});
+  for (const auto& w : code.windows) {
+    const double t0 = w.start_frame / code.fps;
+    std::vector<int64_t> frames;
+    std::vector<float> local;
+    for (int64_t k = 0; k < out_frames; ++k) {
+      const double u = k / fps - t0;
+      if (u >= -1e-9 && u <= span + 1e-9) {
+        frames.push_back(k);
+        local.push_back(static_cast<float>(std::clamp(u, 0.0, span)));
+      }
+    }
+    if (frames.empty()) continue;
+    auto times = torch::tensor(local).unsqueeze(0).to(trained.device);
+    torch::Tensor latent = w.latent.defined() ? w.latent.unsqueeze(0).to(trained.device)
+                                              : trained.model->latent_from_params(
+                                                    {w.shift.unsqueeze(0).to(trained.device),
+                                                     w.amplitude.unsqueeze(0).to(trained.device),
+                                                     w.frequency.unsqueeze(0).to(trained.device),
+                                                     w.offset.unsqueeze(0).to(trained.device)});
+    auto out = trained.model->decode(latent, {times, query_codes});
+    auto rot6d = out.rot6d[0].cpu();                   // [Q, Jq, 6]
+    auto root = out.root[0].cpu() * stdv + mean;       // [Q, 3] canonical cm
+    auto turn = yaw_matrix(w.yaw);
+    root = torch::matmul(root, turn.transpose(0, 1)) + torch::tensor({w.origin_x, 0.0, w.origin_z}, torch::kFloat32);
+    if (decoded.front() == 0) {  // the root's rotation back to world space
+      auto r0 = motion::sixd_to_matrix(rot6d.select(1, 0));
+      rot6d.select(1, 0).copy_(motion::matrix_to_6d(torch::matmul(turn, r0)));
+    }
+    auto u = torch::tensor(local, torch::kFloat64);
+    auto weight = (0.5 - 0.5 * torch::cos(2 * M_PI * (u + edge) / (span + 2 * edge))).to(torch::kFloat32);
+    auto idx = torch::tensor(frames, torch::kInt64);
+    rot_acc.index_add_(0, idx, rot6d * weight.view({-1, 1, 1}));
+    root_acc.index_add_(0, idx, root * weight.view({-1, 1}));
+    weight_acc.index_add_(0, idx, weight);
+  }
+  auto norm = weight_acc.clamp_min(1e-12);
+  auto rot6d = rot_acc / norm.view({-1, 1, 1});
+  auto root = root_acc / norm.view({-1, 1});
+
+  data::Clip out;
+  out.name = fill ? fill->name : "decoded";
+  out.skeleton = skeleton;
+  out.fps = fps;
+  if (fill) {
+    auto base = std::abs(fill->fps - fps) > 1e-9 ? data::resample(*fill, fps) : *fill;
+    out.rotations = base.rotations.slice(0, 0, out_frames).clone();
+    out.root_positions = base.root_positions.slice(0, 0, out_frames).clone();
+    if (out.rotations.size(0) < out_frames) throw Error("fill clip is shorter than the decoded motion");
+    out.labels = fill->labels;
+  } else {
+    out.rotations = torch::zeros({out_frames, J, 4});
+    out.rotations.select(2, 0).fill_(1.0f);
+    out.root_positions = torch::zeros({out_frames, 3});
+  }
+  out.rotations.index_copy_(1, joint_index, motion::matrix_to_quat(motion::sixd_to_matrix(rot6d)));
+  if (decoded.front() == 0 || !fill) out.root_positions = root;
+  return out;
+}
+
+torch::Tensor phase_manifold(TrainedModel& trained, const data::Clip& clip, int64_t batch_windows) {
+  torch::NoGradGuard no_grad;
+  if (!trained.config.model.use_phase) {
+    throw Error(trained.dir.string() + ": a Function AE run has no phase manifold (train with use_phase)");
+  }
+  Prepared p = prepare(trained, clip);
+  const int64_t T = p.clip.num_frames();
+  const int64_t W = std::min<int64_t>(trained.meta.options.window_frames, T);
+  std::vector<torch::Tensor> rows;
+  for (int64_t first = 0; first < T; first += batch_windows) {
+    std::vector<CanonicalWindow> windows;
+    for (int64_t t = first; t < std::min(T, first + batch_windows); ++t) {
+      auto idx = (torch::arange(W, torch::kInt64) + (t - W / 2)).clamp(0, T - 1);
+      windows.push_back(canonical_window(trained, p, idx));
+    }
+    auto enc = encode_windows(trained, windows, windows.front().times, p.skeleton, {});
+    const auto& params = *enc.params;
+    auto angle = 2 * M_PI * params.shift;
+    auto sin = params.amplitude * torch::sin(angle), cos = params.amplitude * torch::cos(angle);
+    rows.push_back(torch::stack({sin, cos}, -1).flatten(1).cpu());  // [b, 2C]: sin_0, cos_0, sin_1, ...
+  }
+  return torch::cat(rows, 0);
+}
+
+json clip_code_to_json(const ClipCode& code, const torch::Tensor& manifold) {
+  json windows = json::array();
+  for (const auto& w : code.windows) {
+    if (!w.shift.defined()) throw Error("phases are only defined for FunPhase runs (this run is a Function AE)");
+    windows.push_back({{"start_frame", w.start_frame},
+                       {"yaw", w.yaw},
+                       {"origin_x", w.origin_x},
+                       {"origin_z", w.origin_z},
+                       {"shift", to_vector(w.shift)},
+                       {"amplitude", to_vector(w.amplitude)},
+                       {"frequency", to_vector(w.frequency)},
+                       {"offset", to_vector(w.offset)}});
+  }
+  json j{{"format", "funphase-phases"}, {"version", 1},
+         {"fps", code.fps},             {"frames", code.frames},
+         {"window_frames", code.window_frames},
+         {"skeleton", code.skeleton},   {"windows", windows}};
+  if (manifold.defined()) {
+    json rows = json::array();
+    for (int64_t t = 0; t < manifold.size(0); ++t) rows.push_back(to_vector(manifold[t]));
+    j["manifold"] = rows;
+  }
+  return j;
+}
+
+ClipCode clip_code_from_json(const json& j, const std::string& source) {
+  ClipCode code;
+  try {
+    if (j.value("format", "") != "funphase-phases") throw InputError(source, 0, "not a funphase phases file");
+    code.fps = j.at("fps").get<double>();
+    code.frames = j.at("frames").get<int64_t>();
+    code.window_frames = j.at("window_frames").get<int64_t>();
+    code.skeleton = j.at("skeleton").get<int64_t>();
+    if (!(code.fps > 0) || code.frames < 1 || code.window_frames < 1 || code.window_frames > code.frames) {
+      throw InputError(source, 0, "fps, frames or window_frames out of range");
+    }
+    int64_t index = 0;
+    size_t channels = 0;
+    for (const auto& w : j.at("windows")) {
+      WindowCode wc;
+      wc.start_frame = w.at("start_frame").get<int64_t>();
+      wc.yaw = w.at("yaw").get<double>();
+      wc.origin_x = w.at("origin_x").get<double>();
+      wc.origin_z = w.at("origin_z").get<double>();
+      auto vec = [&](const char* key) {
+        auto v = w.at(key).get<std::vector<double>>();
+        if (channels == 0) channels = v.size();
+        if (v.empty() || v.size() != channels) {
+          throw InputError(source, 0, "window " + std::to_string(index) + ": '" + key + "' has " +
+                                          std::to_string(v.size()) + " channels, expected " + std::to_string(channels));
+        }
+        for (double x : v) {
+          if (!std::isfinite(x)) throw InputError(source, 0, "window " + std::to_string(index) + ": non-finite '" + key + "'");
+        }
+        return torch::tensor(v, torch::kFloat64).to(torch::kFloat32);
+      };
+      wc.shift = vec("shift");
+      wc.amplitude = vec("amplitude");
+      wc.frequency = vec("frequency");
+      wc.offset = vec("offset");
+      code.windows.push_back(std::move(wc));
+      ++index;
+    }
+    if (code.windows.empty()) throw InputError(source, 0, "no windows");
+  } catch (const json::exception& e) {
+    throw InputError(source, 0, std::string("malformed phases file: ") + e.what());
+  }
+  return code;
+}
+
+}  // namespace funphase::train

@@ -1,0 +1,220 @@
+#include "funphase/train/run.h"
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "funphase/core/atomic_file.h"
+#include "funphase/core/error.h"
+#include "funphase/train/checkpoint.h"
+
+namespace funphase::train {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+void to_json(json& j, const TrainOptions& o) {
+  j = json{{"steps", o.steps},
+           {"batch_size", o.batch_size},
+           {"lr", o.lr},
+           {"min_lr", o.min_lr},
+           {"warmup_steps", o.warmup_steps},
+           {"weight_decay", o.weight_decay},
+           {"grad_clip", o.grad_clip},
+           {"query_time_fraction", o.query_time_fraction},
+           {"query_joint_fraction", o.query_joint_fraction},
+           {"val_every", o.val_every},
+           {"val_windows", o.val_windows},
+           {"checkpoint_every", o.checkpoint_every},
+           {"log_every", o.log_every},
+           {"seed", o.seed},
+           {"loss_weights",
+            {{"rotation", o.weights.rotation}, {"root", o.weights.root}, {"fk", o.weights.fk}, {"foot", o.weights.foot}}}};
+}
+
+void from_json(const json& j, TrainOptions& o) {
+  TrainOptions d;
+  o.steps = j.value("steps", d.steps);
+  o.batch_size = j.value("batch_size", d.batch_size);
+  o.lr = j.value("lr", d.lr);
+  o.min_lr = j.value("min_lr", d.min_lr);
+  o.warmup_steps = j.value("warmup_steps", d.warmup_steps);
+  o.weight_decay = j.value("weight_decay", d.weight_decay);
+  o.grad_clip = j.value("grad_clip", d.grad_clip);
+  o.query_time_fraction = j.value("query_time_fraction", d.query_time_fraction);
+  o.query_joint_fraction = j.value("query_joint_fraction", d.query_joint_fraction);
+  o.val_every = j.value("val_every", d.val_every);
+  o.val_windows = j.value("val_windows", d.val_windows);
+  o.checkpoint_every = j.value("checkpoint_every", d.checkpoint_every);
+  o.log_every = j.value("log_every", d.log_every);
+  o.seed = j.value("seed", d.seed);
+  if (j.contains("loss_weights")) {
+    const auto& w = j.at("loss_weights");
+    o.weights.rotation = w.value("rotation", d.weights.rotation);
+    o.weights.root = w.value("root", d.weights.root);
+    o.weights.fk = w.value("fk", d.weights.fk);
+    o.weights.foot = w.value("foot", d.weights.foot);
+  }
+}
+
+namespace {
+json dataset_options_json(const data::DatasetOptions& o) {
+  return json{{"fps", o.fps},
+              {"window_frames", o.window_frames},
+              {"stride", o.stride},
+              {"val_fraction", o.val_fraction},
+              {"test_fraction", o.test_fraction},
+              {"seed", o.seed}};
+}
+
+data::DatasetOptions dataset_options_from(const json& j) {
+  data::DatasetOptions o;
+  o.fps = j.value("fps", o.fps);
+  o.window_frames = j.value("window_frames", o.window_frames);
+  o.stride = j.value("stride", o.stride);
+  o.val_fraction = j.value("val_fraction", o.val_fraction);
+  o.test_fraction = j.value("test_fraction", o.test_fraction);
+  o.seed = j.value("seed", o.seed);
+  return o;
+}
+
+json vec3_list(const std::vector<motion::Vec3>& v) {
+  json out = json::array();
+  for (const auto& x : v) out.push_back({x[0], x[1], x[2]});
+  return out;
+}
+
+std::vector<motion::Vec3> vec3_list_from(const json& j) {
+  std::vector<motion::Vec3> out;
+  for (const auto& x : j) out.push_back({x.at(0).get<double>(), x.at(1).get<double>(), x.at(2).get<double>()});
+  return out;
+}
+
+json parse_json_file(const fs::path& path) {
+  if (!fs::exists(path)) throw InputError(path.string(), 0, "missing (is this a funphase run folder?)");
+  try {
+    return json::parse(read_file(path));
+  } catch (const json::exception& e) {
+    throw InputError(path.string(), 0, std::string("malformed JSON: ") + e.what());
+  }
+}
+}  // namespace
+
+void save_run_config(const fs::path& dir, const RunConfig& c) {
+  json model;
+  nn::to_json(model, c.model);
+  json train;
+  to_json(train, c.train);
+  json j{{"model", model},
+         {"train", train},
+         {"data", {{"path", c.data_path}, {"format", c.data_format}, {"label_pattern", c.label_pattern},
+                   {"options", dataset_options_json(c.dataset)}}}};
+  write_text_atomically(dir / run_files::kConfig, j.dump(2) + "\n");
+}
+
+RunConfig load_run_config(const fs::path& dir) {
+  const fs::path path = dir / run_files::kConfig;
+  json j = parse_json_file(path);
+  RunConfig c;
+  try {
+    nn::from_json(j.at("model"), c.model);
+    from_json(j.at("train"), c.train);
+    const auto& d = j.at("data");
+    c.data_path = d.value("path", "");
+    c.data_format = d.value("format", "auto");
+    c.label_pattern = d.value("label_pattern", "");
+    c.dataset = dataset_options_from(d.at("options"));
+  } catch (const json::exception& e) {
+    throw InputError(path.string(), 0, std::string("bad run config: ") + e.what());
+  }
+  return c;
+}
+
+void save_skeletons(const fs::path& dir, const std::vector<SkeletonCodes>& skeletons) {
+  json list = json::array();
+  for (const auto& s : skeletons) {
+    json end_sites = json::array();
+    for (const auto& e : s.skeleton.end_sites) end_sites.push_back(vec3_list(e));
+    auto codes = s.codes.to(torch::kFloat64).contiguous();
+    json code_rows = json::array();
+    for (int64_t r = 0; r < codes.size(0); ++r) {
+      json row = json::array();
+      for (int64_t c = 0; c < codes.size(1); ++c) row.push_back(codes[r][c].item<double>());
+      code_rows.push_back(row);
+    }
+    list.push_back({{"names", s.skeleton.names},
+                    {"parents", s.skeleton.parents},
+                    {"offsets", vec3_list(s.skeleton.offsets)},
+                    {"euler_orders", s.skeleton.euler_orders},
+                    {"end_sites", end_sites},
+                    {"joint_codes", code_rows}});
+  }
+  write_text_atomically(dir / run_files::kSkeletons, json{{"skeletons", list}}.dump(1) + "\n");
+}
+
+std::vector<SkeletonCodes> load_skeletons(const fs::path& dir) {
+  const fs::path path = dir / run_files::kSkeletons;
+  json j = parse_json_file(path);
+  std::vector<SkeletonCodes> out;
+  try {
+    for (const auto& s : j.at("skeletons")) {
+      SkeletonCodes sc;
+      sc.skeleton.names = s.at("names").get<std::vector<std::string>>();
+      sc.skeleton.parents = s.at("parents").get<std::vector<int64_t>>();
+      sc.skeleton.offsets = vec3_list_from(s.at("offsets"));
+      sc.skeleton.euler_orders = s.at("euler_orders").get<std::vector<std::string>>();
+      for (const auto& e : s.at("end_sites")) sc.skeleton.end_sites.push_back(vec3_list_from(e));
+      sc.skeleton.validate();
+      std::vector<double> flat;
+      int64_t rows = 0, cols = 0;
+      for (const auto& row : s.at("joint_codes")) {
+        cols = static_cast<int64_t>(row.size());
+        for (const auto& v : row) flat.push_back(v.get<double>());
+        ++rows;
+      }
+      if (rows != sc.skeleton.num_joints()) throw Error("joint_codes has " + std::to_string(rows) + " rows for " +
+                                                         std::to_string(sc.skeleton.num_joints()) + " joints");
+      sc.codes = torch::tensor(flat, torch::kFloat64).view({rows, cols}).to(torch::kFloat32);
+      out.push_back(std::move(sc));
+    }
+  } catch (const json::exception& e) {
+    throw InputError(path.string(), 0, std::string("bad skeletons file: ") + e.what());
+  } catch (const Error& e) {
+    throw InputError(path.string(), 0, e.what());
+  }
+  if (out.empty()) throw InputError(path.string(), 0, "no skeletons");
+  return out;
+}
+
+std::vector<SkeletonCodes> compute_skeleton_codes(const nn::FunPhaseConfig& config,
+                                                  const std::vector<motion::Skeleton>& skeletons) {
+  std::vector<SkeletonCodes> out;
+  for (const auto& s : skeletons) {
+    out.push_back({s, nn::joint_codes_for(config, s.adjacency(torch::kFloat64)).to(torch::kFloat32)});
+  }
+  return out;
+}
+
+TrainedModel load_trained_model(const fs::path& dir, torch::Device device) {
+  if (!fs::is_directory(dir)) throw Error(dir.string() + ": not a run folder (no such directory)");
+  TrainedModel t;
+  t.dir = dir;
+  t.config = load_run_config(dir);
+  t.meta = data::load_dataset_meta(dir);
+  t.skeletons = load_skeletons(dir);
+  t.device = device;
+  t.model = nn::FunPhase(t.config.model);
+  t.model->to(device);
+  t.step = load_checkpoint(dir / run_files::kCheckpoint, *t.model, nullptr, device);
+  t.model->eval();
+  return t;
+}
+
+int64_t match_skeleton(const TrainedModel& trained, const motion::Skeleton& skeleton, const std::string& source) {
+  for (size_t i = 0; i < trained.skeletons.size(); ++i) {
+    if (trained.skeletons[i].skeleton.same_topology(skeleton)) return static_cast<int64_t>(i);
+  }
+  throw Error(source + ": skeleton (" + std::to_string(skeleton.num_joints()) + " joints, root '" +
+              (skeleton.names.empty() ? std::string("?") : skeleton.names[0]) +
+              "') matches none of the run's training skeletons (" + trained.dir.string() + ")");
+}
+
+}  // namespace funphase::train

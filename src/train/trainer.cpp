@@ -1,0 +1,294 @@
+#include "funphase/train/trainer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "funphase/core/atomic_file.h"
+#include "funphase/core/error.h"
+#include "funphase/core/progress.h"
+#include "funphase/motion/rotation.h"
+#include "funphase/train/checkpoint.h"
+#include "funphase/train/schedule.h"
+
+namespace funphase::train {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+// Joint codes of every skeleton, padded to the dataset's largest joint count.
+torch::Tensor padded_codes(const std::vector<SkeletonCodes>& skeletons, int64_t joints) {
+  const int64_t dim = skeletons.front().codes.size(1);
+  auto out = torch::zeros({static_cast<int64_t>(skeletons.size()), joints, dim});
+  for (size_t s = 0; s < skeletons.size(); ++s) {
+    const auto& c = skeletons[s].codes;
+    out[static_cast<int64_t>(s)].slice(0, 0, c.size(0)).copy_(c);
+  }
+  return out;
+}
+
+// A generator for step `step`: the same (seed, step) always draws the same.
+std::mt19937_64 step_rng(uint64_t seed, int64_t step) {
+  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32), static_cast<uint32_t>(step),
+                    static_cast<uint32_t>(static_cast<uint64_t>(step) >> 32), 0x5eedu};
+  return std::mt19937_64(seq);
+}
+
+// `count` sorted distinct indices of [0, n).
+torch::Tensor sample_sorted(std::mt19937_64& rng, int64_t n, int64_t count) {
+  std::vector<int64_t> all(static_cast<size_t>(n));
+  for (int64_t i = 0; i < n; ++i) all[static_cast<size_t>(i)] = i;
+  for (int64_t i = 0; i < count; ++i) {  // partial Fisher-Yates
+    std::uniform_int_distribution<int64_t> pick(i, n - 1);
+    std::swap(all[static_cast<size_t>(i)], all[static_cast<size_t>(pick(rng))]);
+  }
+  all.resize(static_cast<size_t>(count));
+  std::sort(all.begin(), all.end());
+  return torch::tensor(all, torch::kInt64);
+}
+
+// Evenly spread subset of `refs`, at most `count`.
+std::vector<data::WindowRef> spread(const std::vector<data::WindowRef>& refs, int64_t count) {
+  if (static_cast<int64_t>(refs.size()) <= count) return refs;
+  std::vector<data::WindowRef> out;
+  for (int64_t i = 0; i < count; ++i) out.push_back(refs[static_cast<size_t>(i * static_cast<int64_t>(refs.size()) / count)]);
+  return out;
+}
+
+json metrics_json(const ReconstructionMetrics& m) {
+  return json{{"loss", m.loss},
+              {"position_error_cm", m.position_error_cm},
+              {"rotation_error_rad", m.rotation_error_rad},
+              {"root_error_cm", m.root_error_cm},
+              {"windows", m.windows}};
+}
+
+// Keeps the log lines of steps the checkpoint already covers (resume).
+void truncate_log(const fs::path& log, int64_t steps_done) {
+  if (!fs::exists(log)) return;
+  std::istringstream in(read_file(log));
+  std::string kept, line;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    try {
+      if (json::parse(line).value("step", int64_t{0}) <= steps_done) kept += line + "\n";
+    } catch (const json::exception&) {
+      // A line cut by a kill mid-write: drop it.
+    }
+  }
+  write_text_atomically(log, kept);
+}
+
+}  // namespace
+
+nn::MotionInput model_input(const data::Batch& batch, const std::vector<SkeletonCodes>& skeletons) {
+  const int64_t joints = batch.rot6d.size(2);
+  int64_t widest = joints;
+  for (const auto& s : skeletons) widest = std::max<int64_t>(widest, s.codes.size(0));
+  auto codes = padded_codes(skeletons, widest).slice(1, 0, joints);
+  auto device = batch.rot6d.device();
+  nn::MotionInput input;
+  input.rot6d = batch.rot6d;
+  input.root = batch.root_normalized;
+  input.times = batch.times;
+  input.joint_codes = codes.index_select(0, batch.skeleton_index.cpu()).to(device);
+  input.joint_mask = batch.joint_mask;
+  return input;
+}
+
+LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, const torch::Tensor& frames,
+                       const torch::Tensor& joints, const data::MotionDataset& dataset) {
+  auto device = batch.rot6d.device();
+  auto f = frames.to(device), j = joints.to(device);
+  const int64_t jmax = batch.rot6d.size(2);
+  LossInputs in;
+  in.pred_rot6d = out.rot6d;
+  in.pred_root = out.root;
+  in.target_rot6d = batch.rot6d.index_select(1, f);
+  in.target_root = batch.root_normalized.index_select(1, f);
+  in.target_positions = batch.positions.index_select(1, f);
+  in.query_joints = j;
+  in.query_times = batch.times.index_select(1, f);
+  in.joint_mask = batch.joint_mask;
+  in.offsets = batch.offsets;
+  const auto& stats = dataset.stats();
+  in.root_mean = torch::tensor(stats.root_mean, torch::kFloat64).to(torch::kFloat32).to(device);
+  in.root_std = torch::tensor(stats.root_std, torch::kFloat64).to(torch::kFloat32).to(device);
+  in.skeleton_index = batch.skeleton_index.to(device);
+  for (const auto& s : dataset.skeletons()) {
+    std::vector<int64_t> parents = s.parents;
+    parents.resize(static_cast<size_t>(std::max<int64_t>(jmax, s.num_joints())), 0);
+    parents.resize(static_cast<size_t>(jmax));
+    in.parents.push_back(parents);
+    in.feet.push_back(motion::find_foot_joints(s));
+  }
+  return in;
+}
+
+ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::MotionDataset& dataset,
+                                              const std::vector<SkeletonCodes>& skeletons,
+                                              const std::vector<data::WindowRef>& refs, const LossWeights& weights,
+                                              torch::Device device, int64_t batch_size) {
+  ReconstructionMetrics m;
+  if (refs.empty()) return m;
+  torch::NoGradGuard no_grad;
+  const bool was_training = model->is_training();
+  model->eval();
+  double loss = 0, pos = 0, rot = 0, root = 0, joint_count = 0;
+  for (size_t first = 0; first < refs.size(); first += static_cast<size_t>(batch_size)) {
+    std::vector<data::WindowRef> chunk(refs.begin() + static_cast<std::ptrdiff_t>(first),
+                                       refs.begin() + static_cast<std::ptrdiff_t>(std::min(refs.size(), first + batch_size)));
+    auto batch = data::make_batch(dataset, chunk, device);
+    auto input = model_input(batch, skeletons);
+    const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
+    auto frames = torch::arange(T, torch::kInt64), joints = torch::arange(J, torch::kInt64);
+    auto out = model->forward(input, {batch.times, input.joint_codes});
+    auto li = loss_inputs(batch, out, frames, joints, dataset);
+    auto terms = funphase_loss(li, weights);
+    const auto b = static_cast<double>(chunk.size());
+    loss += terms.total.item<double>() * b;
+    auto mask = batch.joint_mask.unsqueeze(1).to(torch::kFloat32);  // [B,1,J]
+    auto n = (mask.sum() * T).item<double>();
+    pos += ((terms.pred_positions - batch.positions).norm(2, -1) * mask).sum().item<double>();
+    auto angle = motion::geodesic_angle(motion::sixd_to_matrix(out.rot6d), motion::sixd_to_matrix(batch.rot6d));
+    rot += (angle * mask).sum().item<double>();
+    auto root_cm = out.root * li.root_std + li.root_mean;
+    root += (root_cm - batch.root).norm(2, -1).mean().item<double>() * b;
+    joint_count += n;
+    m.windows += static_cast<int64_t>(chunk.size());
+  }
+  m.loss = loss / m.windows;
+  m.position_error_cm = pos / joint_count;
+  m.rotation_error_rad = rot / joint_count;
+  m.root_error_cm = root / m.windows;
+  if (was_training) model->train();
+  return m;
+}
+
+TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset& dataset, const fs::path& dir,
+                              torch::Device device, bool resume) {
+  const TrainOptions& opt = config.train;
+  const auto& train_refs = dataset.windows(data::Split::Train);
+  if (train_refs.empty()) {
+    throw Error("no training windows: every train clip is shorter than " +
+                std::to_string(dataset.options().window_frames) + " frames");
+  }
+  fs::create_directories(dir);
+  torch::manual_seed(static_cast<uint64_t>(opt.seed));
+  nn::FunPhase model(config.model);
+  model->to(device);
+  auto skeletons = compute_skeleton_codes(config.model, dataset.skeletons());
+  torch::optim::AdamW optimizer(model->parameters(),
+                                torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
+  const fs::path checkpoint = dir / run_files::kCheckpoint;
+  const fs::path log_path = dir / run_files::kLog;
+
+  int64_t first_step = 0;
+  if (resume) {
+    first_step = load_checkpoint(checkpoint, *model, &optimizer, device);
+    truncate_log(log_path, first_step);
+  } else {
+    save_run_config(dir, config);
+    data::save_dataset_meta(dir, dataset.meta());
+    save_skeletons(dir, skeletons);
+    write_text_atomically(log_path, "");
+  }
+  std::fprintf(stderr, "funphase train: %s (%s), %lld parameters, %zu train / %zu val windows, %s\n",
+               config.model.preset.c_str(), config.model.use_phase ? "FunPhase" : "Function AE",
+               static_cast<long long>(model->parameter_count()), train_refs.size(),
+               dataset.windows(data::Split::Val).size(), first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
+
+  const auto val_refs = spread(dataset.windows(data::Split::Val), opt.val_windows);
+  CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
+  std::ofstream log(log_path, std::ios::app);
+  Progress progress("train", first_step, opt.steps);
+  TrainResult result;
+  result.first_step = first_step;
+  double window_seconds = 0;
+  double last_val = std::nan("");
+  model->train();
+  for (int64_t step = first_step; step < opt.steps; ++step) {
+    auto t0 = std::chrono::steady_clock::now();
+    auto rng = step_rng(opt.seed, step);
+    std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
+    std::vector<data::WindowRef> refs;
+    for (int64_t b = 0; b < opt.batch_size; ++b) refs.push_back(train_refs[pick(rng)]);
+    auto batch = data::make_batch(dataset, refs, device);
+    const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
+    const int64_t Q = std::clamp<int64_t>(std::llround(opt.query_time_fraction * T), std::min<int64_t>(2, T), T);
+    const int64_t Jq = std::clamp<int64_t>(std::llround(opt.query_joint_fraction * J), 1, J);
+    auto frames = sample_sorted(rng, T, Q);
+    auto joints = sample_sorted(rng, J, Jq);
+    auto input = model_input(batch, skeletons);
+    nn::DecodeQuery query{batch.times.index_select(1, frames.to(device)),
+                          input.joint_codes.index_select(1, joints.to(device))};
+    auto out = model->forward(input, query);
+    auto terms = funphase_loss(loss_inputs(batch, out, frames, joints, dataset), opt.weights);
+
+    const double lr = schedule.at(step);
+    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
+    optimizer.zero_grad();
+    terms.total.backward();
+    torch::nn::utils::clip_grad_norm_(model->parameters(), opt.grad_clip);
+    optimizer.step();
+    const double loss = terms.total.item<double>();
+    if (!std::isfinite(loss)) throw Error("training diverged at step " + std::to_string(step) + " (loss is not finite)");
+    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    window_seconds += dt;
+    ++result.steps_done;
+    const int64_t done = step + 1;
+
+    json line;
+    const bool log_now = opt.log_every > 0 && (done % opt.log_every == 0 || done == opt.steps);
+    if (log_now) {
+      line = {{"step", done},         {"loss", loss},
+              {"rotation", terms.rotation.item<double>()}, {"root", terms.root.item<double>()},
+              {"fk", terms.fk.item<double>()},             {"foot", terms.foot.item<double>()},
+              {"lr", lr},             {"step_time_s", dt}, {"windows_per_s", opt.batch_size / dt}};
+    }
+    if (!val_refs.empty() && ((opt.val_every > 0 && done % opt.val_every == 0) || done == opt.steps)) {
+      auto val = evaluate_reconstruction(model, dataset, skeletons, val_refs, opt.weights, device);
+      last_val = val.loss;
+      if (line.is_null()) line = {{"step", done}};
+      line["val_loss"] = val.loss;
+      line["val_position_cm"] = val.position_error_cm;
+      line["val_rotation_rad"] = val.rotation_error_rad;
+      result.val = val;
+    }
+    if (!line.is_null()) {
+      log << line.dump() << "\n";
+      log.flush();
+    }
+    if ((opt.checkpoint_every > 0 && done % opt.checkpoint_every == 0) || done == opt.steps) {
+      save_checkpoint(checkpoint, *model, &optimizer, done);
+    }
+    char extra[128];
+    std::snprintf(extra, sizeof extra, "loss %.4f val %.4f lr %.2e", loss, last_val, lr);
+    progress.update(step, extra);
+  }
+  progress.finish();
+  if (result.steps_done > 0) result.windows_per_second = result.steps_done * opt.batch_size / window_seconds;
+  if (val_refs.empty() || result.steps_done == 0) {
+    result.val = evaluate_reconstruction(model, dataset, skeletons, val_refs, opt.weights, device);
+  }
+  // Held-out quality of the final model, beside the run (more windows than
+  // the periodic validation, spread over the whole test split).
+  const auto test_refs = spread(dataset.windows(data::Split::Test), 4 * opt.val_windows);
+  auto test = evaluate_reconstruction(model, dataset, skeletons, test_refs, opt.weights, device);
+  write_text_atomically(dir / run_files::kMetrics,
+                        json{{"step", opt.steps},
+                             {"val", metrics_json(result.val)},
+                             {"test", metrics_json(test)},
+                             {"train_windows_per_second", result.windows_per_second}}
+                                .dump(2) + "\n");
+  return result;
+}
+
+}  // namespace funphase::train

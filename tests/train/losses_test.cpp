@@ -1,0 +1,107 @@
+#include "funphase/train/losses.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "funphase/motion/rotation.h"
+
+using namespace funphase;
+using namespace funphase::train;
+
+namespace {
+
+// Two windows of a 3-joint chain (root -> knee -> foot), Q frames at 60 fps,
+// standing still with the foot on the ground.
+LossInputs still_chain(int64_t Q = 6) {
+  const int64_t B = 2, J = 3;
+  LossInputs in;
+  auto eye6 = motion::matrix_to_6d(torch::eye(3)).view({1, 1, 1, 6});
+  in.target_rot6d = eye6.expand({B, Q, J, 6}).clone();
+  in.pred_rot6d = in.target_rot6d.clone();
+  in.target_root = torch::zeros({B, Q, 3});
+  in.pred_root = torch::zeros({B, Q, 3});
+  in.root_mean = torch::tensor({0.0f, 100.0f, 0.0f});
+  in.root_std = torch::ones({3});
+  in.offsets = torch::tensor({0.0f, 0.0f, 0.0f, 0.0f, -50.0f, 0.0f, 0.0f, -50.0f, 0.0f}).view({1, J, 3}).expand({B, J, 3}).clone();
+  // Root at height 100, foot at 0.
+  in.target_positions = torch::tensor({0.0f, 100.0f, 0.0f, 0.0f, 50.0f, 0.0f, 0.0f, 0.0f, 0.0f}).view({1, 1, J, 3}).expand({B, Q, J, 3}).clone();
+  in.query_joints = torch::arange(J, torch::kInt64);
+  in.query_times = (torch::arange(Q, torch::kFloat32) / 60.0).unsqueeze(0).expand({B, Q}).clone();
+  in.joint_mask = torch::ones({B, J}, torch::kBool);
+  in.skeleton_index = torch::zeros({B}, torch::kInt64);
+  in.parents = {{-1, 0, 1}};
+  in.feet = {{2}};
+  return in;
+}
+
+}  // namespace
+
+TEST(FunPhaseLoss, PerfectPredictionIsZero) {
+  auto terms = funphase_loss(still_chain());
+  EXPECT_NEAR(terms.total.item<double>(), 0.0, 1e-6);
+  EXPECT_NEAR(terms.fk.item<double>(), 0.0, 1e-8);
+}
+
+TEST(FunPhaseLoss, RotationTermIsTheGeodesicAngle) {
+  auto in = still_chain();
+  // Knee bent by 0.3 rad in the prediction: rotation loss = 0.3 averaged over 3 joints.
+  auto bent = motion::matrix_to_6d(motion::euler_to_matrix(torch::tensor({0.0f, 0.3f, 0.0f}), "ZXY"));
+  in.pred_rot6d.select(2, 1).copy_(bent.view({1, 1, 6}).expand({2, 6, 6}));
+  auto terms = funphase_loss(in);
+  EXPECT_NEAR(terms.rotation.item<double>(), 0.3 / 3.0, 1e-5);
+  // The foot moved: a knee rotation of 0.3 rad about X swings the 50 cm shin.
+  double dy = 50.0 * (1.0 - std::cos(0.3)), dz = 50.0 * std::sin(0.3);
+  double expected_fk = (dy * dy + dz * dz) * 1e-4 / 9.0;  // one joint of three, squared metres, mean over xyz
+  EXPECT_NEAR(terms.fk.item<double>(), expected_fk, 1e-5);
+}
+
+TEST(FunPhaseLoss, RootAndFkTermsOfAShiftedRoot) {
+  auto in = still_chain();
+  in.pred_root.select(2, 0).fill_(2.0f);  // 2 cm (std 1) to the side
+  auto terms = funphase_loss(in);
+  EXPECT_NEAR(terms.root.item<double>(), 4.0 / 3.0, 1e-5);
+  EXPECT_NEAR(terms.fk.item<double>(), (0.02 * 0.02) / 3.0, 1e-7);
+}
+
+TEST(FunPhaseLoss, FootSlidingWhileTargetIsPlanted) {
+  auto in = still_chain();
+  // Predicted root glides at 30 cm/s along +x: the foot slides at 0.3 m/s.
+  auto t = in.query_times.unsqueeze(-1);
+  in.pred_root.select(2, 0).copy_((t * 30.0f).squeeze(-1));
+  auto terms = funphase_loss(in);
+  EXPECT_NEAR(terms.foot.item<double>(), 0.3 * 0.3, 1e-4);
+}
+
+TEST(FunPhaseLoss, PenetrationBelowTheGround) {
+  auto in = still_chain();
+  in.pred_root.select(2, 1).fill_(-3.0f);  // whole body 3 cm lower: foot 3 cm below ground
+  auto terms = funphase_loss(in);
+  EXPECT_NEAR(terms.foot.item<double>(), 0.03 * 0.03, 1e-6);
+}
+
+TEST(FunPhaseLoss, UndecodedJointsKeepTheTruthInFk) {
+  auto in = still_chain();
+  auto bent = motion::matrix_to_6d(motion::euler_to_matrix(torch::tensor({0.0f, 0.3f, 0.0f}), "ZXY"));
+  // Only the root and the foot are decoded; the knee is not.
+  in.query_joints = torch::tensor({0, 2}, torch::kInt64);
+  in.pred_rot6d = in.target_rot6d.index_select(2, in.query_joints).clone();
+  auto terms = funphase_loss(in);
+  EXPECT_NEAR(terms.total.item<double>(), 0.0, 1e-6);
+  in.pred_rot6d.select(2, 1).copy_(bent.view({1, 1, 6}).expand({2, 6, 6}));  // the foot rotates: no position change
+  terms = funphase_loss(in);
+  EXPECT_NEAR(terms.rotation.item<double>(), 0.3 / 2.0, 1e-5);
+  EXPECT_NEAR(terms.fk.item<double>(), 0.0, 1e-8);
+}
+
+TEST(FunPhaseLoss, GradientsReachThePrediction) {
+  auto in = still_chain();
+  in.pred_rot6d = (in.pred_rot6d + 0.05 * torch::randn_like(in.pred_rot6d)).requires_grad_(true);
+  in.pred_root = (0.1 * torch::randn_like(in.pred_root)).requires_grad_(true);
+  auto terms = funphase_loss(in);
+  terms.total.backward();
+  EXPECT_TRUE(torch::isfinite(in.pred_rot6d.grad()).all().item<bool>());
+  EXPECT_GT(in.pred_rot6d.grad().abs().sum().item<double>(), 0.0);
+  EXPECT_GT(in.pred_root.grad().abs().sum().item<double>(), 0.0);
+}

@@ -1,0 +1,212 @@
+// The training loop and whole-clip coding on the synthetic gaits, with the
+// tiny preset so each test runs in seconds.
+#include "funphase/train/trainer.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "funphase/core/error.h"
+#include "funphase/data/resample.h"
+#include "funphase/data/synthetic.h"
+#include "funphase/motion/rotation.h"
+#include "funphase/train/checkpoint.h"
+#include "funphase/train/clip_codec.h"
+#include "support/test_support.h"
+
+using namespace funphase;
+using namespace funphase::train;
+
+namespace {
+
+data::MotionDataset small_dataset() {
+  data::SyntheticOptions s;
+  s.clips_per_style = 2;
+  s.seconds = 3.0;
+  s.fps = 30.0;
+  data::DatasetOptions d;
+  d.window_frames = 30;
+  d.stride = 15;
+  return data::MotionDataset(data::synthetic_dataset(s), d);
+}
+
+RunConfig tiny_config(int64_t steps) {
+  RunConfig c;
+  c.model = nn::load_preset("tiny");
+  c.train.steps = steps;
+  c.train.batch_size = 8;
+  c.train.lr = 3e-3;
+  c.train.warmup_steps = 5;
+  c.train.val_every = 0;
+  c.train.val_windows = 8;
+  c.train.checkpoint_every = 5;
+  c.train.log_every = 1;
+  c.data_path = "synthetic";
+  c.dataset.window_frames = 30;
+  c.dataset.stride = 15;
+  return c;
+}
+
+std::vector<nlohmann::json> read_log(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  std::vector<nlohmann::json> lines;
+  std::string line;
+  while (std::getline(in, line)) lines.push_back(nlohmann::json::parse(line));
+  return lines;
+}
+
+}  // namespace
+
+TEST(Trainer, OverfitsOneBatchWithThePaperLoss) {
+  torch::manual_seed(0);
+  auto dataset = small_dataset();
+  auto config = tiny_config(1);
+  nn::FunPhase model(config.model);
+  auto skeletons = compute_skeleton_codes(config.model, dataset.skeletons());
+  std::vector<data::WindowRef> refs(dataset.windows(data::Split::Train).begin(),
+                                    dataset.windows(data::Split::Train).begin() + 4);
+  auto batch = data::make_batch(dataset, refs, torch::kCPU);
+  auto input = model_input(batch, skeletons);
+  const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
+  auto frames = torch::arange(T, torch::kInt64), joints = torch::arange(J, torch::kInt64);
+  torch::optim::Adam opt(model->parameters(), torch::optim::AdamOptions(3e-3));
+  double first = 0, last = 0;
+  for (int step = 0; step < 300; ++step) {
+    auto out = model->forward(input, {batch.times, input.joint_codes});
+    auto terms = funphase_loss(loss_inputs(batch, out, frames, joints, dataset));
+    if (step == 0) first = terms.total.item<double>();
+    last = terms.total.item<double>();
+    opt.zero_grad();
+    terms.total.backward();
+    opt.step();
+  }
+  EXPECT_LT(last, first / 10.0) << "first " << first << " last " << last;
+}
+
+TEST(Trainer, WritesTheRunFolderAndResumesExactly) {
+  auto dataset = small_dataset();
+  auto straight = funphase::testing::temp_dir("train_straight");
+  auto resumed = funphase::testing::temp_dir("train_resumed");
+  train_autoencoder(tiny_config(10), dataset, straight, torch::kCPU, false);
+  for (const char* f : {run_files::kConfig, run_files::kSkeletons, run_files::kLog, run_files::kCheckpoint,
+                        "dataset_meta.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(straight / f)) << f;
+  }
+  // Five steps, "killed", then resumed to ten: same weights and log as ten straight.
+  train_autoencoder(tiny_config(5), dataset, resumed, torch::kCPU, false);
+  auto config = load_run_config(resumed);
+  config.train.steps = 10;
+  auto result = train_autoencoder(config, dataset, resumed, torch::kCPU, true);
+  EXPECT_EQ(result.first_step, 5);
+  EXPECT_EQ(result.steps_done, 5);
+
+  nn::FunPhase a(tiny_config(10).model), b(tiny_config(10).model);
+  EXPECT_EQ(load_checkpoint(straight / run_files::kCheckpoint, *a, nullptr, torch::kCPU), 10);
+  EXPECT_EQ(load_checkpoint(resumed / run_files::kCheckpoint, *b, nullptr, torch::kCPU), 10);
+  auto pa = a->parameters(), pb = b->parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::allclose(pa[i], pb[i], 1e-6, 1e-7)) << i;
+  auto la = read_log(straight / run_files::kLog), lb = read_log(resumed / run_files::kLog);
+  ASSERT_EQ(la.size(), 10u);
+  ASSERT_EQ(lb.size(), 10u);
+  EXPECT_NEAR(la.back()["loss"].get<double>(), lb.back()["loss"].get<double>(), 1e-5);
+  std::filesystem::remove_all(straight);
+  std::filesystem::remove_all(resumed);
+}
+
+class TrainedTinyModel : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new std::filesystem::path(funphase::testing::temp_dir("trained_tiny"));
+    auto dataset = small_dataset();
+    train_autoencoder(tiny_config(30), dataset, *dir_, torch::kCPU, false);
+  }
+  static void TearDownTestSuite() {
+    std::filesystem::remove_all(*dir_);
+    delete dir_;
+  }
+  static data::Clip test_clip() {
+    data::SyntheticOptions s;
+    s.clips_per_style = 1;
+    s.seconds = 2.5;  // longer than one 30-frame window: several overlapping windows
+    s.fps = 30.0;
+    s.seed = 7;
+    return data::synthetic_dataset(s).front();
+  }
+  static std::filesystem::path* dir_;
+};
+std::filesystem::path* TrainedTinyModel::dir_ = nullptr;
+
+TEST_F(TrainedTinyModel, DecodingAtTheWindowFramesEqualsTheModelsReconstruction) {
+  auto trained = load_trained_model(*dir_, torch::kCPU);
+  auto clip = data::cut(test_clip(), 0, 30);  // exactly one window
+  auto code = encode_clip(trained, clip);
+  ASSERT_EQ(code.windows.size(), 1u);
+  auto decoded = decode_clip(trained, code, clip.skeleton, clip.fps);
+  ASSERT_EQ(decoded.num_frames(), 30);
+  // The same window straight through the model, then back to world space.
+  data::DatasetOptions d = trained.meta.options;
+  data::MotionDataset one(std::vector<data::Clip>{clip}, d, &trained.meta);
+  auto batch = data::make_batch(one, {{0, 0}}, torch::kCPU);
+  auto input = model_input(batch, trained.skeletons);
+  torch::NoGradGuard no_grad;
+  auto out = trained.model->forward(input, {batch.times, input.joint_codes});
+  auto expected = motion::sixd_to_matrix(out.rot6d[0]).slice(1, 1);  // non-root joints are local: no frame change
+  auto got = motion::quat_to_matrix(decoded.rotations).slice(1, 1);
+  EXPECT_TRUE(torch::allclose(got, expected, 1e-4, 1e-4));
+}
+
+TEST_F(TrainedTinyModel, JointSubsetDecodeEqualsTheSameJointsOfAFullDecode) {
+  auto trained = load_trained_model(*dir_, torch::kCPU);
+  auto clip = test_clip();
+  auto code = encode_clip(trained, clip);
+  EXPECT_GT(code.windows.size(), 2u);
+  auto full = decode_clip(trained, code, clip.skeleton, 45.0);
+  std::vector<int64_t> subset{3, 7, 12};
+  auto part = decode_clip(trained, code, clip.skeleton, 45.0, subset, &clip);
+  for (int64_t j : subset) {
+    EXPECT_TRUE(torch::allclose(part.rotations.select(1, j), full.rotations.select(1, j), 1e-5, 1e-5)) << j;
+  }
+  // Joints not decoded keep the input's motion (resampled to 45 fps).
+  EXPECT_FALSE(torch::allclose(part.rotations.select(1, 4), full.rotations.select(1, 4), 1e-3, 1e-3));
+  EXPECT_EQ(full.num_frames(), static_cast<int64_t>(std::floor((clip.num_frames() - 1) / 30.0 * 45.0 + 1e-6)) + 1);
+}
+
+TEST_F(TrainedTinyModel, PhasesJsonRoundTripDecodesIdentically) {
+  auto trained = load_trained_model(*dir_, torch::kCPU);
+  auto clip = test_clip();
+  auto code = encode_clip(trained, clip);
+  auto manifold = phase_manifold(trained, clip);
+  EXPECT_EQ(manifold.size(0), clip.num_frames());
+  EXPECT_EQ(manifold.size(1), 2 * trained.config.model.channels);
+  auto json = nlohmann::json::parse(clip_code_to_json(code, manifold).dump());
+  auto back = clip_code_from_json(json, "phases.json");
+  auto a = decode_clip(trained, code, clip.skeleton, 30.0);
+  auto b = decode_clip(trained, back, clip.skeleton, 30.0);
+  EXPECT_TRUE(torch::allclose(a.rotations, b.rotations, 1e-4, 1e-4));
+  EXPECT_TRUE(torch::allclose(a.root_positions, b.root_positions, 1e-3, 1e-3));
+  json["windows"][0]["shift"] = nlohmann::json::array({1.0});
+  EXPECT_THROW(clip_code_from_json(json, "phases.json"), InputError);
+}
+
+TEST_F(TrainedTinyModel, InbetweeningSeesOnlyKeyframes) {
+  auto trained = load_trained_model(*dir_, torch::kCPU);
+  auto clip = test_clip();
+  auto dense = encode_clip(trained, clip, 1);
+  auto sparse = encode_clip(trained, clip, 5);
+  ASSERT_EQ(dense.windows.size(), sparse.windows.size());
+  EXPECT_FALSE(torch::allclose(dense.windows[0].latent, sparse.windows[0].latent));
+  // Changing a non-keyframe frame does not change the sparse code.
+  auto edited = clip;
+  edited.rotations = clip.rotations.clone();
+  edited.rotations[2] = edited.rotations[2] * -1.0;  // same rotations, flipped quaternion sign...
+  edited.root_positions = clip.root_positions.clone();
+  edited.root_positions[2][1] += 10.0;              // ...and a raised root on frame 2
+  auto sparse_edit = encode_clip(trained, edited, 5);
+  EXPECT_TRUE(torch::allclose(sparse.windows[0].latent, sparse_edit.windows[0].latent, 1e-5, 1e-5));
+  auto dense_edit = encode_clip(trained, edited, 1);
+  EXPECT_FALSE(torch::allclose(dense.windows[0].latent, dense_edit.windows[0].latent, 1e-5, 1e-5));
+}
