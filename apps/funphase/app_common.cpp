@@ -1,0 +1,46 @@
+#include "app_common.h"
+
+#include <cstdio>
+#include <sstream>
+
+#include "funphase/core/error.h"
+#include "funphase/data/loaders.h"
+#include "funphase/io/bvh.h"
+
+namespace funphase::cli {
+
+data::Clip read_clip(const std::filesystem::path& file) {
+  if (!std::filesystem::is_regular_file(file)) throw Error(file.string() + ": no such file");
+  auto clips = data::load_clips(file, {});
+  if (clips.size() != 1) throw Error(file.string() + ": expected one clip");
+  return std::move(clips.front());
+}
+
+void write_clip(const std::filesystem::path& file, const data::Clip& clip) {
+  io::write_bvh(file, data::clip_to_bvh(clip));
+  std::printf("wrote %s (%lld frames at %g fps)\n", file.string().c_str(), static_cast<long long>(clip.num_frames()),
+              clip.fps);
+}
+
+std::vector<int64_t> parse_joint_list(const std::string& list, const motion::Skeleton& skeleton) {
+  std::vector<int64_t> out;
+  std::stringstream ss(list);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (item.empty()) continue;
+    int64_t index = skeleton.index_of(item);
+    if (index < 0) {
+      char* end = nullptr;
+      long value = std::strtol(item.c_str(), &end, 10);
+      if (end && *end == '\0' && value >= 0 && value < skeleton.num_joints()) index = value;
+    }
+    if (index < 0) throw Error("--joints: no joint '" + item + "' in the skeleton (root '" + skeleton.names[0] + "')");
+    out.push_back(index);
+  }
+  if (out.empty()) throw Error("--joints: empty joint list");
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+}  // namespace funphase::cli

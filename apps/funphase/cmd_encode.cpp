@@ -1,0 +1,48 @@
+// funphase encode: the periodic parameters of every window and the per-frame
+// phase manifold of a motion.
+#include <cstdio>
+
+#include <nlohmann/json.hpp>
+
+#include "app_common.h"
+#include "command.h"
+#include "funphase/core/atomic_file.h"
+#include "funphase/core/runtime.h"
+#include "funphase/train/clip_codec.h"
+
+namespace funphase::cli {
+namespace {
+
+struct EncodeArgs {
+  std::string run, input, out, device = "cpu";
+  bool no_manifold = false;
+};
+
+std::function<int()> setup(CLI::App& sub) {
+  auto a = std::make_shared<EncodeArgs>();
+  sub.add_option("run", a->run, "run folder of a trained FunPhase model")->required();
+  sub.add_option("input", a->input, "BVH file")->required();
+  sub.add_option("--out", a->out, "phases JSON to write")->required();
+  sub.add_flag("--no-manifold", a->no_manifold, "skip the per-frame phase manifold (one window per frame)");
+  sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
+  return [a] {
+    auto trained = train::load_trained_model(a->run, parse_device(a->device));
+    auto clip = read_clip(a->input);
+    auto code = train::encode_clip(trained, clip);
+    torch::Tensor manifold;
+    if (!a->no_manifold) manifold = train::phase_manifold(trained, clip);
+    auto json = train::clip_code_to_json(code, manifold);
+    json["source"] = a->input;
+    write_text_atomically(a->out, json.dump() + "\n");
+    std::printf("wrote %s (%zu windows of %lld frames, %lld channels%s)\n", a->out.c_str(), code.windows.size(),
+                static_cast<long long>(code.window_frames), static_cast<long long>(trained.config.model.channels),
+                manifold.defined() ? ", per-frame manifold" : "");
+    return 0;
+  };
+}
+
+}  // namespace
+
+FUNPHASE_COMMAND("encode", "Encode a BVH file into periodic phase parameters (JSON)", 40, setup);
+
+}  // namespace funphase::cli

@@ -1,0 +1,58 @@
+# End-to-end runs of the autoencoder subcommands on the synthetic set: a tiny
+# model is trained once (fixture), then every command runs on it; bad input
+# must fail with exit code 1 and a one-line reason naming the problem.
+set(FP $<TARGET_FILE:funphase>)
+set(CHECK ${PROJECT_SOURCE_DIR}/tests/apps/run_and_check.cmake)
+set(OUT ${CMAKE_CURRENT_BINARY_DIR}/cli_out)
+
+# cli_test(NAME RC REGEX [SETUP fixture] [REQUIRES fixtures...] COMMAND args...)
+function(cli_test name rc regex)
+  cmake_parse_arguments(ARG "" "SETUP" "REQUIRES;COMMAND" ${ARGN})
+  string(REPLACE ";" "|" command "${FP};${ARG_COMMAND}")
+  set(extra "")
+  if(NOT rc EQUAL 0)
+    set(extra -DEXPECT_LINES=1)
+  endif()
+  add_test(NAME cli_${name}
+    COMMAND ${CMAKE_COMMAND} "-DCOMMAND=${command}" -DEXPECT_RC=${rc} "-DEXPECT_REGEX=${regex}" ${extra} -P ${CHECK})
+  set_tests_properties(cli_${name} PROPERTIES LABELS cli TIMEOUT 600)
+  if(ARG_SETUP)
+    set_tests_properties(cli_${name} PROPERTIES FIXTURES_SETUP ${ARG_SETUP})
+  endif()
+  if(ARG_REQUIRES)
+    set_tests_properties(cli_${name} PROPERTIES FIXTURES_REQUIRED "${ARG_REQUIRES}")
+  endif()
+endfunction()
+
+add_test(NAME cli_prepare COMMAND ${CMAKE_COMMAND} -E rm -rf ${OUT})
+set_tests_properties(cli_prepare PROPERTIES FIXTURES_SETUP cli_clean LABELS cli)
+
+cli_test(synth 0 "stride frequency" SETUP cli_input REQUIRES cli_clean
+  COMMAND synth --style jog --seconds 3 --fps 30 --out ${OUT}/jog.bvh)
+cli_test(synth_unknown_style 1 "unknown style 'moonwalk'" COMMAND synth --style moonwalk --out ${OUT}/never.bvh)
+cli_test(train 0 "trained 20 steps" SETUP cli_run REQUIRES cli_clean
+  COMMAND train --config tiny --data synthetic --out ${OUT}/run --fps 30 --window 30 --stride 10
+          --steps 20 --batch-size 8 --val-every 10 --checkpoint-every 10)
+cli_test(train_refuses_to_overwrite 1 "already holds a trained run" SETUP cli_refused REQUIRES cli_run
+  COMMAND train --config tiny --data synthetic --out ${OUT}/run)
+cli_test(train_unknown_preset 1 "huge" COMMAND train --config huge --data synthetic --out ${OUT}/never)
+cli_test(train_resume 0 "trained 5 steps" REQUIRES "cli_run;cli_refused"
+  COMMAND train --out ${OUT}/run --resume --steps 25)
+cli_test(encode 0 "windows of 30 frames, 8 channels, per-frame manifold" SETUP cli_phases REQUIRES "cli_run;cli_input"
+  COMMAND encode ${OUT}/run ${OUT}/jog.bvh --out ${OUT}/jog_phases.json)
+cli_test(reconstruct 0 "\\(179 frames at 60 fps\\)" REQUIRES "cli_run;cli_input"
+  COMMAND reconstruct ${OUT}/run ${OUT}/jog.bvh --fps 60 --out ${OUT}/jog_60fps.bvh)
+cli_test(reconstruct_joints 0 "\\(90 frames at 30 fps\\)" REQUIRES "cli_run;cli_input"
+  COMMAND reconstruct ${OUT}/run ${OUT}/jog.bvh --joints LeftUpLeg,LeftLeg,LeftFoot --out ${OUT}/jog_left_leg.bvh)
+cli_test(reconstruct_unknown_joint 1 "no joint 'Tail'" REQUIRES "cli_run;cli_input"
+  COMMAND reconstruct ${OUT}/run ${OUT}/jog.bvh --joints Tail --out ${OUT}/never.bvh)
+cli_test(decode 0 "\\(357 frames at 120 fps\\)" REQUIRES "cli_run;cli_phases"
+  COMMAND decode ${OUT}/run ${OUT}/jog_phases.json --fps 120 --out ${OUT}/jog_decoded_120fps.bvh)
+cli_test(decode_bad_json 1 "jog.bvh: malformed JSON" REQUIRES "cli_run;cli_input"
+  COMMAND decode ${OUT}/run ${OUT}/jog.bvh --out ${OUT}/never.bvh)
+cli_test(inbetween 0 "\\(90 frames at 30 fps\\)" REQUIRES "cli_run;cli_input"
+  COMMAND inbetween ${OUT}/run ${OUT}/jog.bvh --keyframe-every 5 --out ${OUT}/jog_inbetween.bvh)
+cli_test(missing_run 1 "no_such_run: not a run folder" REQUIRES cli_input
+  COMMAND encode ${OUT}/no_such_run ${OUT}/jog.bvh --out ${OUT}/x.json)
+cli_test(skeleton_mismatch 1 "matches none of the run's training skeletons" REQUIRES cli_run
+  COMMAND reconstruct ${OUT}/run ${FUNPHASE_SHARED_DATA}/mann_dog/bvh/D1_001_KAN01_001.bvh --out ${OUT}/never.bvh)
