@@ -1,3 +1,31 @@
 #!/usr/bin/env bash
+# The main job on the embedded synthetic gaits: train the tiny FunPhase
+# preset, then reconstruct a walk at twice its frame rate and encode its
+# phases. A few minutes on 2 cores. Outputs go to $FUNPHASE_DEMO_OUT
+# (default: demo-out/), replaced on every run.
 set -euo pipefail
-echo "demo: not yet wired"
+build=${1:-build}
+bin="$build/bin/funphase"
+out=${FUNPHASE_DEMO_OUT:-demo-out}
+rm -rf "$out"
+mkdir -p "$out"
+
+echo "== the synthetic data set"
+"$bin" info synthetic | tail -n 8
+echo
+echo "== a synthetic walk at 30 fps (stride frequency known)"
+"$bin" synth --style walk --seconds 4 --fps 30 --seed 11 --out "$out/walk_30fps.bvh"
+echo
+echo "== training the tiny FunPhase preset on the synthetic set"
+"$bin" train --config tiny --data synthetic --out "$out/run" --fps 30 --window 30 --stride 5 \
+  --steps 400 --batch-size 16 --lr 3e-3 --warmup 20 --val-every 100 --checkpoint-every 100
+echo
+echo "== reconstruction at twice the frame rate (60 fps) and the phase parameters"
+"$bin" reconstruct "$out/run" "$out/walk_30fps.bvh" --fps 60 --out "$out/walk_reconstructed_60fps.bvh"
+"$bin" encode "$out/run" "$out/walk_30fps.bvh" --out "$out/walk_phases.json"
+echo
+echo "Done. Open these in Blender (File > Import > Motion Capture (.bvh)) or any BVH viewer:"
+echo "  input:          $out/walk_30fps.bvh"
+echo "  reconstruction: $out/walk_reconstructed_60fps.bvh"
+echo "  phases:         $out/walk_phases.json"
+echo "  run folder:     $out/run (config.json, log.jsonl, checkpoint.pt, metrics)"
