@@ -18,7 +18,7 @@ echo "== a synthetic walk at 30 fps (stride frequency known)"
 echo
 echo "== training the tiny FunPhase preset on the synthetic set"
 "$bin" train --config tiny --data synthetic --out "$out/run" --fps 30 --window 30 --stride 5 \
-  --steps 400 --batch-size 16 --lr 3e-3 --warmup 20 --val-every 100 --checkpoint-every 100
+  --steps 1200 --batch-size 16 --lr 3e-3 --warmup 50 --val-every 200 --checkpoint-every 200
 echo
 echo "== reconstruction at twice the frame rate (60 fps) and the phase parameters"
 "$bin" reconstruct "$out/run" "$out/walk_30fps.bvh" --fps 60 --out "$out/walk_reconstructed_60fps.bvh"
