@@ -1,3 +1,3 @@
 funphase_add_module(train
-  SOURCES schedule.cpp losses.cpp checkpoint.cpp run.cpp trainer.cpp clip_codec.cpp
+  SOURCES schedule.cpp losses.cpp checkpoint.cpp run.cpp trainer.cpp clip_codec.cpp inbetween_eval.cpp
   DEPENDS funphase_data funphase_nn funphase_motion funphase_core)

@@ -15,6 +15,7 @@
 #include "funphase/motion/rotation.h"
 #include "funphase/train/checkpoint.h"
 #include "funphase/train/clip_codec.h"
+#include "funphase/train/inbetween_eval.h"
 #include "support/test_support.h"
 
 using namespace funphase;
@@ -209,4 +210,46 @@ TEST_F(TrainedTinyModel, InbetweeningSeesOnlyKeyframes) {
   EXPECT_TRUE(torch::allclose(sparse.windows[0].latent, sparse_edit.windows[0].latent, 1e-5, 1e-5));
   auto dense_edit = encode_clip(trained, edited, 1);
   EXPECT_FALSE(torch::allclose(dense.windows[0].latent, dense_edit.windows[0].latent, 1e-5, 1e-5));
+}
+
+TEST(InbetweenEval, KeyframesIncludeBothEnds) {
+  EXPECT_EQ(keyframes(11, 5), (std::vector<int64_t>{0, 5, 10}));
+  EXPECT_EQ(keyframes(12, 5), (std::vector<int64_t>{0, 5, 10, 11}));
+  EXPECT_EQ(keyframes(4, 1), (std::vector<int64_t>{0, 1, 2, 3}));
+  EXPECT_THROW(keyframes(4, 0), Error);
+}
+
+TEST(InbetweenEval, SlerpIsExactOnKeyframesAndOnUniformMotion) {
+  // One joint turning at a constant rate about Y, root sliding at constant speed:
+  // SLERP between any keyframes reproduces every frame.
+  const int64_t T = 11;
+  auto angle = torch::arange(T, torch::kFloat32) * 0.1;
+  auto rot = motion::matrix_to_6d(motion::rotation_about_y(angle)).view({1, T, 1, 6});
+  auto root = torch::stack({torch::arange(T, torch::kFloat32) * 2.0, torch::full({T}, 90.0), torch::zeros({T})}, -1)
+                  .unsqueeze(0);
+  auto [r6, rr] = slerp_inbetween(rot, root, keyframes(T, 5));
+  EXPECT_TRUE(torch::allclose(r6, rot, 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(rr, root, 1e-5, 1e-5));
+  // A non-uniform motion is exact on the keyframes only.
+  auto bumpy = rot.clone();
+  bumpy.select(1, 2).copy_(motion::matrix_to_6d(motion::rotation_about_y(torch::tensor(1.0f))).view({1, 1, 6}));
+  auto [b6, br] = slerp_inbetween(bumpy, root, keyframes(T, 5));
+  EXPECT_TRUE(torch::allclose(b6.select(1, 5), bumpy.select(1, 5), 1e-5, 1e-5));
+  EXPECT_FALSE(torch::allclose(b6.select(1, 2), bumpy.select(1, 2), 1e-3, 1e-3));
+}
+
+TEST_F(TrainedTinyModel, InbetweenEvaluationMatchesSlerpAtDistanceOne) {
+  auto trained = load_trained_model(*dir_, torch::kCPU);
+  data::SyntheticOptions s;
+  s.clips_per_style = 2;
+  s.seconds = 3.0;
+  s.fps = 30.0;
+  auto rows = evaluate_inbetween(trained, data::synthetic_dataset(s), data::Split::Train, {1, 10}, 25, 16);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].keyframe_distance, 1);
+  EXPECT_GT(rows[0].windows, 0);
+  EXPECT_NEAR(rows[0].slerp_position_cm, 0.0, 1e-3);  // every frame is a keyframe
+  EXPECT_GT(rows[1].slerp_position_cm, 0.1);           // gaits are not linear between frames 10 apart
+  EXPECT_GT(rows[0].model_position_cm, 0.0);
+  EXPECT_TRUE(std::isfinite(rows[1].model_position_cm));
 }

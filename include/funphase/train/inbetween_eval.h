@@ -1,0 +1,43 @@
+// In-betweening evaluation (paper supp. §9, Table 7): windows of a fixed
+// length are rebuilt from keyframes every K frames, by the model (encoder
+// sees only the keyframes, decoder every frame) and by SLERP (spherical
+// interpolation of every joint's rotation, linear interpolation of the root,
+// between the same keyframes). Keyframes are the window-local frames whose
+// index is a multiple of K, plus the window's last frame.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "funphase/data/dataset.h"
+#include "funphase/train/run.h"
+
+namespace funphase::train {
+
+struct InbetweenRow {
+  int64_t keyframe_distance = 0;
+  double model_position_cm = 0;  // mean joint position error over all frames (FK, cm)
+  double slerp_position_cm = 0;
+  double model_rotation_rad = 0; // mean geodesic error of local rotations
+  double slerp_rotation_rad = 0;
+  int64_t windows = 0;
+};
+
+// The SLERP rebuild of windows [B,T,J,6] / root [B,T,3] from the frames
+// `keys` (ascending window indices, first 0, last T-1): returns 6D and root.
+std::pair<torch::Tensor, torch::Tensor> slerp_inbetween(const torch::Tensor& rot6d, const torch::Tensor& root,
+                                                        const std::vector<int64_t>& keys);
+
+// Window-local keyframes for distance K in a window of T frames.
+std::vector<int64_t> keyframes(int64_t frames, int64_t distance);
+
+// Evaluates `trained` on the windows of `split` of `clips` (cut into
+// non-overlapping windows of `window_frames` at the run's frame rate, split
+// as the run's dataset was) for each distance. At most `max_windows`
+// windows, spread evenly.
+std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<data::Clip> clips,
+                                             data::Split split, const std::vector<int64_t>& distances,
+                                             int64_t window_frames, int64_t max_windows = 512);
+
+}  // namespace funphase::train

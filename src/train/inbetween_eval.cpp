@@ -1,0 +1,112 @@
+#include "funphase/train/inbetween_eval.h"
+
+#include <algorithm>
+
+#include <torch/torch.h>
+
+#include "funphase/core/error.h"
+#include "funphase/data/batch.h"
+#include "funphase/motion/rotation.h"
+#include "funphase/train/trainer.h"
+
+namespace funphase::train {
+
+std::vector<int64_t> keyframes(int64_t frames, int64_t distance) {
+  if (distance < 1) throw Error("keyframe distance must be >= 1, got " + std::to_string(distance));
+  std::vector<int64_t> keys;
+  for (int64_t k = 0; k < frames; k += distance) keys.push_back(k);
+  if (keys.back() != frames - 1) keys.push_back(frames - 1);
+  return keys;
+}
+
+std::pair<torch::Tensor, torch::Tensor> slerp_inbetween(const torch::Tensor& rot6d, const torch::Tensor& root,
+                                                        const std::vector<int64_t>& keys) {
+  const int64_t T = rot6d.size(1);
+  auto quat = motion::matrix_to_quat(motion::sixd_to_matrix(rot6d));  // [B,T,J,4]
+  // For every frame: the keyframes before and after it, and the blend weight.
+  std::vector<int64_t> lo(static_cast<size_t>(T)), hi(static_cast<size_t>(T));
+  std::vector<float> w(static_cast<size_t>(T));
+  for (size_t i = 0; i + 1 < keys.size(); ++i) {
+    for (int64_t t = keys[i]; t <= keys[i + 1]; ++t) {
+      lo[static_cast<size_t>(t)] = keys[i];
+      hi[static_cast<size_t>(t)] = keys[i + 1];
+      w[static_cast<size_t>(t)] = static_cast<float>(t - keys[i]) / static_cast<float>(keys[i + 1] - keys[i]);
+    }
+  }
+  auto opts = torch::TensorOptions().dtype(torch::kInt64).device(rot6d.device());
+  auto lo_t = torch::tensor(lo, opts), hi_t = torch::tensor(hi, opts);
+  auto weight = torch::tensor(w).to(rot6d.device());
+  auto q0 = quat.index_select(1, lo_t), q1 = quat.index_select(1, hi_t);
+  auto q = motion::quat_slerp(q0, q1, weight.view({1, T, 1}).expand({quat.size(0), T, quat.size(2)}));
+  auto r0 = root.index_select(1, lo_t), r1 = root.index_select(1, hi_t);
+  auto r = r0 + (r1 - r0) * weight.view({1, T, 1});
+  return {motion::matrix_to_6d(motion::quat_to_matrix(q)), r};
+}
+
+std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<data::Clip> clips, data::Split split,
+                                             const std::vector<int64_t>& distances, int64_t window_frames,
+                                             int64_t max_windows) {
+  torch::NoGradGuard no_grad;
+  data::DatasetOptions options = trained.meta.options;
+  options.window_frames = window_frames;
+  options.stride = window_frames;
+  data::MotionDataset dataset(std::move(clips), options, &trained.meta);
+  auto all = dataset.windows(split);
+  if (all.empty()) throw Error(std::string("no ") + data::split_name(split) + " windows of " +
+                               std::to_string(window_frames) + " frames in the data");
+  std::vector<data::WindowRef> refs;
+  const auto n = static_cast<int64_t>(all.size());
+  for (int64_t i = 0; i < std::min(n, max_windows); ++i) refs.push_back(all[static_cast<size_t>(i * n / std::min(n, max_windows))]);
+  // The run's joint codes, by the evaluation dataset's skeleton order.
+  std::vector<SkeletonCodes> codes;
+  for (const auto& s : dataset.skeletons()) {
+    codes.push_back({s, trained.skeletons[static_cast<size_t>(match_skeleton(trained, s, "evaluation data"))].codes});
+  }
+  const auto& stats = trained.meta.stats;
+  auto device = trained.device;
+  auto mean = torch::tensor(stats.root_mean, torch::kFloat64).to(torch::kFloat32).to(device);
+  auto stdv = torch::tensor(stats.root_std, torch::kFloat64).to(torch::kFloat32).to(device);
+
+  std::vector<InbetweenRow> rows;
+  for (int64_t distance : distances) {
+    InbetweenRow row;
+    row.keyframe_distance = distance;
+    double joints = 0;
+    for (size_t first = 0; first < refs.size(); first += 32) {
+      std::vector<data::WindowRef> chunk(refs.begin() + static_cast<std::ptrdiff_t>(first),
+                                         refs.begin() + static_cast<std::ptrdiff_t>(std::min(refs.size(), first + 32)));
+      auto batch = data::make_batch(dataset, chunk, device);
+      const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
+      auto keys = keyframes(T, distance);
+      auto key_index = torch::tensor(keys, torch::TensorOptions().dtype(torch::kInt64).device(device));
+      auto input = model_input(batch, codes);
+      nn::MotionInput sparse = input;
+      sparse.rot6d = input.rot6d.index_select(1, key_index);
+      sparse.root = input.root.index_select(1, key_index);
+      sparse.times = input.times.index_select(1, key_index);
+      auto model_out = trained.model->forward(sparse, {batch.times, input.joint_codes});
+      auto [slerp_rot, slerp_root_cm] = slerp_inbetween(batch.rot6d, batch.root, keys);
+      nn::DecodeOutput slerp_out{slerp_rot, (slerp_root_cm - mean) / stdv};
+      auto frames = torch::arange(T, torch::kInt64), all_joints = torch::arange(J, torch::kInt64);
+      auto mask = batch.joint_mask.unsqueeze(1).to(torch::kFloat32);  // [B,1,J]
+      auto score = [&](const nn::DecodeOutput& out, double& position, double& rotation) {
+        auto terms = funphase_loss(loss_inputs(batch, out, frames, all_joints, dataset));
+        position += ((terms.pred_positions - batch.positions).norm(2, -1) * mask).sum().item<double>();
+        auto angle = motion::geodesic_angle(motion::sixd_to_matrix(out.rot6d), motion::sixd_to_matrix(batch.rot6d));
+        rotation += (angle * mask).sum().item<double>();
+      };
+      score(model_out, row.model_position_cm, row.model_rotation_rad);
+      score(slerp_out, row.slerp_position_cm, row.slerp_rotation_rad);
+      joints += (mask.sum() * T).item<double>();
+      row.windows += static_cast<int64_t>(chunk.size());
+    }
+    row.model_position_cm /= joints;
+    row.slerp_position_cm /= joints;
+    row.model_rotation_rad /= joints;
+    row.slerp_rotation_rad /= joints;
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+}  // namespace funphase::train
