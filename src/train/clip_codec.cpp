@@ -23,6 +23,7 @@ struct Prepared {
   torch::Tensor positions;  // [T, J, 3] cm
   data::FacingJoints facing;
   int64_t skeleton = 0;
+  RootStats root;  // the run's root normalisation (CPU)
 };
 
 Prepared prepare(TrainedModel& trained, const data::Clip& clip) {
@@ -34,6 +35,7 @@ Prepared prepare(TrainedModel& trained, const data::Clip& clip) {
                                            p.clip.skeleton)
                     .positions;
   p.facing = data::find_facing_joints(p.clip.skeleton);
+  p.root = root_stats(trained.meta.stats);
   return p;
 }
 
@@ -53,15 +55,12 @@ struct CanonicalWindow {
 };
 
 // Frames `idx` of the prepared clip in their canonical frame, model units.
-CanonicalWindow canonical_window(const TrainedModel& trained, const Prepared& p, const torch::Tensor& idx) {
+CanonicalWindow canonical_window(const Prepared& p, const torch::Tensor& idx) {
   auto c = data::canonicalize(p.clip.rotations.index_select(0, idx), p.clip.root_positions.index_select(0, idx),
                               p.positions.index_select(0, idx), p.facing);
-  const auto& stats = trained.meta.stats;
-  auto mean = torch::tensor(stats.root_mean, torch::kFloat64).to(torch::kFloat32);
-  auto std = torch::tensor(stats.root_std, torch::kFloat64).to(torch::kFloat32);
   CanonicalWindow w;
   w.rot6d = motion::matrix_to_6d(motion::quat_to_matrix(c.rotations));
-  w.root_normalized = (c.root_positions - mean) / std;
+  w.root_normalized = (c.root_positions - p.root.mean) / p.root.std;
   w.times = torch::arange(idx.size(0), torch::kFloat32) / static_cast<float>(p.clip.fps);
   w.yaw = c.yaw;
   w.origin_x = c.origin_x;
@@ -112,7 +111,7 @@ ClipCode encode_clip(TrainedModel& trained, const data::Clip& clip, int64_t keyf
   code.skeleton = p.skeleton;
   for (int64_t start : window_starts(code.frames, code.window_frames)) {
     auto idx = torch::arange(start, start + code.window_frames, torch::kInt64);
-    auto w = canonical_window(trained, p, idx);
+    auto w = canonical_window(p, idx);
     torch::Tensor rows;
     if (keyframe_every > 1) {
       std::vector<int64_t> keep;
@@ -161,9 +160,7 @@ data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion
   auto joint_index = torch::tensor(decoded, torch::kInt64);
   const auto& codes = trained.skeletons[static_cast<size_t>(code.skeleton)].codes;
   auto query_codes = codes.index_select(0, joint_index).unsqueeze(0).to(trained.device);
-  const auto& stats = trained.meta.stats;
-  auto mean = torch::tensor(stats.root_mean, torch::kFloat64).to(torch::kFloat32);
-  auto stdv = torch::tensor(stats.root_std, torch::kFloat64).to(torch::kFloat32);
+  const auto root_norm = root_stats(trained.meta.stats);
 
   auto rot_acc = torch::zeros({out_frames, static_cast<int64_t>(decoded.size()), 6});
   auto root_acc = torch::zeros({out_frames, 3});
@@ -189,7 +186,7 @@ data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion
                                                      w.offset.unsqueeze(0).to(trained.device)});
     auto out = trained.model->decode(latent, {times, query_codes});
     auto rot6d = out.rot6d[0].cpu();                   // [Q, Jq, 6]
-    auto root = out.root[0].cpu() * stdv + mean;       // [Q, 3] canonical cm
+    auto root = out.root[0].cpu() * root_norm.std + root_norm.mean;       // [Q, 3] canonical cm
     auto turn = yaw_matrix(w.yaw);
     root = torch::matmul(root, turn.transpose(0, 1)) + torch::tensor({w.origin_x, 0.0, w.origin_z}, torch::kFloat32);
     if (decoded.front() == 0) {  // the root's rotation back to world space
@@ -240,7 +237,7 @@ torch::Tensor phase_manifold(TrainedModel& trained, const data::Clip& clip, int6
     std::vector<CanonicalWindow> windows;
     for (int64_t t = first; t < std::min(T, first + batch_windows); ++t) {
       auto idx = (torch::arange(W, torch::kInt64) + (t - W / 2)).clamp(0, T - 1);
-      windows.push_back(canonical_window(trained, p, idx));
+      windows.push_back(canonical_window(p, idx));
     }
     auto enc = encode_windows(trained, windows, windows.front().times, p.skeleton, {});
     const auto& params = *enc.params;

@@ -62,16 +62,14 @@ std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<
   for (const auto& s : dataset.skeletons()) {
     codes.push_back({s, trained.skeletons[static_cast<size_t>(match_skeleton(trained, s, "evaluation data"))].codes});
   }
-  const auto& stats = trained.meta.stats;
   auto device = trained.device;
-  auto mean = torch::tensor(stats.root_mean, torch::kFloat64).to(torch::kFloat32).to(device);
-  auto stdv = torch::tensor(stats.root_std, torch::kFloat64).to(torch::kFloat32).to(device);
+  const auto root = root_stats(trained.meta.stats, device);
 
   std::vector<InbetweenRow> rows;
   for (int64_t distance : distances) {
     InbetweenRow row;
     row.keyframe_distance = distance;
-    double joints = 0;
+    JointErrorSums model_errors, slerp_errors;
     for (size_t first = 0; first < refs.size(); first += 32) {
       std::vector<data::WindowRef> chunk(refs.begin() + static_cast<std::ptrdiff_t>(first),
                                          refs.begin() + static_cast<std::ptrdiff_t>(std::min(refs.size(), first + 32)));
@@ -86,24 +84,20 @@ std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<
       sparse.times = input.times.index_select(1, key_index);
       auto model_out = trained.model->forward(sparse, {batch.times, input.joint_codes});
       auto [slerp_rot, slerp_root_cm] = slerp_inbetween(batch.rot6d, batch.root, keys);
-      nn::DecodeOutput slerp_out{slerp_rot, (slerp_root_cm - mean) / stdv};
+      nn::DecodeOutput slerp_out{slerp_rot, (slerp_root_cm - root.mean) / root.std};
       auto frames = torch::arange(T, torch::kInt64), all_joints = torch::arange(J, torch::kInt64);
-      auto mask = batch.joint_mask.unsqueeze(1).to(torch::kFloat32);  // [B,1,J]
-      auto score = [&](const nn::DecodeOutput& out, double& position, double& rotation) {
+      auto score = [&](const nn::DecodeOutput& out, JointErrorSums& errors) {
         auto terms = funphase_loss(loss_inputs(batch, out, frames, all_joints, dataset));
-        position += ((terms.pred_positions - batch.positions).norm(2, -1) * mask).sum().item<double>();
-        auto angle = motion::geodesic_angle(motion::sixd_to_matrix(out.rot6d), motion::sixd_to_matrix(batch.rot6d));
-        rotation += (angle * mask).sum().item<double>();
+        errors.add(batch, terms.pred_positions, out.rot6d);
       };
-      score(model_out, row.model_position_cm, row.model_rotation_rad);
-      score(slerp_out, row.slerp_position_cm, row.slerp_rotation_rad);
-      joints += (mask.sum() * T).item<double>();
+      score(model_out, model_errors);
+      score(slerp_out, slerp_errors);
       row.windows += static_cast<int64_t>(chunk.size());
     }
-    row.model_position_cm /= joints;
-    row.slerp_position_cm /= joints;
-    row.model_rotation_rad /= joints;
-    row.slerp_rotation_rad /= joints;
+    row.model_position_cm = model_errors.mean_position_cm();
+    row.slerp_position_cm = slerp_errors.mean_position_cm();
+    row.model_rotation_rad = model_errors.mean_rotation_rad();
+    row.slerp_rotation_rad = slerp_errors.mean_rotation_rad();
     rows.push_back(row);
   }
   return rows;

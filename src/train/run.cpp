@@ -193,6 +193,11 @@ std::vector<SkeletonCodes> compute_skeleton_codes(const nn::FunPhaseConfig& conf
   return out;
 }
 
+RootStats root_stats(const data::NormalizationStats& stats, torch::Device device) {
+  return {torch::tensor(stats.root_mean, torch::kFloat64).to(torch::kFloat32).to(device),
+          torch::tensor(stats.root_std, torch::kFloat64).to(torch::kFloat32).to(device)};
+}
+
 TrainedModel load_trained_model(const fs::path& dir, torch::Device device) {
   if (!fs::is_directory(dir)) throw Error(dir.string() + ": not a run folder (no such directory)");
   TrainedModel t;

@@ -118,9 +118,9 @@ LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, co
   in.query_times = batch.times.index_select(1, f);
   in.joint_mask = batch.joint_mask;
   in.offsets = batch.offsets;
-  const auto& stats = dataset.stats();
-  in.root_mean = torch::tensor(stats.root_mean, torch::kFloat64).to(torch::kFloat32).to(device);
-  in.root_std = torch::tensor(stats.root_std, torch::kFloat64).to(torch::kFloat32).to(device);
+  auto root = root_stats(dataset.stats(), device);
+  in.root_mean = root.mean;
+  in.root_std = root.std;
   in.skeleton_index = batch.skeleton_index.to(device);
   for (const auto& s : dataset.skeletons()) {
     std::vector<int64_t> parents = s.parents;
@@ -132,6 +132,15 @@ LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, co
   return in;
 }
 
+void JointErrorSums::add(const data::Batch& batch, const torch::Tensor& pred_positions,
+                         const torch::Tensor& pred_rot6d) {
+  auto mask = batch.joint_mask.unsqueeze(1).to(torch::kFloat32);  // [B,1,J]
+  position_cm += ((pred_positions - batch.positions).norm(2, -1) * mask).sum().item<double>();
+  auto angle = motion::geodesic_angle(motion::sixd_to_matrix(pred_rot6d), motion::sixd_to_matrix(batch.rot6d));
+  rotation_rad += (angle * mask).sum().item<double>();
+  joint_frames += (mask.sum() * batch.times.size(1)).item<double>();
+}
+
 ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::MotionDataset& dataset,
                                               const std::vector<SkeletonCodes>& skeletons,
                                               const std::vector<data::WindowRef>& refs, const LossWeights& weights,
@@ -141,7 +150,8 @@ ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::M
   torch::NoGradGuard no_grad;
   const bool was_training = model->is_training();
   model->eval();
-  double loss = 0, pos = 0, rot = 0, root = 0, joint_count = 0;
+  double loss = 0, root = 0;
+  JointErrorSums errors;
   for (size_t first = 0; first < refs.size(); first += static_cast<size_t>(batch_size)) {
     std::vector<data::WindowRef> chunk(refs.begin() + static_cast<std::ptrdiff_t>(first),
                                        refs.begin() + static_cast<std::ptrdiff_t>(std::min(refs.size(), first + batch_size)));
@@ -154,19 +164,14 @@ ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::M
     auto terms = funphase_loss(li, weights);
     const auto b = static_cast<double>(chunk.size());
     loss += terms.total.item<double>() * b;
-    auto mask = batch.joint_mask.unsqueeze(1).to(torch::kFloat32);  // [B,1,J]
-    auto n = (mask.sum() * T).item<double>();
-    pos += ((terms.pred_positions - batch.positions).norm(2, -1) * mask).sum().item<double>();
-    auto angle = motion::geodesic_angle(motion::sixd_to_matrix(out.rot6d), motion::sixd_to_matrix(batch.rot6d));
-    rot += (angle * mask).sum().item<double>();
+    errors.add(batch, terms.pred_positions, out.rot6d);
     auto root_cm = out.root * li.root_std + li.root_mean;
     root += (root_cm - batch.root).norm(2, -1).mean().item<double>() * b;
-    joint_count += n;
     m.windows += static_cast<int64_t>(chunk.size());
   }
   m.loss = loss / m.windows;
-  m.position_error_cm = pos / joint_count;
-  m.rotation_error_rad = rot / joint_count;
+  m.position_error_cm = errors.mean_position_cm();
+  m.rotation_error_rad = errors.mean_rotation_rad();
   m.root_error_cm = root / m.windows;
   if (was_training) model->train();
   return m;

@@ -81,6 +81,13 @@ std::vector<SkeletonCodes> load_skeletons(const std::filesystem::path& dir);
 std::vector<SkeletonCodes> compute_skeleton_codes(const nn::FunPhaseConfig& config,
                                                   const std::vector<motion::Skeleton>& skeletons);
 
+// The root normalisation of `stats` as float32 tensors [3] on `device`:
+// normalised = (root_cm - mean) / std.
+struct RootStats {
+  torch::Tensor mean, std;
+};
+RootStats root_stats(const data::NormalizationStats& stats, torch::Device device = torch::kCPU);
+
 // A trained model loaded for inference (eval mode, no gradients needed).
 struct TrainedModel {
   std::filesystem::path dir;

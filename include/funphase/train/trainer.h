@@ -37,6 +37,19 @@ nn::MotionInput model_input(const data::Batch& batch, const std::vector<Skeleton
 LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, const torch::Tensor& frames,
                        const torch::Tensor& joints, const data::MotionDataset& dataset);
 
+// Sums of joint errors over batches, for means over real joints and frames.
+struct JointErrorSums {
+  double position_cm = 0;   // Σ |FK(pred) - FK(true)| over real joints and frames
+  double rotation_rad = 0;  // Σ geodesic angle of local rotations
+  double joint_frames = 0;  // number of (real joint, frame) pairs summed
+
+  // Adds one batch decoded at all frames and joints: `pred_positions` [B,T,J,3]
+  // (LossTerms::pred_positions), `pred_rot6d` [B,T,J,6].
+  void add(const data::Batch& batch, const torch::Tensor& pred_positions, const torch::Tensor& pred_rot6d);
+  double mean_position_cm() const { return position_cm / joint_frames; }
+  double mean_rotation_rad() const { return rotation_rad / joint_frames; }
+};
+
 // Decodes every window of `refs` at all frames and joints and averages the
 // metrics (batches of `batch_size`).
 ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::MotionDataset& dataset,
