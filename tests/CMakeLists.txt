@@ -1,4 +1,4 @@
-foreach(module core motion io data nn train diffusion eval viz apps cli)
+foreach(module core motion io data nn train diffusion eval viz control apps cli)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

@@ -61,3 +61,11 @@ cli_test(eval_inbetween 0 "\\| SLERP \\| 0\\.00 \\|" REQUIRES cli_run
           --out ${OUT}/inbetween.json)
 cli_test(eval_inbetween_bad_split 1 "expected train, val or test" REQUIRES cli_run
   COMMAND eval-inbetween ${OUT}/run --data synthetic --split holdout)
+
+# Further command tests live one feature a file (tests/cli/<feature>.cmake),
+# using cli_test() and the fixtures above (cli_run: a tiny trained run at
+# ${OUT}/run; cli_input: ${OUT}/jog.bvh).
+file(GLOB FUNPHASE_CLI_PARTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
+foreach(part ${FUNPHASE_CLI_PARTS})
+  include(${part})
+endforeach()
