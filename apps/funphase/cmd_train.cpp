@@ -1,10 +1,12 @@
-// funphase train: fit a FunPhase (or Function AE) autoencoder on a motion folder.
+// funphase train: fit a FunPhase (or Function AE) autoencoder, or the
+// DeepPhase PAE baseline, on a motion folder.
 #include <cstdio>
 
 #include "command.h"
 #include "funphase/core/error.h"
 #include "funphase/core/runtime.h"
 #include "funphase/data/cache.h"
+#include "funphase/train/deepphase_run.h"
 #include "funphase/train/trainer.h"
 
 namespace funphase::cli {
@@ -16,6 +18,7 @@ struct TrainArgs {
   std::string out;
   bool resume = false;
   bool function_ae = false;
+  std::string model = "funphase";  // funphase, function-ae, deepphase
   std::string device = "cpu";
   std::string format = "auto";
   std::string label_pattern;
@@ -25,18 +28,70 @@ struct TrainArgs {
   data::DatasetOptions dataset;
 };
 
+data::MotionDataset load_dataset(const TrainArgs& a, const std::string& path, const std::string& format,
+                                 const std::string& label_pattern, const data::DatasetOptions& options) {
+  data::LoadOptions load;
+  load.format = data::parse_format(format);
+  load.label_pattern = label_pattern;
+  data::CacheOptions cache;
+  cache.dir = a.cache_dir;
+  cache.enabled = !a.no_cache;
+  auto loaded = data::load_clips_cached(path, load, cache);
+  std::fprintf(stderr, "funphase train: %zu clips from %s%s\n", loaded.clips.size(), path.c_str(),
+               loaded.from_cache ? " (cache)" : "");
+  return data::MotionDataset(std::move(loaded.clips), options);
+}
+
+void print_result(const TrainArgs& a, const train::TrainResult& result) {
+  std::printf("trained %lld steps (%.1f windows/s); validation: position %.2f cm, rotation %.4f rad\n",
+              static_cast<long long>(result.steps_done), result.windows_per_second, result.val.position_error_cm,
+              result.val.rotation_error_rad);
+  std::printf("run folder: %s\n", a.out.c_str());
+}
+
+void refuse_existing(const TrainArgs& a) {
+  if (std::filesystem::exists(std::filesystem::path(a.out) / train::run_files::kCheckpoint)) {
+    throw Error(a.out + ": already holds a trained run; pass --resume to continue it, or choose another --out");
+  }
+  if (a.data.empty()) throw Error("--data is required (a folder of BVH files, or 'synthetic')");
+}
+
+// The DeepPhase PAE baseline (train/deepphase_run.h).
+int run_deepphase(const TrainArgs& a, const CLI::App& sub) {
+  train::DeepPhaseRunConfig config;
+  if (a.resume) {
+    config = train::load_deepphase_run_config(a.out);
+    if (sub.count("--steps")) config.train.steps = a.train.steps;
+  } else {
+    refuse_existing(a);
+    // "small" / "tiny" pick configs/deepphase_small.json / deepphase_tiny.json.
+    config.model = nn::load_deepphase_preset(a.config);
+    config.train = a.train;
+    config.data_path = a.data;
+    config.data_format = a.format;
+    config.label_pattern = a.label_pattern;
+    config.dataset = a.dataset;
+    if (config.dataset.window_frames < 4) throw Error("--window must be at least 4 frames for the DeepPhase FFT layer");
+  }
+  auto device = parse_device(a.device);
+  auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset);
+  print_result(a, train::train_deepphase(config, dataset, a.out, device, a.resume));
+  return 0;
+}
+
 int run_train(const TrainArgs& a, const CLI::App& sub) {
+  if (a.function_ae && a.model == "deepphase") throw Error("--function-ae and --model deepphase exclude each other");
+  if ((a.resume && train::is_deepphase_run(a.out)) || (!a.resume && a.model == "deepphase")) {
+    return run_deepphase(a, sub);
+  }
   train::RunConfig config;
   if (a.resume) {
     config = train::load_run_config(a.out);
     if (sub.count("--steps")) config.train.steps = a.train.steps;  // a resumed run may be extended
   } else {
-    if (std::filesystem::exists(std::filesystem::path(a.out) / train::run_files::kCheckpoint)) {
-      throw Error(a.out + ": already holds a trained run; pass --resume to continue it, or choose another --out");
-    }
-    if (a.data.empty()) throw Error("--data is required (a folder of BVH files, or 'synthetic')");
+    refuse_existing(a);
     config.model = nn::load_preset(a.config);
-    if (a.function_ae) config.model.use_phase = false;
+    if (a.function_ae || a.model == "function-ae") config.model.use_phase = false;
     config.train = a.train;
     config.data_path = a.data;
     config.data_format = a.format;
@@ -47,31 +102,24 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
     }
   }
   auto device = parse_device(a.device);
-  data::LoadOptions load;
-  load.format = data::parse_format(config.data_format);
-  load.label_pattern = config.label_pattern;
-  data::CacheOptions cache;
-  cache.dir = a.cache_dir;
-  cache.enabled = !a.no_cache;
-  auto loaded = data::load_clips_cached(config.data_path, load, cache);
-  std::fprintf(stderr, "funphase train: %zu clips from %s%s\n", loaded.clips.size(), config.data_path.c_str(),
-               loaded.from_cache ? " (cache)" : "");
-  data::MotionDataset dataset(std::move(loaded.clips), config.dataset);
-  auto result = train::train_autoencoder(config, dataset, a.out, device, a.resume);
-  std::printf("trained %lld steps (%.1f windows/s); validation: position %.2f cm, rotation %.4f rad\n",
-              static_cast<long long>(result.steps_done), result.windows_per_second, result.val.position_error_cm,
-              result.val.rotation_error_rad);
-  std::printf("run folder: %s\n", a.out.c_str());
+  auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset);
+  print_result(a, train::train_autoencoder(config, dataset, a.out, device, a.resume));
   return 0;
 }
 
 std::function<int()> setup(CLI::App& sub) {
   auto a = std::make_shared<TrainArgs>();
-  sub.add_option("--config", a->config, "model preset (tiny, small, paper) or a JSON file")->capture_default_str();
+  sub.add_option("--config", a->config,
+                 "model preset (tiny, small, paper; with --model deepphase: deepphase_tiny, deepphase_small) or a JSON file")
+      ->capture_default_str();
+  sub.add_option("--model", a->model,
+                 "funphase, function-ae (no phase layer) or deepphase (DeepPhase's Periodic Autoencoder baseline)")
+      ->check(CLI::IsMember({"funphase", "function-ae", "deepphase"}))
+      ->capture_default_str();
   sub.add_option("--data", a->data, "folder (or file) of BVH motion, or 'synthetic'");
   sub.add_option("--out", a->out, "run folder to write")->required();
   sub.add_flag("--resume", a->resume, "continue the run in --out from its last checkpoint");
-  sub.add_flag("--function-ae", a->function_ae, "train the Function AE ablation (no phase layer)");
+  sub.add_flag("--function-ae", a->function_ae, "train the Function AE ablation (same as --model function-ae)");
   sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
   sub.add_option("--format", a->format, "auto, bandai, 100style, dog, generic, synthetic")->capture_default_str();
   sub.add_option("--label-pattern", a->label_pattern, "generic folders: regex with one capture group for the label");
@@ -86,6 +134,10 @@ std::function<int()> setup(CLI::App& sub) {
   sub.add_option("--checkpoint-every", a->train.checkpoint_every, "steps between checkpoints")->capture_default_str();
   sub.add_option("--query-times", a->train.query_time_fraction, "share of frames decoded per step")->capture_default_str();
   sub.add_option("--query-joints", a->train.query_joint_fraction, "share of joints decoded per step")->capture_default_str();
+  sub.add_option("--input-times", a->train.input_time_fraction_min,
+                 "lowest share of a window's frames the encoder sees per step (1: always the whole window)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   sub.add_option("--fps", a->dataset.fps, "resample clips to this rate (0 keeps each clip's)")->capture_default_str();
   sub.add_option("--window", a->dataset.window_frames, "frames per window")->capture_default_str();
   sub.add_option("--stride", a->dataset.stride, "frames between window starts")->capture_default_str();
@@ -95,6 +147,6 @@ std::function<int()> setup(CLI::App& sub) {
 
 }  // namespace
 
-FUNPHASE_COMMAND("train", "Train a FunPhase autoencoder (or the Function AE ablation)", 30, setup);
+FUNPHASE_COMMAND("train", "Train a FunPhase autoencoder (or the Function AE / DeepPhase baselines)", 30, setup);
 
 }  // namespace funphase::cli

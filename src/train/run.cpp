@@ -21,6 +21,7 @@ void to_json(json& j, const TrainOptions& o) {
            {"grad_clip", o.grad_clip},
            {"query_time_fraction", o.query_time_fraction},
            {"query_joint_fraction", o.query_joint_fraction},
+           {"input_time_fraction_min", o.input_time_fraction_min},
            {"val_every", o.val_every},
            {"val_windows", o.val_windows},
            {"checkpoint_every", o.checkpoint_every},
@@ -41,6 +42,7 @@ void from_json(const json& j, TrainOptions& o) {
   o.grad_clip = j.value("grad_clip", d.grad_clip);
   o.query_time_fraction = j.value("query_time_fraction", d.query_time_fraction);
   o.query_joint_fraction = j.value("query_joint_fraction", d.query_joint_fraction);
+  o.input_time_fraction_min = j.value("input_time_fraction_min", d.input_time_fraction_min);
   o.val_every = j.value("val_every", d.val_every);
   o.val_windows = j.value("val_windows", d.val_windows);
   o.checkpoint_every = j.value("checkpoint_every", d.checkpoint_every);
@@ -113,6 +115,9 @@ void save_run_config(const fs::path& dir, const RunConfig& c) {
 RunConfig load_run_config(const fs::path& dir) {
   const fs::path path = dir / run_files::kConfig;
   json j = parse_json_file(path);
+  if (j.is_object() && j.value("model_kind", std::string()) == "deepphase") {  // train/deepphase_run.h
+    throw InputError(path.string(), 0, "a DeepPhase run (model_kind \"deepphase\"); this needs a FunPhase or Function AE run");
+  }
   RunConfig c;
   try {
     nn::from_json(j.at("model"), c.model);

@@ -16,6 +16,7 @@
 #include "funphase/motion/rotation.h"
 #include "funphase/train/checkpoint.h"
 #include "funphase/train/schedule.h"
+#include "funphase/train/training_loop.h"
 
 namespace funphase::train {
 namespace fs = std::filesystem;
@@ -34,56 +35,12 @@ torch::Tensor padded_codes(const std::vector<SkeletonCodes>& skeletons, int64_t 
   return out;
 }
 
-// A generator for step `step`: the same (seed, step) always draws the same.
-std::mt19937_64 step_rng(uint64_t seed, int64_t step) {
-  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32), static_cast<uint32_t>(step),
-                    static_cast<uint32_t>(static_cast<uint64_t>(step) >> 32), 0x5eedu};
-  return std::mt19937_64(seq);
-}
-
-// `count` sorted distinct indices of [0, n).
-torch::Tensor sample_sorted(std::mt19937_64& rng, int64_t n, int64_t count) {
-  std::vector<int64_t> all(static_cast<size_t>(n));
-  for (int64_t i = 0; i < n; ++i) all[static_cast<size_t>(i)] = i;
-  for (int64_t i = 0; i < count; ++i) {  // partial Fisher-Yates
-    std::uniform_int_distribution<int64_t> pick(i, n - 1);
-    std::swap(all[static_cast<size_t>(i)], all[static_cast<size_t>(pick(rng))]);
-  }
-  all.resize(static_cast<size_t>(count));
-  std::sort(all.begin(), all.end());
-  return torch::tensor(all, torch::kInt64);
-}
-
-// Evenly spread subset of `refs`, at most `count`.
-std::vector<data::WindowRef> spread(const std::vector<data::WindowRef>& refs, int64_t count) {
-  if (static_cast<int64_t>(refs.size()) <= count) return refs;
-  std::vector<data::WindowRef> out;
-  for (int64_t i = 0; i < count; ++i) out.push_back(refs[static_cast<size_t>(i * static_cast<int64_t>(refs.size()) / count)]);
-  return out;
-}
-
 json metrics_json(const ReconstructionMetrics& m) {
   return json{{"loss", m.loss},
               {"position_error_cm", m.position_error_cm},
               {"rotation_error_rad", m.rotation_error_rad},
               {"root_error_cm", m.root_error_cm},
               {"windows", m.windows}};
-}
-
-// Keeps the log lines of steps the checkpoint already covers (resume).
-void truncate_log(const fs::path& log, int64_t steps_done) {
-  if (!fs::exists(log)) return;
-  std::istringstream in(read_file(log));
-  std::string kept, line;
-  while (std::getline(in, line)) {
-    if (line.empty()) continue;
-    try {
-      if (json::parse(line).value("step", int64_t{0}) <= steps_done) kept += line + "\n";
-    } catch (const json::exception&) {
-      // A line cut by a kill mid-write: drop it.
-    }
-  }
-  write_text_atomically(log, kept);
 }
 
 }  // namespace
@@ -234,6 +191,12 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
     auto input = model_input(batch, skeletons);
     nn::DecodeQuery query{batch.times.index_select(1, frames.to(device)),
                           input.joint_codes.index_select(1, joints.to(device))};
+    if (opt.input_time_fraction_min < 1.0) {
+      auto seen = sample_input_frames(rng, T, opt.input_time_fraction_min).to(device);
+      input.rot6d = input.rot6d.index_select(1, seen);
+      input.root = input.root.index_select(1, seen);
+      input.times = input.times.index_select(1, seen);
+    }
     auto out = model->forward(input, query);
     auto terms = funphase_loss(loss_inputs(batch, out, frames, joints, dataset), opt.weights);
 

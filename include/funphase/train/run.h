@@ -37,6 +37,13 @@ struct TrainOptions {
   double grad_clip = 0.5;         // max global gradient norm (paper: 0.5)
   double query_time_fraction = 0.5;   // share of a window's frames decoded per step (>= 2 frames)
   double query_joint_fraction = 1.0;  // share of joints decoded per step (the rest keep the truth in FK)
+  // Encoder input subsampling along time (paper supp. 7.1: windows are
+  // "randomly subsample[d] along both temporal and graph dimensions"): each
+  // step the encoder sees a random sorted subset of u·T frames (at least 2),
+  // u ~ U[input_time_fraction_min, 1], the same subset for the whole batch.
+  // What lets a model encode sparse keyframes (in-betweening, keyframe
+  // conditioning); 1 = always the whole window.
+  double input_time_fraction_min = 0.1;
   int64_t val_every = 100;        // steps between validations (0: only at the end)
   int64_t val_windows = 64;       // validation windows, spread evenly over the val split
   int64_t checkpoint_every = 200; // steps between checkpoints (and always at the end)
