@@ -111,6 +111,9 @@ class DeepPhaseImpl : public torch::nn::Module {
 
   const DeepPhaseConfig& config() const { return config_; }
   int64_t parameter_count() const;
+  // The FFT layer and its per-channel shift regressor (frequencies of its own
+  // forward() are in cycles per 2π; phase() converts them to Hz).
+  PhaseLayer& phase_layer() { return phase_; }
 
  private:
   torch::Tensor conv(torch::nn::Conv1d& layer, const torch::Tensor& x) const;  // "same"-length conv
