@@ -1,0 +1,60 @@
+// A reconstruction method as the evaluation sees it: a name, a channel
+// count, the run it came from, and "whole clip in, whole clip out". Each kind
+// of trained run (FunPhase, Function AE, DeepPhase) is one adapter, so the
+// evaluation loop knows nothing about any model.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+#include <torch/types.h>
+
+#include "funphase/data/clip.h"
+#include "funphase/data/dataset.h"
+
+namespace funphase::train {
+struct TrainedModel;
+}
+
+namespace funphase::eval {
+
+class Method {
+ public:
+  virtual ~Method() = default;
+  // "FunPhase", "Function AE", "DeepPhase".
+  virtual std::string name() const = 0;
+  // Latent channels C (the paper's "-32C").
+  virtual int64_t channels() const = 0;
+  // name + "-" + channels + "C": the row label of Table 1.
+  std::string label() const;
+  virtual const std::filesystem::path& run_dir() const = 0;
+  // The split `clips` had in this method's training run (same order as
+  // `clips`), reproduced from the run's dataset options and seed.
+  virtual std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const = 0;
+  // Reconstructs a whole clip of any length through the method's
+  // overlapping windows; returns it at `clip`'s frame rate on `clip`'s
+  // skeleton (a frame or so shorter when the model rate does not divide the
+  // clip's). Throws funphase::Error naming the clip when the skeleton is not
+  // the run's.
+  virtual data::Clip reconstruct(const data::Clip& clip) = 0;
+  // The FunPhase model of the run, for keyframe in-betweening (Table 7);
+  // nullptr for methods that have none (DeepPhase).
+  virtual train::TrainedModel* funphase_model() { return nullptr; }
+  // What results.json records about the run: dir, kind, channels, steps,
+  // seed, frame rate, window, data path and format it was trained on.
+  virtual nlohmann::json describe() const = 0;
+};
+
+// Loads the run in `dir`: a FunPhase or Function AE run (train/run.h).
+// Throws funphase::Error "DIR: not a run folder ..." when it is none.
+std::unique_ptr<Method> load_method(const std::filesystem::path& dir, torch::Device device);
+
+// Adapter for FunPhase and Function AE runs (train::encode_clip /
+// train::decode_clip, windows overlapping by half, raised-cosine blending).
+std::unique_ptr<Method> make_funphase_method(train::TrainedModel trained);
+
+}  // namespace funphase::eval

@@ -1,0 +1,280 @@
+// Table 1 and Table 7 of the paper for any set of runs on the same clips.
+#include "funphase/eval/evaluation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "funphase/core/error.h"
+#include "funphase/data/cache.h"
+#include "funphase/train/clip_codec.h"
+#include "funphase/train/inbetween_eval.h"
+#include "funphase/train/run.h"
+
+namespace funphase::eval {
+namespace {
+
+std::string format_value(double v, int decimals) {
+  if (!std::isfinite(v)) return "n/a";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", decimals, v);
+  return buf;
+}
+
+int decimals_for(const std::string& metric) { return metric == "position_cm" ? 2 : 3; }
+
+// The first `frames` frames of a clip.
+data::Clip first_frames(const data::Clip& clip, int64_t frames) {
+  if (clip.num_frames() == frames) return clip;
+  data::Clip c = clip;
+  c.rotations = clip.rotations.slice(0, 0, frames).contiguous();
+  c.root_positions = clip.root_positions.slice(0, 0, frames).contiguous();
+  return c;
+}
+
+bool same_values(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (std::abs(a[i] - b[i]) > 1e-9 * std::max(1.0, std::abs(a[i]))) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+const std::vector<std::string>& table1_columns() {
+  static const std::vector<std::string> columns{"position_cm", "rotation_rad", "npss",
+                                                "foot_sliding", "penetration_cm", "acl"};
+  return columns;
+}
+
+std::vector<int64_t> common_clips(const std::vector<Method*>& methods, const std::vector<data::Clip>& clips,
+                                  data::Split split, int64_t max_clips) {
+  if (methods.empty()) throw Error("no runs to evaluate");
+  std::vector<bool> keep(clips.size(), true);
+  for (auto* m : methods) {
+    auto splits = m->split_of(clips);
+    for (size_t i = 0; i < clips.size(); ++i) keep[i] = keep[i] && splits[i] == split;
+  }
+  std::vector<int64_t> all;
+  for (size_t i = 0; i < clips.size(); ++i) {
+    if (keep[i]) all.push_back(static_cast<int64_t>(i));
+  }
+  if (all.empty()) {
+    std::string runs;
+    for (auto* m : methods) runs += (runs.empty() ? "" : ", ") + m->run_dir().string();
+    throw Error(std::string("no clip of the data is in the ") + data::split_name(split) + " split of every run (" +
+                runs + "); runs trained with different split seeds or data hold out different clips");
+  }
+  const auto n = static_cast<int64_t>(all.size());
+  if (max_clips <= 0 || max_clips >= n) return all;
+  std::vector<int64_t> picked;
+  for (int64_t i = 0; i < max_clips; ++i) picked.push_back(all[static_cast<size_t>(i * n / max_clips)]);
+  return picked;
+}
+
+EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data::Clip>& clips,
+                     const std::vector<int64_t>& selected, const EvalOptions& options, const ProgressFn& progress) {
+  torch::NoGradGuard no_grad;
+  if (selected.empty()) throw Error("no clips to evaluate");
+  EvalResults out;
+  auto metrics = reconstruction_metrics(options.metrics);
+  for (const auto& m : metrics) out.metrics.push_back(m->info());
+
+  // Feet: one set of name patterns for the whole dataset.
+  const auto& first = clips[static_cast<size_t>(selected.front())];
+  const auto patterns = options.foot_patterns.empty() ? auto_foot_patterns(first) : options.foot_patterns;
+  for (int64_t f : select_feet(first.skeleton, patterns)) out.feet.push_back(first.skeleton.names[static_cast<size_t>(f)]);
+
+  // References, once: the clips as loaded, at their own frame rate.
+  std::vector<data::Clip> refs;
+  std::vector<std::vector<int64_t>> feet;
+  for (int64_t i : selected) {
+    const auto& c = clips[static_cast<size_t>(i)];
+    refs.push_back(c);
+    feet.push_back(select_feet(c.skeleton, patterns));
+    out.clips.push_back(c.name);
+  }
+
+  // Ground truth's physical metrics, on the frames every method gives back
+  // (the references are cut to the shortest reconstruction below, so these
+  // are computed after the methods ran).
+  std::vector<int64_t> frames(refs.size());
+  for (size_t i = 0; i < refs.size(); ++i) frames[i] = refs[i].num_frames();
+
+  std::vector<std::vector<data::Clip>> recon(methods.size());
+  for (size_t m = 0; m < methods.size(); ++m) {
+    for (size_t i = 0; i < refs.size(); ++i) {
+      if (progress) progress(methods[m]->label() + " reconstruct", static_cast<int64_t>(i), static_cast<int64_t>(refs.size()));
+      recon[m].push_back(methods[m]->reconstruct(refs[i]));
+      frames[i] = std::min(frames[i], recon[m].back().num_frames());
+    }
+    if (progress) progress(methods[m]->label() + " reconstruct", static_cast<int64_t>(refs.size()), static_cast<int64_t>(refs.size()));
+  }
+
+  std::vector<Motion> ref_motions;
+  for (size_t i = 0; i < refs.size(); ++i) {
+    ref_motions.push_back(make_motion(first_frames(refs[i], frames[i]), feet[i]));
+    out.frames += frames[i];
+    out.seconds_of_motion += frames[i] / refs[i].fps;
+  }
+  out.ground_truth.label = "Ground truth";
+  for (const auto& metric : metrics) {
+    if (metric->info().needs_reference) continue;
+    out.ground_truth.values[metric->info().name] = evaluate(*metric, ref_motions);
+  }
+  for (size_t m = 0; m < methods.size(); ++m) {
+    std::vector<Motion> pred;
+    for (size_t i = 0; i < refs.size(); ++i) {
+      // The scene's ground is the reference's: penetration is measured against it.
+      pred.push_back(make_motion(first_frames(recon[m][i], frames[i]), feet[i], ref_motions[i].ground_cm));
+    }
+    MetricRow row;
+    row.label = methods[m]->label();
+    row.run = methods[m]->run_dir().string();
+    for (const auto& metric : metrics) row.values[metric->info().name] = evaluate(*metric, pred, ref_motions);
+    out.reconstruction.push_back(std::move(row));
+  }
+
+  if (!options.inbetween) return out;
+  // Table 7 on the same clips: mark them all "test" so evaluate_inbetween's
+  // split (the run's seed on this clip list) keeps exactly them.
+  std::vector<data::Clip> marked = refs;
+  for (auto& c : marked) c.predefined_split = "test";
+  out.keyframe_distances = options.keyframe_distances;
+  std::vector<InbetweenRowOut> slerps, function_ae, funphase;
+  for (auto* method : methods) {
+    auto* trained = method->funphase_model();
+    if (!trained) continue;
+    if (progress) progress(method->label() + " in-betweening", 0, 1);
+    auto rows = train::evaluate_inbetween(*trained, marked, data::Split::Test, options.keyframe_distances,
+                                          options.inbetween_window, options.inbetween_max_windows);
+    InbetweenRowOut model, slerp;
+    model.label = method->label();
+    model.run = method->run_dir().string();
+    slerp.label = "SLERP";
+    for (const auto& r : rows) {
+      model.position_cm.push_back(r.model_position_cm);
+      model.rotation_rad.push_back(r.model_rotation_rad);
+      slerp.position_cm.push_back(r.slerp_position_cm);
+      slerp.rotation_rad.push_back(r.slerp_rotation_rad);
+      model.windows = slerp.windows = r.windows;
+    }
+    bool known = false;
+    for (const auto& s : slerps) known = known || same_values(s.position_cm, slerp.position_cm);
+    if (!known) {
+      // Runs at different frame rates cut different windows: one SLERP row per rate.
+      if (!slerps.empty()) slerp.label = "SLERP (" + format_value(train::model_fps(*trained, refs.front()), 0) + " fps)";
+      slerps.push_back(slerp);
+    }
+    (trained->config.model.use_phase ? funphase : function_ae).push_back(std::move(model));
+    if (progress) progress(method->label() + " in-betweening", 1, 1);
+  }
+  for (auto* group : {&slerps, &function_ae, &funphase}) {
+    for (auto& r : *group) out.inbetween.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::string results_markdown(const EvalResults& r, const std::string& preamble) {
+  std::ostringstream md;
+  md << preamble;
+  auto info_of = [&](const std::string& name) -> const MetricInfo& {
+    for (const auto& i : r.metrics)
+      if (i.name == name) return i;
+    throw Error("unknown metric " + name);
+  };
+  auto arrow = [](const MetricInfo& i) { return i.direction == Direction::LowerIsBetter ? " ↓" : " ↑"; };
+  auto table = [&](const std::vector<std::string>& columns) {
+    md << "| Method |";
+    for (const auto& c : columns) md << " " << info_of(c).title << arrow(info_of(c)) << " |";
+    md << "\n|---|";
+    for (size_t i = 0; i < columns.size(); ++i) md << "---:|";
+    md << "\n";
+    for (const auto& row : r.reconstruction) {
+      md << "| " << row.label << " |";
+      for (const auto& c : columns) md << " " << format_value(row.values.at(c), decimals_for(c)) << " |";
+      md << "\n";
+    }
+    md << "| " << r.ground_truth.label << " |";
+    for (const auto& c : columns) {
+      auto it = r.ground_truth.values.find(c);
+      md << " " << (it == r.ground_truth.values.end() ? "—" : format_value(it->second, decimals_for(c))) << " |";
+    }
+    md << "\n";
+  };
+  md << "## Reconstruction (Table 1)\n\n";
+  md << r.clips.size() << " whole clips, " << r.frames << " frames (" << format_value(r.seconds_of_motion, 1)
+     << " s of motion), each at its own frame rate; feet:";
+  for (const auto& f : r.feet) md << " " << f;
+  md << ". Ground truth: the physical metrics of the reference clips themselves.\n\n";
+  table(table1_columns());
+  std::vector<std::string> rest;
+  for (const auto& i : r.metrics) {
+    if (std::find(table1_columns().begin(), table1_columns().end(), i.name) == table1_columns().end()) rest.push_back(i.name);
+  }
+  if (!rest.empty()) {
+    md << "\nFurther physical metrics on the same reconstructions:\n\n";
+    table(rest);
+  }
+  if (!r.inbetween.empty()) {
+    md << "\n## Keyframe in-betweening (Table 7)\n\nMean joint position error (cm) by keyframe distance; windows of "
+          "the runs' frame rate, keyframes every K frames plus each window's last frame.\n\n| KF Dist. |";
+    for (auto d : r.keyframe_distances) md << " " << d << " |";
+    md << "\n|---|";
+    for (size_t i = 0; i < r.keyframe_distances.size(); ++i) md << "---:|";
+    md << "\n";
+    for (const auto& row : r.inbetween) {
+      md << "| " << row.label << " |";
+      for (double v : row.position_cm) md << " " << format_value(v, 2) << " |";
+      md << "\n";
+    }
+    md << "\n" << r.inbetween.front().windows << " windows.\n";
+  }
+  return md.str();
+}
+
+nlohmann::json results_json(const EvalResults& r) {
+  using nlohmann::json;
+  auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  json metrics = json::array();
+  for (const auto& i : r.metrics) {
+    metrics.push_back({{"name", i.name},
+                       {"title", i.title},
+                       {"units", i.units},
+                       {"direction", i.direction == Direction::LowerIsBetter ? "lower_is_better" : "higher_is_better"},
+                       {"needs_reference", i.needs_reference}});
+  }
+  auto row_json = [&](const MetricRow& row) {
+    json values = json::object();
+    for (const auto& [k, v] : row.values) values[k] = number(v);
+    json j{{"label", row.label}, {"values", values}};
+    if (!row.run.empty()) j["run"] = row.run;
+    return j;
+  };
+  json recon = json::array();
+  for (const auto& row : r.reconstruction) recon.push_back(row_json(row));
+  json inbetween = json::array();
+  for (const auto& row : r.inbetween) {
+    json pos = json::array(), rot = json::array();
+    for (double v : row.position_cm) pos.push_back(number(v));
+    for (double v : row.rotation_rad) rot.push_back(number(v));
+    json j{{"label", row.label}, {"position_cm", pos}, {"rotation_rad", rot}, {"windows", row.windows}};
+    if (!row.run.empty()) j["run"] = row.run;
+    inbetween.push_back(j);
+  }
+  return {{"metrics", metrics},
+          {"reconstruction", recon},
+          {"ground_truth", row_json(r.ground_truth)},
+          {"clips", r.clips},
+          {"frames", r.frames},
+          {"seconds_of_motion", r.seconds_of_motion},
+          {"feet", r.feet},
+          {"inbetween", {{"keyframe_distances", r.keyframe_distances}, {"rows", inbetween}}}};
+}
+
+}  // namespace funphase::eval

@@ -1,0 +1,66 @@
+// Method adapters: each kind of trained run behind eval::Method.
+#include "funphase/eval/methods.h"
+
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "funphase/core/error.h"
+#include "funphase/train/clip_codec.h"
+#include "funphase/train/run.h"
+
+
+namespace funphase::eval {
+namespace {
+
+class FunPhaseMethod : public Method {
+ public:
+  explicit FunPhaseMethod(train::TrainedModel trained) : trained_(std::move(trained)) {}
+  std::string name() const override { return trained_.config.model.use_phase ? "FunPhase" : "Function AE"; }
+  int64_t channels() const override { return trained_.config.model.channels; }
+  const std::filesystem::path& run_dir() const override { return trained_.dir; }
+  std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const override {
+    return data::split_clips(clips, trained_.meta.options);
+  }
+  data::Clip reconstruct(const data::Clip& clip) override {
+    auto code = train::encode_clip(trained_, clip);
+    auto out = train::decode_clip(trained_, code, clip.skeleton, clip.fps);
+    out.name = clip.name;
+    out.labels = clip.labels;
+    return out;
+  }
+  train::TrainedModel* funphase_model() override { return &trained_; }
+  nlohmann::json describe() const override {
+    const auto& c = trained_.config;
+    return {{"dir", trained_.dir.string()},
+            {"method", name()},
+            {"label", label()},
+            {"channels", channels()},
+            {"step", trained_.step},
+            {"steps", c.train.steps},
+            {"seed", c.train.seed},
+            {"split_seed", trained_.meta.options.seed},
+            {"fps", trained_.meta.options.fps},
+            {"window_frames", trained_.meta.options.window_frames},
+            {"data", c.data_path},
+            {"data_format", c.data_format}};
+  }
+
+ private:
+  train::TrainedModel trained_;
+};
+
+}  // namespace
+
+std::string Method::label() const { return name() + "-" + std::to_string(channels()) + "C"; }
+
+std::unique_ptr<Method> make_funphase_method(train::TrainedModel trained) {
+  return std::make_unique<FunPhaseMethod>(std::move(trained));
+}
+
+std::unique_ptr<Method> load_method(const std::filesystem::path& dir, torch::Device device) {
+  if (!std::filesystem::is_directory(dir)) throw Error(dir.string() + ": not a run folder (no such directory)");
+  return make_funphase_method(train::load_trained_model(dir, device));
+}
+
+}  // namespace funphase::eval

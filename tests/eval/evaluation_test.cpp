@@ -1,0 +1,129 @@
+// The evaluation loop with methods whose answers are known: a perfect
+// reconstruction, one that lifts the whole body by a fixed height, one that
+// sinks it; clip selection common to every run's split; the tables.
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "funphase/core/error.h"
+#include "funphase/data/synthetic.h"
+#include "funphase/eval/evaluation.h"
+#include "support/test_support.h"
+
+namespace funphase::eval {
+namespace {
+
+// Reconstructs by copying the clip, its root moved up by `lift` cm; the
+// split is given.
+class FakeMethod : public Method {
+ public:
+  FakeMethod(std::string name, double lift, std::vector<data::Split> splits)
+      : name_(std::move(name)), lift_(lift), splits_(std::move(splits)), dir_("/runs/" + name_) {}
+  std::string name() const override { return name_; }
+  int64_t channels() const override { return 8; }
+  const std::filesystem::path& run_dir() const override { return dir_; }
+  std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const override {
+    EXPECT_EQ(clips.size(), splits_.size());
+    return splits_;
+  }
+  data::Clip reconstruct(const data::Clip& clip) override {
+    data::Clip out = clip;
+    out.root_positions = clip.root_positions.clone();
+    out.root_positions.select(1, 1).add_(static_cast<float>(lift_));
+    ++calls;
+    return out;
+  }
+  nlohmann::json describe() const override { return {{"dir", dir_.string()}, {"label", label()}}; }
+  int calls = 0;
+
+ private:
+  std::string name_;
+  double lift_;
+  std::vector<data::Split> splits_;
+  std::filesystem::path dir_;
+};
+
+std::vector<data::Clip> walks() {
+  std::vector<data::Clip> clips;
+  const auto& styles = data::default_gait_styles();
+  for (size_t i = 0; i < 3; ++i) {
+    clips.push_back(data::synthesize_gait(styles[i % 2], 2.0, 30.0, i));
+    clips.back().name = "clip" + std::to_string(i);
+  }
+  return clips;
+}
+
+using S = data::Split;
+
+TEST(Evaluation, CommonClipsAreHeldOutByEveryRun) {
+  auto clips = walks();
+  FakeMethod a("A", 0, {S::Test, S::Test, S::Train}), b("B", 0, {S::Train, S::Test, S::Test});
+  EXPECT_EQ(common_clips({&a}, clips, S::Test, 0), (std::vector<int64_t>{0, 1}));
+  EXPECT_EQ(common_clips({&a, &b}, clips, S::Test, 0), (std::vector<int64_t>{1}));
+  FakeMethod c("C", 0, {S::Test, S::Test, S::Test});
+  EXPECT_EQ(common_clips({&c}, clips, S::Test, 2), (std::vector<int64_t>{0, 1}));
+  FakeMethod d("D", 0, {S::Val, S::Val, S::Val});
+  try {
+    common_clips({&a, &d}, clips, S::Test, 0);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("/runs/D"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Evaluation, KnownReconstructionErrorsAndTables) {
+  auto clips = walks();
+  const std::vector<S> all_test{S::Test, S::Test, S::Test};
+  FakeMethod perfect("Perfect", 0.0, all_test), lifted("Lifted", 2.0, all_test), sunk("Sunk", -4.0, all_test);
+  EvalOptions options;
+  options.inbetween = false;
+  auto selected = common_clips({&perfect, &lifted, &sunk}, clips, S::Test, 0);
+  int progress_calls = 0;
+  auto r = evaluate({&perfect, &lifted, &sunk}, clips, selected, options,
+                    [&](const std::string&, int64_t, int64_t) { ++progress_calls; });
+  EXPECT_GT(progress_calls, 0);
+  EXPECT_EQ(perfect.calls, 3);
+  ASSERT_EQ(r.reconstruction.size(), 3u);
+  EXPECT_EQ(r.reconstruction[0].label, "Perfect-8C");
+  const auto& p = r.reconstruction[0].values;
+  EXPECT_NEAR(p.at("position_cm"), 0.0, 1e-9);
+  EXPECT_NEAR(p.at("rotation_rad"), 0.0, 1e-6);
+  EXPECT_NEAR(p.at("npss"), 0.0, 1e-12);
+  // A perfect reconstruction has the ground truth's physical metrics.
+  for (const char* m : {"foot_sliding", "foot_skate", "penetration_cm", "acl", "coherence"}) {
+    EXPECT_NEAR(p.at(m), r.ground_truth.values.at(m), 1e-9) << m;
+  }
+  EXPECT_EQ(r.ground_truth.values.count("position_cm"), 0u);
+  EXPECT_NEAR(r.ground_truth.values.at("penetration_cm"), 0.0, 1e-12);  // the ground is its lowest foot
+  // Lifting the body by 2 cm: every joint 2 cm off, rotations and spectra unchanged, nothing below ground.
+  const auto& l = r.reconstruction[1].values;
+  EXPECT_NEAR(l.at("position_cm"), 2.0, 1e-4);
+  EXPECT_NEAR(l.at("rotation_rad"), 0.0, 1e-6);
+  EXPECT_NEAR(l.at("penetration_cm"), 0.0, 1e-12);
+  EXPECT_NEAR(l.at("acl"), r.ground_truth.values.at("acl"), 1e-6);
+  // Sinking by 4 cm: every foot-frame 4 cm lower than the truth, so at least
+  // the frames that touched the truth's ground are below it.
+  const auto& s = r.reconstruction[2].values;
+  EXPECT_NEAR(s.at("position_cm"), 4.0, 1e-4);
+  EXPECT_GT(s.at("penetration_cm"), 0.0);
+  EXPECT_LE(s.at("penetration_cm"), 4.0 + 1e-9);
+  EXPECT_EQ(r.clips.size(), 3u);
+  EXPECT_EQ(r.frames, 3 * clips[0].num_frames());
+
+  auto md = results_markdown(r, "# title\n\n");
+  EXPECT_NE(md.find("| Method | Position (cm) ↓ | Orientation (rad) ↓ | NPSS ↓ | Sliding ↓ | Penetration (cm) ↓ | "
+                    "ACL (m/s^2) ↓ |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| Lifted-8C | 2.00 | 0.000 | 0.000 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| Ground truth | — | — | — |"), std::string::npos) << md;
+  auto j = results_json(r);
+  EXPECT_EQ(j["reconstruction"][1]["label"], "Lifted-8C");
+  EXPECT_NEAR(j["reconstruction"][1]["values"]["position_cm"].get<double>(), 2.0, 1e-4);
+  EXPECT_EQ(j["metrics"].size(), 8u);
+}
+
+}  // namespace
+}  // namespace funphase::eval
