@@ -31,6 +31,7 @@
 
 #include <torch/types.h>
 
+#include "funphase/nn/funphase_model.h"
 #include "funphase/nn/phase_layer.h"
 
 namespace funphase::diffusion {
@@ -50,6 +51,10 @@ torch::Tensor normal_cdf(const torch::Tensor& x);
 torch::Tensor params_to_tokens(const nn::PhaseParams& params, double f_max, bool transform);
 // Tokens [..., C, 4] -> parameters (each [..., C]), the inverse above.
 nn::PhaseParams tokens_to_params(const torch::Tensor& tokens, double f_max, bool transform);
+
+// Raw tokens [B, C, D] of an encoder result: FunPhase parameters through
+// params_to_tokens, a Function AE's latent [B, C, N] as it is.
+torch::Tensor encoding_tokens(const nn::EncodeResult& encoded, double f_max, bool transform);
 
 // Per-(channel, component) standardisation.
 struct LatentStats {

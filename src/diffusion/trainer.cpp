@@ -1,0 +1,310 @@
+#include "funphase/diffusion/trainer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <fstream>
+#include <random>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "funphase/core/atomic_file.h"
+#include "funphase/core/error.h"
+#include "funphase/core/progress.h"
+#include "funphase/data/batch.h"
+#include "funphase/diffusion/schedule.h"
+#include "funphase/train/checkpoint.h"
+#include "funphase/train/training_loop.h"
+#include "funphase/train/trainer.h"
+#include "state.h"
+
+namespace funphase::diffusion {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+void save_diffusion_run_config(const fs::path& dir, const DiffusionRunConfig& c) {
+  json j{{"format", "funphase-diffusion-run"},
+         {"diffusion", c.diffusion},
+         {"ae_run", c.ae_run},
+         {"data_path", c.data_path},
+         {"data_format", c.data_format},
+         {"label_pattern", c.label_pattern},
+         {"classes", c.classes}};
+  write_text_atomically(dir / diffusion_files::kConfig, j.dump(2) + "\n");
+}
+
+DiffusionRunConfig load_diffusion_run_config(const fs::path& dir) {
+  const fs::path path = dir / diffusion_files::kConfig;
+  if (!fs::is_directory(dir)) throw InputError(dir.string(), 0, "not a diffusion run folder (no such folder)");
+  if (!fs::exists(path)) throw InputError(dir.string(), 0, "not a diffusion run folder (no config.json)");
+  DiffusionRunConfig c;
+  try {
+    auto j = json::parse(read_file(path));
+    if (j.value("format", "") != "funphase-diffusion-run") {
+      throw InputError(path.string(), 0, "not a diffusion run (an autoencoder run? train one with train-diffusion)");
+    }
+    c.diffusion = j.at("diffusion").get<DiffusionConfig>();
+    c.ae_run = j.at("ae_run").get<std::string>();
+    c.data_path = j.value("data_path", "");
+    c.data_format = j.value("data_format", "auto");
+    c.label_pattern = j.value("label_pattern", "");
+    c.classes = j.at("classes").get<std::vector<std::string>>();
+  } catch (const json::exception& e) {
+    throw InputError(path.string(), 0, std::string("malformed diffusion run config: ") + e.what());
+  } catch (const InputError&) {
+    throw;
+  } catch (const Error& e) {
+    throw InputError(path.string(), 0, e.what());
+  }
+  return c;
+}
+
+namespace {
+
+// The autoencoder's joint codes in the dataset's skeleton order.
+std::vector<train::SkeletonCodes> dataset_codes(const train::TrainedModel& ae, const data::MotionDataset& dataset) {
+  std::vector<train::SkeletonCodes> out;
+  for (const auto& s : dataset.skeletons()) {
+    out.push_back(ae.skeletons[static_cast<size_t>(train::match_skeleton(ae, s, "dataset skeleton"))]);
+  }
+  return out;
+}
+
+std::vector<data::WindowRef> slice(const std::vector<data::WindowRef>& refs, size_t first, size_t count) {
+  return {refs.begin() + static_cast<std::ptrdiff_t>(first),
+          refs.begin() + static_cast<std::ptrdiff_t>(std::min(refs.size(), first + count))};
+}
+
+enum class ContextKind { Prefix = 0, Keyframes = 1, Joints = 2 };
+const char* kind_name(ContextKind k) {
+  switch (k) {
+    case ContextKind::Prefix: return "prefix";
+    case ContextKind::Keyframes: return "keyframes";
+    case ContextKind::Joints: return "joints";
+  }
+  return "";
+}
+
+}  // namespace
+
+torch::Tensor encode_window_tokens(train::TrainedModel& ae, const data::MotionDataset& dataset,
+                                   const std::vector<data::WindowRef>& refs, bool phase_transform,
+                                   int64_t batch_size) {
+  torch::NoGradGuard no_grad;
+  ae.model->eval();
+  const auto codes = dataset_codes(ae, dataset);
+  const double f_max = max_frequency(ae.config.model.latent_length);
+  std::vector<torch::Tensor> parts;
+  for (size_t first = 0; first < refs.size(); first += static_cast<size_t>(batch_size)) {
+    auto batch = data::make_batch(dataset, slice(refs, first, static_cast<size_t>(batch_size)), ae.device);
+    auto enc = ae.model->encode(train::model_input(batch, codes));
+    parts.push_back(encoding_tokens(enc, f_max, phase_transform).to(torch::kCPU, torch::kFloat32));
+  }
+  if (parts.empty()) throw Error("no windows to encode");
+  return torch::cat(parts, 0);
+}
+
+DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedModel& ae,
+                                     const data::MotionDataset& dataset, const fs::path& dir, torch::Device device,
+                                     bool resume) {
+  const auto& train_refs = dataset.windows(data::Split::Train);
+  if (train_refs.empty()) {
+    throw Error("no training windows: every train clip is shorter than " +
+                std::to_string(dataset.options().window_frames) + " frames");
+  }
+  auto& opt = config.diffusion.train;
+  if (opt.steps < 1 || opt.batch_size < 1) throw Error("diffusion training needs steps >= 1 and batch_size >= 1");
+  for (double p : {opt.class_drop, opt.context_drop}) {
+    if (!(p >= 0 && p <= 1)) throw Error("class_drop and context_drop must be in [0, 1]");
+  }
+  const bool use_phase = ae.config.model.use_phase;
+  const bool transform = use_phase && opt.phase_transform;
+  auto& mc = config.diffusion.model;
+  mc.tokens = ae.config.model.channels;
+  mc.token_dim = use_phase ? 4 : ae.config.model.latent_length;
+  auto vocabulary = dataset.label_values().find(opt.label_kind);
+  config.classes = vocabulary == dataset.label_values().end() ? std::vector<std::string>{} : vocabulary->second;
+  mc.classes = static_cast<int64_t>(config.classes.size());
+  mc.validate("diffusion config");
+
+  fs::create_directories(dir);
+  const fs::path checkpoint = dir / diffusion_files::kCheckpoint;
+  const fs::path log_path = dir / diffusion_files::kLog;
+
+  std::fprintf(stderr, "funphase train-diffusion: encoding %zu train windows with %s\n", train_refs.size(),
+               ae.dir.string().c_str());
+  auto raw = encode_window_tokens(ae, dataset, train_refs, transform);
+  LatentStats stats = resume ? load_latent_stats(dir) : LatentStats::compute(raw);
+  auto z_all = stats.standardize(raw);  // [n, C, D] CPU
+
+  torch::manual_seed(opt.seed);
+  detail::DiffusionState state(mc);
+  state->to(device);
+  {
+    torch::NoGradGuard no_grad;
+    auto src = state->model->parameters();
+    auto dst = state->ema->parameters();
+    for (size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
+  }
+  torch::optim::AdamW optimizer(state->model->parameters(),
+                                torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
+  int64_t first_step = 0;
+  if (resume) {
+    first_step = train::load_checkpoint(checkpoint, *state, &optimizer, device);
+    train::truncate_log(log_path, first_step);
+  } else {
+    save_diffusion_run_config(dir, config);
+    save_latent_stats(dir, stats);
+    write_text_atomically(log_path, "");
+  }
+  DiffusionTrainResult result;
+  result.first_step = first_step;
+  result.parameters = state->model->parameter_count();
+  std::fprintf(stderr,
+               "funphase train-diffusion: %s on %s latents (%s), %lld parameters, %lld tokens x %lld, %lld classes, %s\n",
+               mc.preset.c_str(), use_phase ? "FunPhase" : "Function AE",
+               transform ? "phase transform" : "no phase transform", static_cast<long long>(result.parameters),
+               static_cast<long long>(mc.tokens), static_cast<long long>(mc.token_dim),
+               static_cast<long long>(mc.classes),
+               first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
+
+  const NoiseSchedule schedule(opt.timesteps, opt.beta_min, opt.beta_max);
+  const auto codes = dataset_codes(ae, dataset);
+  const double f_max = max_frequency(ae.config.model.latent_length);
+  const int64_t B = opt.batch_size, C = mc.tokens, D = mc.token_dim, K = mc.classes;
+  const int64_t W = dataset.options().window_frames;
+  int64_t min_joints = dataset.max_joints();
+  for (const auto& s : dataset.skeletons()) min_joints = std::min<int64_t>(min_joints, s.num_joints());
+
+  std::ofstream log(log_path, std::ios::app);
+  Progress progress("train-diffusion", first_step, opt.steps);
+  std::deque<double> recent;
+  state->model->train();
+  for (int64_t step = first_step; step < opt.steps; ++step) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto rng = train::step_rng(opt.seed, step);
+    std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    std::vector<int64_t> rows;
+    std::vector<data::WindowRef> refs;
+    for (int64_t b = 0; b < B; ++b) {
+      rows.push_back(static_cast<int64_t>(pick(rng)));
+      refs.push_back(train_refs[static_cast<size_t>(rows.back())]);
+    }
+    auto z0 = z_all.index_select(0, torch::tensor(rows, torch::kInt64)).to(device);
+    std::vector<int64_t> ts, cls;
+    std::vector<bool> with_context;
+    std::uniform_int_distribution<int64_t> pick_t(1, schedule.timesteps());
+    for (int64_t b = 0; b < B; ++b) ts.push_back(pick_t(rng));
+    auto eps = randn(rng, {B, C, D}).to(device);
+
+    // Class (null when dropped or unlabelled) and partial-motion context.
+    auto batch = data::make_batch(dataset, refs, ae.device);
+    auto label = batch.labels.count(opt.label_kind) ? batch.labels.at(opt.label_kind).cpu() : torch::Tensor();
+    for (int64_t b = 0; b < B; ++b) {
+      int64_t y = label.defined() ? label[b].item<int64_t>() : -1;
+      if (y < 0 || y >= K || unit(rng) < opt.class_drop) y = K;
+      cls.push_back(y);
+      with_context.push_back(unit(rng) >= opt.context_drop);
+    }
+    const auto kind = static_cast<ContextKind>(std::uniform_int_distribution<int>(0, 2)(rng));
+    auto input = train::model_input(batch, codes);
+    if (kind == ContextKind::Prefix) {
+      const int64_t L = std::uniform_int_distribution<int64_t>(std::min<int64_t>(std::max<int64_t>(2, W / 4), W - 1),
+                                                               std::max<int64_t>(1, W - 1))(rng);
+      input.rot6d = input.rot6d.slice(1, 0, L);
+      input.root = input.root.slice(1, 0, L);
+      input.times = input.times.slice(1, 0, L);
+    } else if (kind == ContextKind::Keyframes) {
+      const int64_t every = std::uniform_int_distribution<int64_t>(2, std::max<int64_t>(2, W / 3))(rng);
+      const int64_t phase = std::uniform_int_distribution<int64_t>(0, every - 1)(rng);
+      std::vector<int64_t> keep;
+      for (int64_t k = 0; k < W; ++k) {
+        if ((k + phase) % every == 0 || k == W - 1) keep.push_back(k);
+      }
+      auto idx = torch::tensor(keep, torch::kInt64).to(ae.device);
+      input.rot6d = input.rot6d.index_select(1, idx);
+      input.root = input.root.index_select(1, idx);
+      input.times = input.times.index_select(1, idx);
+    } else {
+      const double share = 0.2 + 0.6 * unit(rng);
+      const int64_t kept = std::clamp<int64_t>(std::llround(share * static_cast<double>(min_joints)), 1, min_joints);
+      auto idx = train::sample_sorted(rng, min_joints, kept).to(ae.device);
+      input.rot6d = input.rot6d.index_select(2, idx);
+      input.joint_codes = input.joint_codes.index_select(1, idx);
+      input.joint_mask = input.joint_mask.index_select(1, idx);
+    }
+    std::vector<int64_t> ctx_rows;
+    for (int64_t b = 0; b < B; ++b) {
+      if (with_context[static_cast<size_t>(b)]) ctx_rows.push_back(b);
+    }
+    auto context = torch::zeros({B, C, D});
+    if (!ctx_rows.empty()) {
+      torch::NoGradGuard no_grad;
+      auto sel = torch::tensor(ctx_rows, torch::kInt64).to(ae.device);
+      nn::MotionInput part{input.rot6d.index_select(0, sel), input.root.index_select(0, sel),
+                           input.times.index_select(0, sel), input.joint_codes.index_select(0, sel),
+                           input.joint_mask.index_select(0, sel)};
+      auto enc = ae.model->encode(part);
+      context.index_copy_(0, sel.cpu(), stats.standardize(encoding_tokens(enc, f_max, transform).cpu().to(torch::kFloat32)));
+    }
+    std::vector<uint8_t> mask_bytes(with_context.begin(), with_context.end());
+    auto context_mask = torch::tensor(std::vector<int64_t>(mask_bytes.begin(), mask_bytes.end()), torch::kInt64)
+                            .to(torch::kBool).to(device);
+
+    auto t = torch::tensor(ts, torch::kInt64).to(device);
+    auto ab = schedule.alpha_bar(t).view({B, 1, 1});
+    auto zt = q_sample(z0, eps, ab);
+    auto target = v_target(z0, eps, ab);
+    auto v = state->model->forward(zt, t, torch::tensor(cls, torch::kInt64).to(device), context.to(device),
+                                   context_mask);
+    auto per_sample = (v - target).pow(2).mean({1, 2});
+    auto weight = min_snr_v_weight(ab.view({B}), opt.min_snr_gamma);
+    auto loss = (weight * per_sample).mean();
+
+    const double lr = opt.warmup_steps > 0 ? opt.lr * std::min(1.0, (step + 1.0) / opt.warmup_steps) : opt.lr;
+    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
+    optimizer.zero_grad();
+    loss.backward();
+    torch::nn::utils::clip_grad_norm_(state->model->parameters(), opt.grad_clip);
+    optimizer.step();
+    const double ema_d = ema_update(*state->ema, *state->model, opt.ema_decay, step);
+    const double loss_value = loss.item<double>();
+    if (!std::isfinite(loss_value)) {
+      throw Error("diffusion training diverged at step " + std::to_string(step) + " (loss is not finite)");
+    }
+    recent.push_back(loss_value);
+    if (recent.size() > 50) recent.pop_front();
+    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++result.steps_done;
+    const int64_t done = step + 1;
+    if (opt.log_every > 0 && (done % opt.log_every == 0 || done == opt.steps)) {
+      json line{{"step", done},        {"loss", loss_value}, {"lr", lr},
+                {"ema_decay", ema_d},  {"context", kind_name(kind)},
+                {"step_time_s", dt},   {"windows_per_s", static_cast<double>(B) / dt}};
+      log << line.dump() << "\n";
+      log.flush();
+    }
+    if ((opt.checkpoint_every > 0 && done % opt.checkpoint_every == 0) || done == opt.steps) {
+      train::save_checkpoint(checkpoint, *state, &optimizer, done);
+    }
+    char extra[96];
+    std::snprintf(extra, sizeof extra, "loss %.4f lr %.2e", loss_value, lr);
+    progress.update(step, extra);
+  }
+  progress.finish();
+  double sum = 0;
+  for (double l : recent) sum += l;
+  result.final_loss = recent.empty() ? std::nan("") : sum / static_cast<double>(recent.size());
+  write_text_atomically(dir / diffusion_files::kMetrics,
+                        json{{"step", opt.steps},
+                             {"final_loss", recent.empty() ? json(nullptr) : json(result.final_loss)},
+                             {"parameters", result.parameters},
+                             {"train_windows", train_refs.size()}}
+                                .dump(2) + "\n");
+  return result;
+}
+
+}  // namespace funphase::diffusion
