@@ -1,0 +1,170 @@
+// funphase eval: the paper's autoencoder tables (Table 1 reconstruction,
+// Table 7 keyframe in-betweening) for several runs on the same held-out
+// clips; writes results.md and results.json (docs/evaluation.md).
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "command.h"
+#include "funphase/core/atomic_file.h"
+#include "funphase/core/error.h"
+#include "funphase/core/progress.h"
+#include "funphase/core/runtime.h"
+#include "funphase/data/cache.h"
+#include "funphase/eval/evaluation.h"
+
+namespace funphase::cli {
+namespace {
+
+struct EvalArgs {
+  std::string data, split = "test", out = "eval", device = "cpu", format = "auto", feet;
+  std::vector<std::string> runs;
+  int64_t max_clips = 0, window = 50, max_windows = 512;
+  std::vector<int64_t> distances{25, 15, 10, 5};
+  bool no_inbetween = false;
+};
+
+data::Split parse_split(const std::string& s) {
+  for (auto split : {data::Split::Train, data::Split::Val, data::Split::Test}) {
+    if (s == data::split_name(split)) return split;
+  }
+  throw Error("--split: expected train, val or test, got '" + s + "'");
+}
+
+std::vector<std::string> split_list(const std::string& list) {
+  std::vector<std::string> out;
+  std::stringstream ss(list);
+  for (std::string item; std::getline(ss, item, ',');) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+// The command line as the process got it (Linux), else as parsed.
+std::string command_line(const EvalArgs& a) {
+  std::ifstream in("/proc/self/cmdline", std::ios::binary);
+  std::string raw((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string line;
+  for (char c : raw) line += c == '\0' ? ' ' : c;
+  while (!line.empty() && line.back() == ' ') line.pop_back();
+  if (!line.empty()) return line;
+  line = "funphase eval --data " + a.data + " --split " + a.split + " --out " + a.out + " --runs";
+  for (const auto& r : a.runs) line += " " + r;
+  return line;
+}
+
+int run(const EvalArgs& a) {
+  const auto split = parse_split(a.split);
+  const auto device = parse_device(a.device);
+  // Runs first: a wrong folder fails before the data is read.
+  std::vector<std::unique_ptr<eval::Method>> methods;
+  std::vector<eval::Method*> raw;
+  for (const auto& dir : a.runs) {
+    methods.push_back(eval::load_method(dir, device));
+    raw.push_back(methods.back().get());
+  }
+  data::LoadOptions load;
+  load.format = data::parse_format(a.format);
+  std::fprintf(stderr, "loading %s\n", a.data.c_str());
+  auto clips = data::load_clips_cached(a.data, load).clips;
+
+  eval::EvalOptions options;
+  options.split = split;
+  options.max_clips = a.max_clips;
+  options.foot_patterns = split_list(a.feet);
+  options.keyframe_distances = a.distances;
+  options.inbetween_window = a.window;
+  options.inbetween_max_windows = a.max_windows;
+  options.inbetween = !a.no_inbetween;
+  auto selected = eval::common_clips(raw, clips, split, a.max_clips);
+  std::fprintf(stderr, "%zu of %zu clips are in the %s split of every run\n", selected.size(), clips.size(),
+               a.split.c_str());
+
+  std::filesystem::create_directories(a.out);
+  const auto log_path = std::filesystem::path(a.out) / "eval.log";
+  std::FILE* log = std::fopen(log_path.c_str(), "w");
+  if (!log) throw Error(log_path.string() + ": cannot write the log");
+  std::map<std::string, std::pair<std::unique_ptr<Progress>, std::unique_ptr<Progress>>> bars;
+  auto progress = [&](const std::string& what, int64_t done, int64_t total) {
+    auto& bar = bars[what];
+    if (!bar.first) {
+      bar.first = std::make_unique<Progress>(what, 0, total, stderr, 1);
+      bar.second = std::make_unique<Progress>(what, 0, total, log, 1);
+    }
+    if (done >= total) {
+      bar.first->finish();
+      bar.second->finish();
+    } else if (done > 0) {
+      bar.first->update(done - 1, "clips");
+      bar.second->update(done - 1, "clips");
+    }
+  };
+  eval::EvalResults results;
+  try {
+    results = eval::evaluate(raw, clips, selected, options, progress);
+  } catch (...) {
+    std::fclose(log);
+    throw;
+  }
+  std::fclose(log);
+
+  nlohmann::json runs = nlohmann::json::array();
+  for (auto* m : raw) runs.push_back(m->describe());
+  std::time_t now = std::time(nullptr);
+  char when[32];
+  std::strftime(when, sizeof(when), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  auto doc = eval::results_json(results);
+  doc["command"] = command_line(a);
+  doc["data"] = a.data == "synthetic" ? a.data : std::filesystem::absolute(a.data).lexically_normal().string();
+  doc["split"] = a.split;
+  doc["runs"] = runs;
+  doc["created"] = when;
+
+  std::ostringstream pre;
+  pre << "# Evaluation\n\n`" << doc["command"].get<std::string>() << "`\n\nData: `" << doc["data"].get<std::string>()
+      << "`, " << a.split << " split of every run (" << results.clips.size() << " clips). Runs:\n\n";
+  for (const auto& r : runs) {
+    pre << "- " << r["label"].get<std::string>() << ": `" << r["dir"].get<std::string>() << "`, step "
+        << r["step"].get<int64_t>() << ", seed " << r["seed"].get<uint64_t>() << "\n";
+  }
+  pre << "\n";
+  const auto md_path = std::filesystem::path(a.out) / "results.md";
+  const auto json_path = std::filesystem::path(a.out) / "results.json";
+  const std::string md = eval::results_markdown(results, pre.str());
+  write_text_atomically(json_path, doc.dump(2) + "\n");
+  write_text_atomically(md_path, md);
+  std::printf("%s", md.c_str());
+  std::printf("wrote %s and %s\n", md_path.c_str(), json_path.c_str());
+  return 0;
+}
+
+std::function<int()> setup(CLI::App& sub) {
+  auto a = std::make_shared<EvalArgs>();
+  sub.add_option("--data", a->data, "motion folder (or \"synthetic\"), split as each run's dataset was")->required();
+  sub.add_option("--runs", a->runs, "run folders to compare (FunPhase, Function AE, DeepPhase)")->required();
+  sub.add_option("--split", a->split, "train, val or test: clips in this split of every run")->capture_default_str();
+  sub.add_option("--out", a->out, "folder for results.md, results.json and eval.log")->capture_default_str();
+  sub.add_option("--max-clips", a->max_clips, "at most this many clips, spread evenly (0: all)")->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub.add_option("--feet", a->feet, "foot joint name patterns, comma-separated (default: auto)");
+  sub.add_option("--distances", a->distances, "keyframe distances of the in-betweening table")->delimiter(',')
+      ->capture_default_str();
+  sub.add_option("--window", a->window, "in-betweening window in frames (paper: 50)")->capture_default_str()
+      ->check(CLI::Range(int64_t{2}, int64_t{100000}));
+  sub.add_option("--max-windows", a->max_windows, "at most this many in-betweening windows")->capture_default_str();
+  sub.add_flag("--no-inbetween", a->no_inbetween, "skip the in-betweening table");
+  sub.add_option("--format", a->format, "dataset format (auto, bandai, 100style, dog, generic)")->capture_default_str();
+  sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
+  return [a] { return run(*a); };
+}
+
+}  // namespace
+
+FUNPHASE_COMMAND("eval", "Autoencoder comparison of runs on held-out clips (paper Tables 1 and 7)", 48, setup);
+
+}  // namespace funphase::cli
