@@ -1,12 +1,15 @@
 // Method adapters: each kind of trained run behind eval::Method.
 #include "funphase/eval/methods.h"
 
+#include <cmath>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
 
 #include "funphase/core/error.h"
+#include "funphase/data/resample.h"
 #include "funphase/train/clip_codec.h"
+#include "funphase/train/deepphase_run.h"
 #include "funphase/train/run.h"
 
 
@@ -50,6 +53,45 @@ class FunPhaseMethod : public Method {
   train::TrainedModel trained_;
 };
 
+// DeepPhase's Periodic Autoencoder (train/deepphase_run.h): whole clips at
+// the model's rate, resampled back to the clip's own rate so every method is
+// scored on the same frames.
+class DeepPhaseMethod : public Method {
+ public:
+  explicit DeepPhaseMethod(train::TrainedDeepPhase trained) : trained_(std::move(trained)) {}
+  std::string name() const override { return "DeepPhase"; }
+  int64_t channels() const override { return trained_.config.model.channels; }
+  const std::filesystem::path& run_dir() const override { return trained_.dir; }
+  std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const override {
+    return data::split_clips(clips, trained_.meta.options);
+  }
+  data::Clip reconstruct(const data::Clip& clip) override {
+    auto out = train::deepphase_reconstruct_clip(trained_, clip);
+    if (std::abs(out.fps - clip.fps) > 1e-9) out = data::resample(out, clip.fps);
+    out.name = clip.name;
+    out.labels = clip.labels;
+    return out;
+  }
+  nlohmann::json describe() const override {
+    const auto& c = trained_.config;
+    return {{"dir", trained_.dir.string()},
+            {"method", name()},
+            {"label", label()},
+            {"channels", channels()},
+            {"step", trained_.step},
+            {"steps", c.train.steps},
+            {"seed", c.train.seed},
+            {"split_seed", trained_.meta.options.seed},
+            {"fps", trained_.fps()},
+            {"window_frames", trained_.window_frames()},
+            {"data", c.data_path},
+            {"data_format", c.data_format}};
+  }
+
+ private:
+  train::TrainedDeepPhase trained_;
+};
+
 }  // namespace
 
 std::string Method::label() const { return name() + "-" + std::to_string(channels()) + "C"; }
@@ -60,6 +102,9 @@ std::unique_ptr<Method> make_funphase_method(train::TrainedModel trained) {
 
 std::unique_ptr<Method> load_method(const std::filesystem::path& dir, torch::Device device) {
   if (!std::filesystem::is_directory(dir)) throw Error(dir.string() + ": not a run folder (no such directory)");
+  if (train::is_deepphase_run(dir)) {
+    return std::make_unique<DeepPhaseMethod>(train::load_trained_deepphase(dir, device));
+  }
   return make_funphase_method(train::load_trained_model(dir, device));
 }
 

@@ -49,8 +49,10 @@ class Method {
   virtual nlohmann::json describe() const = 0;
 };
 
-// Loads the run in `dir`: a FunPhase or Function AE run (train/run.h).
-// Throws funphase::Error "DIR: not a run folder ..." when it is none.
+// Loads the run in `dir`: a DeepPhase run (train/deepphase_run.h) when its
+// config names model_kind "deepphase", else a FunPhase or Function AE run
+// (train/run.h). Throws funphase::Error "DIR: not a run folder ..." when
+// `dir` is neither.
 std::unique_ptr<Method> load_method(const std::filesystem::path& dir, torch::Device device);
 
 // Adapter for FunPhase and Function AE runs (train::encode_clip /
