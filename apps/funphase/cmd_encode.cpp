@@ -9,6 +9,7 @@
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/runtime.h"
 #include "funphase/train/clip_codec.h"
+#include "funphase/train/deepphase_run.h"
 
 namespace funphase::cli {
 namespace {
@@ -20,12 +21,25 @@ struct EncodeArgs {
 
 std::function<int()> setup(CLI::App& sub) {
   auto a = std::make_shared<EncodeArgs>();
-  sub.add_option("run", a->run, "run folder of a trained FunPhase model")->required();
+  sub.add_option("run", a->run, "run folder of a trained FunPhase (or DeepPhase) model")->required();
   sub.add_option("input", a->input, "BVH file")->required();
   sub.add_option("--out", a->out, "phases JSON to write")->required();
   sub.add_flag("--no-manifold", a->no_manifold, "skip the per-frame phase manifold (one window per frame)");
   sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
   return [a] {
+    if (train::is_deepphase_run(a->run)) {
+      // DeepPhase: per-frame (s, a, f, b) and manifold through a window centred on each frame.
+      auto trained = train::load_trained_deepphase(a->run, parse_device(a->device));
+      auto clip = read_clip(a->input);
+      auto frames = train::deepphase_encode_frames(trained, clip);
+      auto json = train::deepphase_frames_to_json(trained, frames);
+      json["source"] = a->input;
+      write_text_atomically(a->out, json.dump() + "\n");
+      std::printf("wrote %s (%s: %lld frames at %g fps, %lld channels, per-frame manifold)\n", a->out.c_str(),
+                  trained.label().c_str(), static_cast<long long>(frames.shift.size(0)), trained.fps(),
+                  static_cast<long long>(trained.config.model.channels));
+      return 0;
+    }
     auto trained = train::load_trained_model(a->run, parse_device(a->device));
     auto clip = read_clip(a->input);
     auto code = train::encode_clip(trained, clip);
