@@ -230,6 +230,17 @@ TEST_F(TrainedTinyPae, WholeClipsOfAnyLengthAndRate) {
   auto err = (out.root_positions - clip.root_positions).norm(2, -1).mean().item<double>();
   auto travel = (clip.root_positions[-1] - clip.root_positions[0]).norm().item<double>();
   EXPECT_LT(err, 0.5 * travel) << "root error " << err << " cm, travel " << travel << " cm";
+  // Frames 0..14 are covered by the first window alone: they are that
+  // window's reconstruction, whatever follows in the clip.
+  auto first = deepphase_reconstruct_clip(trained, data::cut(clip, 0, 30));
+  EXPECT_TRUE(torch::allclose(out.rotations.slice(0, 0, 15).abs(), first.rotations.slice(0, 0, 15).abs(), 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(out.root_positions.slice(0, 0, 15), first.root_positions.slice(0, 0, 15), 1e-4, 1e-4));
+  // Where windows overlap the blend lies between them: no frame-to-frame
+  // jump of the root beyond the clip's own step plus the windows' error.
+  auto step = (out.root_positions.slice(0, 1) - out.root_positions.slice(0, 0, -1)).norm(2, -1).max().item<double>();
+  auto true_step =
+      (clip.root_positions.slice(0, 1) - clip.root_positions.slice(0, 0, -1)).norm(2, -1).max().item<double>();
+  EXPECT_LT(step, true_step + 2 * err) << "largest root step " << step << " cm";
   // A 60 fps clip is read at the model's 30 fps.
   auto fast = data::resample(clip, 60.0);
   EXPECT_EQ(deepphase_reconstruct_clip(trained, fast).num_frames(), data::resample(fast, 30.0).num_frames());
