@@ -224,7 +224,7 @@ data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion
   return out;
 }
 
-torch::Tensor phase_manifold(TrainedModel& trained, const data::Clip& clip, int64_t batch_windows) {
+PhaseTrack phase_track(TrainedModel& trained, const data::Clip& clip, int64_t batch_windows) {
   torch::NoGradGuard no_grad;
   if (!trained.config.model.use_phase) {
     throw Error(trained.dir.string() + ": a Function AE run has no phase manifold (train with use_phase)");
@@ -232,7 +232,7 @@ torch::Tensor phase_manifold(TrainedModel& trained, const data::Clip& clip, int6
   Prepared p = prepare(trained, clip);
   const int64_t T = p.clip.num_frames();
   const int64_t W = std::min<int64_t>(trained.meta.options.window_frames, T);
-  std::vector<torch::Tensor> rows;
+  std::vector<torch::Tensor> shift, amplitude, frequency, offset;
   for (int64_t first = 0; first < T; first += batch_windows) {
     std::vector<CanonicalWindow> windows;
     for (int64_t t = first; t < std::min(T, first + batch_windows); ++t) {
@@ -241,11 +241,25 @@ torch::Tensor phase_manifold(TrainedModel& trained, const data::Clip& clip, int6
     }
     auto enc = encode_windows(trained, windows, windows.front().times, p.skeleton, {});
     const auto& params = *enc.params;
-    auto angle = 2 * M_PI * params.shift;
-    auto sin = params.amplitude * torch::sin(angle), cos = params.amplitude * torch::cos(angle);
-    rows.push_back(torch::stack({sin, cos}, -1).flatten(1).cpu());  // [b, 2C]: sin_0, cos_0, sin_1, ...
+    shift.push_back(params.shift.cpu());
+    amplitude.push_back(params.amplitude.cpu());
+    frequency.push_back(params.frequency.cpu());
+    offset.push_back(params.offset.cpu());
   }
-  return torch::cat(rows, 0);
+  PhaseTrack track;
+  track.fps = p.clip.fps;
+  track.shift = torch::cat(shift, 0);
+  track.amplitude = torch::cat(amplitude, 0);
+  track.frequency = torch::cat(frequency, 0);
+  track.offset = torch::cat(offset, 0);
+  return track;
+}
+
+torch::Tensor phase_manifold(TrainedModel& trained, const data::Clip& clip, int64_t batch_windows) {
+  PhaseTrack track = phase_track(trained, clip, batch_windows);
+  auto angle = 2 * M_PI * track.shift;
+  auto sin = track.amplitude * torch::sin(angle), cos = track.amplitude * torch::cos(angle);
+  return torch::stack({sin, cos}, -1).flatten(1);  // [T, 2C]: sin_0, cos_0, sin_1, ...
 }
 
 json clip_code_to_json(const ClipCode& code, const torch::Tensor& manifold) {

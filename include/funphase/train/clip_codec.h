@@ -50,9 +50,19 @@ ClipCode encode_clip(TrainedModel& trained, const data::Clip& clip, int64_t keyf
 data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion::Skeleton& skeleton, double fps,
                        const std::vector<int64_t>& joints = {}, const data::Clip* fill = nullptr);
 
-// Per-frame phase manifold (paper Eq. 2-3): for every frame (model rate) a
-// window centred on it (edge frames repeated) is encoded and each channel
-// gives (a·sin 2πs, a·cos 2πs). Returns [T, 2C]. FunPhase runs only.
+// Per-frame periodic parameters: for every frame (model rate) a window
+// centred on it (edge frames repeated) is encoded. Each tensor is [T, C]
+// float32 on the CPU: shift s in cycles, amplitude a, frequency f (cycles per
+// latent period, nn/phase_layer.h), offset b. FunPhase runs only (throws
+// funphase::Error for a Function AE).
+struct PhaseTrack {
+  double fps = 0;  // the model's frame rate the T frames are counted in
+  torch::Tensor shift, amplitude, frequency, offset;
+};
+PhaseTrack phase_track(TrainedModel& trained, const data::Clip& clip, int64_t batch_windows = 64);
+
+// Per-frame phase manifold (paper Eq. 2-3): phase_track's parameters as
+// (a·sin 2πs, a·cos 2πs) per channel. Returns [T, 2C]. FunPhase runs only.
 torch::Tensor phase_manifold(TrainedModel& trained, const data::Clip& clip, int64_t batch_windows = 64);
 
 // phases.json: fps, frames, window_frames, skeleton, and per window its frame
