@@ -1,0 +1,91 @@
+// funphase train-diffusion: fit the phase-manifold diffusion model on the
+// frozen encodings of an autoencoder run (paper §4.2, supp. §7.2).
+#include <cstdio>
+
+#include "command.h"
+#include "funphase/core/error.h"
+#include "funphase/core/runtime.h"
+#include "funphase/data/cache.h"
+#include "funphase/diffusion/trainer.h"
+
+namespace funphase::cli {
+namespace {
+
+struct TrainDiffusionArgs {
+  std::string ae, data, out, config = "small", device = "cpu", cache_dir;
+  bool resume = false, no_cache = false, no_phase_transform = false;
+  int64_t steps = 0, batch_size = 0, checkpoint_every = 0;
+  double lr = 0;
+  uint64_t seed = 0;
+};
+
+int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
+  diffusion::DiffusionRunConfig config;
+  namespace fs = std::filesystem;
+  if (a.resume) {
+    config = diffusion::load_diffusion_run_config(a.out);
+    if (sub.count("--steps")) config.diffusion.train.steps = a.steps;  // a resumed run may be extended
+  } else {
+    if (fs::exists(fs::path(a.out) / diffusion::diffusion_files::kCheckpoint)) {
+      throw Error(a.out + ": already holds a trained diffusion run; pass --resume to continue it, or choose another --out");
+    }
+    if (a.ae.empty()) throw Error("--ae is required (the autoencoder run to diffuse in)");
+    config.diffusion = diffusion::load_diffusion_preset(a.config);
+    auto& t = config.diffusion.train;
+    if (sub.count("--steps")) t.steps = a.steps;
+    if (sub.count("--batch-size")) t.batch_size = a.batch_size;
+    if (sub.count("--lr")) t.lr = a.lr;
+    if (sub.count("--seed")) t.seed = a.seed;
+    if (sub.count("--checkpoint-every")) t.checkpoint_every = a.checkpoint_every;
+    if (a.no_phase_transform) t.phase_transform = false;
+    config.ae_run = fs::absolute(a.ae).lexically_normal().string();
+  }
+  auto device = parse_device(a.device);
+  auto ae = train::load_trained_model(config.ae_run, device);
+  if (!a.resume) {
+    config.data_path = a.data.empty() ? ae.config.data_path : a.data;
+    config.data_format = ae.config.data_format;
+    config.label_pattern = ae.config.label_pattern;
+  }
+  data::LoadOptions load;
+  load.format = data::parse_format(config.data_format);
+  load.label_pattern = config.label_pattern;
+  data::CacheOptions cache;
+  cache.dir = a.cache_dir;
+  cache.enabled = !a.no_cache;
+  auto loaded = data::load_clips_cached(config.data_path, load, cache);
+  std::fprintf(stderr, "funphase train-diffusion: %zu clips from %s%s\n", loaded.clips.size(),
+               config.data_path.c_str(), loaded.from_cache ? " (cache)" : "");
+  data::MotionDataset dataset(std::move(loaded.clips), ae.meta.options, &ae.meta);
+  auto result = diffusion::train_diffusion(config, ae, dataset, a.out, device, a.resume);
+  std::printf("trained %lld diffusion steps (%lld parameters); mean loss of the last steps %.4f\n",
+              static_cast<long long>(result.steps_done), static_cast<long long>(result.parameters), result.final_loss);
+  std::printf("diffusion run folder: %s\n", a.out.c_str());
+  return 0;
+}
+
+std::function<int()> setup(CLI::App& sub) {
+  auto a = std::make_shared<TrainDiffusionArgs>();
+  sub.add_option("--ae", a->ae, "autoencoder run folder (FunPhase or Function AE)");
+  sub.add_option("--data", a->data, "motion folder, or 'synthetic' (default: the autoencoder's data)");
+  sub.add_option("--out", a->out, "diffusion run folder to write")->required();
+  sub.add_option("--config", a->config, "diffusion preset (tiny, small, paper) or a JSON file")->capture_default_str();
+  sub.add_flag("--resume", a->resume, "continue the run in --out from its last checkpoint");
+  sub.add_flag("--no-phase-transform", a->no_phase_transform,
+               "diffuse the raw (s, a, f, b) instead of Eq. 9 (the paper's Table 6 ablation)");
+  sub.add_option("--steps", a->steps, "optimizer steps (default: the preset's)");
+  sub.add_option("--batch-size", a->batch_size, "windows per step (default: the preset's)");
+  sub.add_option("--lr", a->lr, "AdamW learning rate (default: the preset's)");
+  sub.add_option("--seed", a->seed, "seed for initialisation and sampling (default: the preset's)");
+  sub.add_option("--checkpoint-every", a->checkpoint_every, "steps between checkpoints (default: the preset's)");
+  sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
+  sub.add_option("--cache-dir", a->cache_dir, "where parsed datasets are cached");
+  sub.add_flag("--no-cache", a->no_cache, "always parse the BVH files");
+  return [a, &sub] { return run(*a, sub); };
+}
+
+}  // namespace
+
+FUNPHASE_COMMAND("train-diffusion", "Train the phase-manifold diffusion model on an autoencoder run", 50, setup);
+
+}  // namespace funphase::cli
