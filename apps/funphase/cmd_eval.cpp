@@ -100,8 +100,8 @@ int run(const EvalArgs& a) {
       bar.first->finish();
       bar.second->finish();
     } else if (done > 0) {
-      bar.first->update(done - 1, "clips");
-      bar.second->update(done - 1, "clips");
+      bar.first->update(done - 1, "");
+      bar.second->update(done - 1, "");
     }
   };
   eval::EvalResults results;

@@ -150,9 +150,32 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
   for (auto* method : methods) {
     auto* trained = method->funphase_model();
     if (!trained) continue;
-    if (progress) progress(method->label() + " in-betweening", 0, 1);
-    auto rows = train::evaluate_inbetween(*trained, marked, data::Split::Test, options.keyframe_distances,
-                                          options.inbetween_window, options.inbetween_max_windows);
+    // Clips shorter than a window at the run's rate give no window; with
+    // none at all the table is left out (and says why) rather than failing
+    // the reconstruction table with it.
+    bool any_window = false;
+    for (const auto& c : marked) {
+      const double fps = train::model_fps(*trained, c);
+      const auto frames_at_rate = static_cast<int64_t>(std::floor((c.num_frames() - 1) * fps / c.fps + 1e-9)) + 1;
+      any_window = any_window || frames_at_rate >= options.inbetween_window;
+    }
+    if (!any_window) {
+      out.inbetween_note = "no clip has " + std::to_string(options.inbetween_window) + " frames at the rate of " +
+                           method->run_dir().string() + "; no in-betweening table";
+      continue;
+    }
+    // One distance at a time, so long evaluations show progress.
+    const auto steps = static_cast<int64_t>(options.keyframe_distances.size());
+    const std::string what = method->label() + " in-betweening";
+    std::vector<train::InbetweenRow> rows;
+    for (int64_t k = 0; k < steps; ++k) {
+      if (progress) progress(what, k, steps);
+      auto one = train::evaluate_inbetween(*trained, marked, data::Split::Test,
+                                           {options.keyframe_distances[static_cast<size_t>(k)]},
+                                           options.inbetween_window, options.inbetween_max_windows);
+      rows.push_back(one.front());
+    }
+    if (progress) progress(what, steps, steps);
     InbetweenRowOut model, slerp;
     model.label = method->label();
     model.run = method->run_dir().string();
@@ -172,7 +195,6 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
       slerps.push_back(slerp);
     }
     (trained->config.model.use_phase ? funphase : function_ae).push_back(std::move(model));
-    if (progress) progress(method->label() + " in-betweening", 1, 1);
   }
   for (auto* group : {&slerps, &function_ae, &funphase}) {
     for (auto& r : *group) out.inbetween.push_back(std::move(r));
@@ -235,6 +257,7 @@ std::string results_markdown(const EvalResults& r, const std::string& preamble) 
     }
     md << "\n" << r.inbetween.front().windows << " windows.\n";
   }
+  if (!r.inbetween_note.empty()) md << "\n" << r.inbetween_note << ".\n";
   return md.str();
 }
 
@@ -274,7 +297,7 @@ nlohmann::json results_json(const EvalResults& r) {
           {"frames", r.frames},
           {"seconds_of_motion", r.seconds_of_motion},
           {"feet", r.feet},
-          {"inbetween", {{"keyframe_distances", r.keyframe_distances}, {"rows", inbetween}}}};
+          {"inbetween", {{"keyframe_distances", r.keyframe_distances}, {"rows", inbetween}, {"note", r.inbetween_note}}}};
 }
 
 }  // namespace funphase::eval

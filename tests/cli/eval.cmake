@@ -7,3 +7,8 @@ cli_test(eval_unknown_run 1 "no_such_run: not a run folder" REQUIRES cli_run
   COMMAND eval --data synthetic --runs ${OUT}/run ${OUT}/no_such_run --out ${OUT}/never)
 cli_test(eval_bad_split 1 "--split: expected train, val or test, got 'holdout'" REQUIRES cli_run
   COMMAND eval --data synthetic --runs ${OUT}/run --split holdout --out ${OUT}/never)
+cli_test(eval_with_deepphase 0 "\\| FunPhase-8C \\| [0-9.]+ \\|.*\\| DeepPhase-8C \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\|.*\\| Ground truth \\|"
+  REQUIRES "cli_run;cli_deepphase_resumed"
+  COMMAND eval --data synthetic --runs ${OUT}/run ${OUT}/deepphase_run --max-clips 1 --no-inbetween --out ${OUT}/eval_deepphase)
+cli_test(eval_clips_shorter_than_window 0 "no clip has 1000 frames at the rate of .*run; no in-betweening table" REQUIRES cli_run
+  COMMAND eval --data synthetic --runs ${OUT}/run --max-clips 1 --window 1000 --out ${OUT}/eval_long_window)

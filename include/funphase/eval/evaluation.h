@@ -60,6 +60,7 @@ struct EvalResults {
   std::vector<std::string> feet;        // foot joint names (first clip's skeleton)
   std::vector<int64_t> keyframe_distances;
   std::vector<InbetweenRowOut> inbetween;  // SLERP first, then the methods with a FunPhase model
+  std::string inbetween_note;           // why a run has no in-betweening row ("" when all have)
 };
 
 // Progress callback: (what, done, total).
