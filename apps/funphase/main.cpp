@@ -25,7 +25,11 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version end here with code 0; a bad command line is
+    // reported like every other error: one line, exit code 1.
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
+    std::cerr << "funphase: error: " << e.what() << " (see --help)\n";
+    return 1;
   }
   try {
     configure_threads(threads);
