@@ -36,7 +36,8 @@ export function prepareBvh(text, fileName = 'file') {
   const tok = tokenize(text);
   let i = 0;
   const warnings = [];
-  const where = () => `${fileName}:${tok[Math.min(i, tok.length - 1)]?.line ?? 0}`;
+  // The line of the token just read (the one a message is about).
+  const where = () => `${fileName}:${tok[Math.max(0, Math.min(i, tok.length) - 1)]?.line ?? 0}`;
   const next = () => {
     if (i >= tok.length) throw new BvhProblem(`${fileName}: ends early (truncated file?)`);
     return tok[i++].t;
