@@ -231,6 +231,22 @@ TEST(Metrics, DogFrontPawsCountAsFeet) {
   EXPECT_THROW(select_feet(clip.skeleton, {"wing"}), Error);
 }
 
+TEST(Metrics, HumanDatasetsKeepTwoFeet) {
+  // Bandai Namco and 100STYLE skeletons have hands too; they hang, so the
+  // automatic patterns leave them out.
+  for (const auto& dir : {funphase::testing::shared_data() / "bandai_namco" / "dataset-2" / "data",
+                          funphase::testing::shared_data() / "100style_sample" / "bvh"}) {
+    if (!std::filesystem::exists(dir)) GTEST_SKIP() << "no " << dir;
+    auto file = data::list_bvh_files(dir).front();
+    auto clip = data::load_clips(file).front();
+    auto feet = select_feet(clip.skeleton, auto_foot_patterns(clip));
+    EXPECT_EQ(feet.size(), 2u) << file;
+    for (auto f : feet) {
+      EXPECT_EQ(clip.skeleton.names[static_cast<size_t>(f)].find("Hand"), std::string::npos) << file;
+    }
+  }
+}
+
 TEST(Metrics, HumanHandsAreNotFeet) {
   // Hands hanging 80 cm above the ground stay out of the foot set.
   motion::Skeleton s;
