@@ -82,6 +82,12 @@ Accuracy accuracy_of(StyleClassifier& model, const torch::Tensor& windows, const
   return acc;
 }
 
+std::string fps_text(double fps) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", fps);
+  return buf;
+}
+
 nlohmann::json config_json(const StyleClassifierConfig& c) {
   return {{"joints", c.joints},         {"window_frames", c.window_frames}, {"classes", c.classes},
           {"conv1_channels", c.conv1_channels}, {"conv2_channels", c.conv2_channels}, {"hidden", c.hidden},
@@ -100,7 +106,7 @@ nlohmann::json options_json(const StyleTrainOptions& o) {
 void validate_style_train_options(const StyleTrainOptions& o) {
   auto bad = [](const std::string& what) { throw Error("style classifier training: " + what); };
   if (o.label_kind.empty()) bad("label kind must not be empty");
-  if (!(o.fps > 0 && std::isfinite(o.fps))) bad("fps must be positive, got " + std::to_string(o.fps));
+  if (!(o.fps > 0 && std::isfinite(o.fps))) bad("fps must be positive, got " + fps_text(o.fps));
   if (o.window_frames < 3) bad("window must be at least 3 frames, got " + std::to_string(o.window_frames));
   if (o.stride < 1) bad("stride must be at least 1, got " + std::to_string(o.stride));
   if (!(o.heldout_fraction > 0 && o.heldout_fraction < 1))
@@ -185,7 +191,7 @@ StyleTrainResult train_style_classifier(const std::vector<data::Clip>& all_clips
   }
   if (win[0].empty()) {
     throw Error("style classifier training: no training window (every training clip is shorter than " +
-                std::to_string(o.window_frames) + " frames at " + std::to_string(o.fps) + " fps)");
+                std::to_string(o.window_frames) + " frames at " + fps_text(o.fps) + " fps)");
   }
   auto cat_or_empty = [&](std::vector<torch::Tensor>& v, std::vector<int64_t> empty_shape, torch::Dtype dtype) {
     return v.empty() ? torch::empty(empty_shape, dtype) : torch::cat(v, 0);
@@ -260,7 +266,9 @@ StyleTrainResult train_style_classifier(const std::vector<data::Clip>& all_clips
   result.epochs_done = o.epochs;
   result.model = model;
 
-  train::save_checkpoint(out / kWeightsFile, *model, &optimizer, o.epochs);
+  // Weights and input statistics only: a finished classifier is not resumed,
+  // and Adam's two moments would triple the file (36 -> 100 MB on Bandai Namco).
+  train::save_checkpoint(out / kWeightsFile, *model, nullptr, o.epochs);
   nlohmann::json doc{{"format", "funphase style classifier 1"},
                      {"config", config_json(result.config)},
                      {"options", options_json(o)},

@@ -5,7 +5,7 @@
 //   CRUN/classifier.json  config, classes, skeleton, frame rate, split, seed,
 //                         held-out accuracy (written last: its presence marks
 //                         a complete folder)
-//   CRUN/classifier.pt    weights and input statistics (+ Adam state, epoch)
+//   CRUN/classifier.pt    weights and input statistics (and the epoch count)
 //   CRUN/log.jsonl        one line per epoch: loss, train and held-out accuracy
 //
 // Usage:
