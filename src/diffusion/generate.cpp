@@ -122,17 +122,6 @@ train::WindowCode tokens_to_window(const DiffusionRun& run, const torch::Tensor&
 
 namespace {
 
-// Window starts overlapping by half, the last ending at the last frame (as
-// train/clip_codec.h cuts clips).
-std::vector<int64_t> window_starts(int64_t frames, int64_t window) {
-  if (frames <= window) return {0};
-  std::vector<int64_t> starts;
-  const int64_t hop = std::max<int64_t>(1, window / 2);
-  for (int64_t s = 0; s + window <= frames; s += hop) starts.push_back(s);
-  if (starts.back() + window < frames) starts.push_back(frames - window);
-  return starts;
-}
-
 // A clip at the model's rate with its global positions.
 struct Source {
   data::Clip clip;
@@ -260,7 +249,7 @@ std::vector<GeneratedMotion> generate(DiffusionRun& run, const GenerateRequest& 
       }
       if (kept.empty()) throw Error("every joint is listed: nothing is kept to complete (generate without --complete)");
     }
-    const auto starts = window_starts(T, Wc);
+    const auto starts = train::overlapping_window_starts(T, Wc);
     for (size_t k = 0; k < starts.size(); ++k) {
       View v = view_of(run, src, starts[k], Wc, kept);
       if (keyframes) {
@@ -293,7 +282,7 @@ std::vector<GeneratedMotion> generate(DiffusionRun& run, const GenerateRequest& 
 
   // Free generation, window by window.
   const int64_t frames = request.seconds > 0 ? std::max<int64_t>(2, std::llround(request.seconds * fps)) : W;
-  const auto starts = window_starts(frames, W);
+  const auto starts = train::overlapping_window_starts(frames, W);
   const int64_t skeleton = 0;
   const auto& skel = run.ae.skeletons.front().skeleton;
   for (auto& m : out) {

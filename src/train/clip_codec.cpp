@@ -39,16 +39,6 @@ Prepared prepare(TrainedModel& trained, const data::Clip& clip) {
   return p;
 }
 
-// Window starts overlapping by half; the last window ends at the last frame.
-std::vector<int64_t> window_starts(int64_t frames, int64_t window) {
-  if (frames <= window) return {0};
-  std::vector<int64_t> starts;
-  const int64_t hop = std::max<int64_t>(1, window / 2);
-  for (int64_t s = 0; s + window <= frames; s += hop) starts.push_back(s);
-  if (starts.back() + window < frames) starts.push_back(frames - window);
-  return starts;
-}
-
 struct CanonicalWindow {
   torch::Tensor rot6d, root_normalized, times;  // [n,J,6], [n,3], [n]
   double yaw, origin_x, origin_z;
@@ -96,6 +86,15 @@ std::vector<double> to_vector(const torch::Tensor& t) {
 
 }  // namespace
 
+std::vector<int64_t> overlapping_window_starts(int64_t frames, int64_t window) {
+  if (frames <= window) return {0};
+  std::vector<int64_t> starts;
+  const int64_t hop = std::max<int64_t>(1, window / 2);
+  for (int64_t s = 0; s + window <= frames; s += hop) starts.push_back(s);
+  if (starts.back() + window < frames) starts.push_back(frames - window);
+  return starts;
+}
+
 double model_fps(const TrainedModel& trained, const data::Clip& clip) {
   return trained.meta.options.fps > 0 ? trained.meta.options.fps : clip.fps;
 }
@@ -109,7 +108,7 @@ ClipCode encode_clip(TrainedModel& trained, const data::Clip& clip, int64_t keyf
   code.frames = p.clip.num_frames();
   code.window_frames = std::min<int64_t>(trained.meta.options.window_frames, code.frames);
   code.skeleton = p.skeleton;
-  for (int64_t start : window_starts(code.frames, code.window_frames)) {
+  for (int64_t start : overlapping_window_starts(code.frames, code.window_frames)) {
     auto idx = torch::arange(start, start + code.window_frames, torch::kInt64);
     auto w = canonical_window(p, idx);
     torch::Tensor rows;

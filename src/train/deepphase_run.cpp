@@ -16,6 +16,7 @@
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
 #include "funphase/train/checkpoint.h"
+#include "funphase/train/clip_codec.h"
 #include "funphase/train/losses.h"
 
 namespace funphase::train {
@@ -136,16 +137,6 @@ Canonical canonical_window(const Prepared& p, const torch::Tensor& idx, int64_t 
   w.origin_x = c.origin_x;
   w.origin_z = c.origin_z;
   return w;
-}
-
-// Window starts overlapping by half; the last window ends at the last frame.
-std::vector<int64_t> window_starts(int64_t frames, int64_t window) {
-  if (frames <= window) return {0};
-  std::vector<int64_t> starts;
-  const int64_t hop = std::max<int64_t>(1, window / 2);
-  for (int64_t s = 0; s + window <= frames; s += hop) starts.push_back(s);
-  if (starts.back() + window < frames) starts.push_back(frames - window);
-  return starts;
 }
 
 // Runs windows' features [b, F, N] through the network on its device.
@@ -322,7 +313,7 @@ data::Clip deepphase_reconstruct_clip(TrainedDeepPhase& trained, const data::Cli
   auto rot_acc = torch::zeros({T, J, 6});
   auto root_acc = torch::zeros({T, 3});
   auto weight_acc = torch::zeros({T});
-  const auto starts = window_starts(T, N);
+  const auto starts = overlapping_window_starts(T, N);
   const size_t chunk = 32;
   for (size_t first = 0; first < starts.size(); first += chunk) {
     std::vector<Canonical> windows;

@@ -34,6 +34,11 @@ struct ClipCode {
   std::vector<WindowCode> windows;
 };
 
+// Starts of the windows of `window` frames that cover a clip of `frames`
+// frames, overlapping by half (hop = window / 2, at least 1); the last window
+// ends at the last frame. {0} when the clip is no longer than one window.
+std::vector<int64_t> overlapping_window_starts(int64_t frames, int64_t window);
+
 // Frame rate the run's model works at for `clip` (the dataset's, or the
 // clip's own when the dataset kept native rates).
 double model_fps(const TrainedModel& trained, const data::Clip& clip);
