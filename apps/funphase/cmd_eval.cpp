@@ -68,6 +68,21 @@ int run(const EvalArgs& a) {
     methods.push_back(eval::load_method(dir, device));
     raw.push_back(methods.back().get());
   }
+  // A run's split is reproduced on this folder's clip list: only the folder
+  // it was trained on gives back its held-out clips.
+  auto normal = [](const std::string& p) {
+    if (p == "synthetic") return p;
+    auto s = std::filesystem::absolute(p).lexically_normal().string();
+    while (s.size() > 1 && s.back() == '/') s.pop_back();
+    return s;
+  };
+  for (auto* m : raw) {
+    const auto trained_on = m->describe().value("data", std::string());
+    if (!trained_on.empty() && normal(trained_on) != normal(a.data)) {
+      std::fprintf(stderr, "warning: %s was trained on %s, not %s: its split is reproduced on this data's clips\n",
+                   m->run_dir().c_str(), trained_on.c_str(), a.data.c_str());
+    }
+  }
   data::LoadOptions load;
   load.format = data::parse_format(a.format);
   std::fprintf(stderr, "loading %s\n", a.data.c_str());
@@ -120,7 +135,7 @@ int run(const EvalArgs& a) {
   std::strftime(when, sizeof(when), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
   auto doc = eval::results_json(results);
   doc["command"] = command_line(a);
-  doc["data"] = a.data == "synthetic" ? a.data : std::filesystem::absolute(a.data).lexically_normal().string();
+  doc["data"] = normal(a.data);
   doc["split"] = a.split;
   doc["runs"] = runs;
   doc["created"] = when;
