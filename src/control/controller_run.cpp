@@ -1,0 +1,461 @@
+#include "funphase/control/controller_run.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <fstream>
+#include <random>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "funphase/core/atomic_file.h"
+#include "funphase/core/error.h"
+#include "funphase/core/progress.h"
+#include "funphase/train/checkpoint.h"
+#include "funphase/train/schedule.h"
+#include "funphase/train/training_loop.h"
+
+namespace funphase::control {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace files {
+constexpr const char* kConfig = "config.json";
+constexpr const char* kStarts = "start_states.json";
+constexpr const char* kLog = "log.jsonl";
+constexpr const char* kCheckpoint = "checkpoint.pt";
+constexpr const char* kMetrics = "metrics.json";
+}  // namespace files
+constexpr const char* kFormat = "funphase-controller-run";
+
+void to_json(json& j, const ControllerTrainOptions& o) {
+  j = json{{"steps", o.steps},       {"batch_size", o.batch_size}, {"lr", o.lr},
+           {"min_lr", o.min_lr},     {"warmup_steps", o.warmup_steps}, {"weight_decay", o.weight_decay},
+           {"grad_clip", o.grad_clip}, {"val_every", o.val_every},   {"val_frames", o.val_frames},
+           {"checkpoint_every", o.checkpoint_every}, {"log_every", o.log_every}, {"seed", o.seed}};
+}
+
+void from_json(const json& j, ControllerTrainOptions& o) {
+  for (const auto& [key, v] : j.items()) {
+    if (key == "steps") o.steps = v.get<int64_t>();
+    else if (key == "batch_size") o.batch_size = v.get<int64_t>();
+    else if (key == "lr") o.lr = v.get<double>();
+    else if (key == "min_lr") o.min_lr = v.get<double>();
+    else if (key == "warmup_steps") o.warmup_steps = v.get<int64_t>();
+    else if (key == "weight_decay") o.weight_decay = v.get<double>();
+    else if (key == "grad_clip") o.grad_clip = v.get<double>();
+    else if (key == "val_every") o.val_every = v.get<int64_t>();
+    else if (key == "val_frames") o.val_frames = v.get<int64_t>();
+    else if (key == "checkpoint_every") o.checkpoint_every = v.get<int64_t>();
+    else if (key == "log_every") o.log_every = v.get<int64_t>();
+    else if (key == "seed") o.seed = v.get<uint64_t>();
+    else throw Error("train: unknown key '" + key + "'");
+  }
+}
+
+void to_json(json& j, const ControllerConfig& c) {
+  j = json{{"preset", c.preset}, {"net", c.net}, {"features", c.features}, {"train", c.train}};
+}
+
+void from_json(const json& j, ControllerConfig& c) {
+  for (const auto& [key, v] : j.items()) {
+    if (key == "preset") c.preset = v.get<std::string>();
+    else if (key == "net") c.net = v.get<ControllerNetConfig>();
+    else if (key == "features") c.features = v.get<FeatureConfig>();
+    else if (key == "train") c.train = v.get<ControllerTrainOptions>();
+    else throw Error("unknown key '" + key + "'");
+  }
+}
+
+ControllerConfig load_controller_preset(const std::string& name) {
+  fs::path path;
+  std::string tried;
+  if ((name.size() > 5 && name.substr(name.size() - 5) == ".json") || name.find('/') != std::string::npos) {
+    path = name;
+    if (!fs::is_regular_file(path)) throw Error("controller config '" + name + "': no such file");
+  } else {
+    const std::string stem = name.rfind("controller_", 0) == 0 ? name : "controller_" + name;
+    std::vector<fs::path> dirs;
+    if (const char* env = std::getenv("FUNPHASE_CONFIG_DIR")) dirs.emplace_back(env);
+#ifdef FUNPHASE_CONFIG_SOURCE_DIR
+    dirs.emplace_back(FUNPHASE_CONFIG_SOURCE_DIR);
+#endif
+    dirs.emplace_back("configs");
+    for (const auto& dir : dirs) {
+      fs::path candidate = dir / (stem + ".json");
+      if (fs::is_regular_file(candidate)) {
+        path = candidate;
+        break;
+      }
+      tried += (tried.empty() ? "" : ", ") + candidate.string();
+    }
+    if (path.empty()) throw Error("controller preset '" + name + "' not found (looked for " + tried + ")");
+  }
+  ControllerConfig c;
+  try {
+    c = json::parse(read_file(path)).get<ControllerConfig>();
+  } catch (const json::exception& e) {
+    throw InputError(path.string(), 0, std::string("malformed controller config: ") + e.what());
+  } catch (const InputError&) {
+    throw;
+  } catch (const Error& e) {
+    throw InputError(path.string(), 0, e.what());
+  }
+  if (c.preset.empty()) c.preset = path.stem().string();
+  c.features.validate(path.string());
+  return c;
+}
+
+const char* phase_source_name(PhaseSource s) {
+  switch (s) {
+    case PhaseSource::FunPhase: return "funphase";
+    case PhaseSource::DeepPhase: return "deepphase";
+    case PhaseSource::None: return "none";
+  }
+  return "";
+}
+
+PhaseSource parse_phase_source(const std::string& name) {
+  if (name == "funphase") return PhaseSource::FunPhase;
+  if (name == "deepphase") return PhaseSource::DeepPhase;
+  if (name == "none") return PhaseSource::None;
+  throw Error("unknown phase source '" + name + "': expected funphase, deepphase or none");
+}
+
+namespace {
+
+json skeleton_to_json(const motion::Skeleton& s) {
+  json end_sites = json::array();
+  for (const auto& e : s.end_sites) end_sites.push_back(e);
+  return json{{"names", s.names}, {"parents", s.parents}, {"offsets", s.offsets},
+              {"euler_orders", s.euler_orders}, {"end_sites", end_sites}};
+}
+
+motion::Skeleton skeleton_from_json(const json& j) {
+  motion::Skeleton s;
+  s.names = j.at("names").get<std::vector<std::string>>();
+  s.parents = j.at("parents").get<std::vector<int64_t>>();
+  s.offsets = j.at("offsets").get<std::vector<motion::Vec3>>();
+  s.euler_orders = j.at("euler_orders").get<std::vector<std::string>>();
+  s.end_sites = j.at("end_sites").get<std::vector<std::vector<motion::Vec3>>>();
+  s.validate();
+  return s;
+}
+
+std::vector<double> to_vector(const torch::Tensor& t) {
+  auto c = t.to(torch::kFloat64).contiguous();
+  return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
+}
+
+torch::Tensor from_vector(const std::vector<double>& v) {
+  return torch::tensor(v, torch::kFloat64).to(torch::kFloat32);
+}
+
+// The training matrices of every clip, concatenated.
+struct Matrices {
+  torch::Tensor input, gating, output;
+  int64_t frames() const { return input.defined() ? input.size(0) : 0; }
+};
+
+Matrices concat(std::vector<FramePairs>& parts) {
+  Matrices m;
+  if (parts.empty()) return m;
+  std::vector<torch::Tensor> i, g, o;
+  for (auto& p : parts) {
+    i.push_back(p.input);
+    g.push_back(p.gating);
+    o.push_back(p.output);
+  }
+  m.input = torch::cat(i, 0).contiguous();
+  m.gating = torch::cat(g, 0).contiguous();
+  m.output = torch::cat(o, 0).contiguous();
+  return m;
+}
+
+double mean_loss(ControllerNet& net, const Matrices& m, const torch::Tensor& rows) {
+  torch::NoGradGuard no_grad;
+  net->eval();
+  double sum = 0;
+  const int64_t n = rows.size(0);
+  for (int64_t first = 0; first < n; first += 1024) {
+    auto r = rows.slice(0, first, std::min(n, first + 1024));
+    auto y = net->forward(net->normalize_input(m.input.index_select(0, r)),
+                          net->normalize_gating(m.gating.index_select(0, r)));
+    sum += torch::mse_loss(y, net->normalize_output(m.output.index_select(0, r)), torch::Reduction::Sum).item<double>();
+  }
+  net->train();
+  return sum / static_cast<double>(n * m.output.size(1));
+}
+
+}  // namespace
+
+void save_controller_run_info(const fs::path& dir, const ControllerRunInfo& info) {
+  json j{{"format", kFormat},
+         {"controller", info.config},
+         {"layout", info.layout},
+         {"phase", phase_source_name(info.phase)},
+         {"ae_run", info.ae_run},
+         {"data_path", info.data_path},
+         {"data_format", info.data_format},
+         {"label_pattern", info.label_pattern},
+         {"fps", info.fps},
+         {"styles", info.styles},
+         {"skeleton", skeleton_to_json(info.skeleton)}};
+  write_text_atomically(dir / files::kConfig, j.dump(2) + "\n");
+}
+
+ControllerRunInfo load_controller_run_info(const fs::path& dir) {
+  const fs::path path = dir / files::kConfig;
+  if (!fs::is_directory(dir)) throw InputError(dir.string(), 0, "not a controller run folder (no such folder)");
+  if (!fs::exists(path)) throw InputError(dir.string(), 0, "not a controller run folder (no config.json)");
+  ControllerRunInfo info;
+  try {
+    auto j = json::parse(read_file(path));
+    if (j.value("format", "") != kFormat) {
+      throw InputError(path.string(), 0, "not a controller run (train one with train-controller)");
+    }
+    info.config = j.at("controller").get<ControllerConfig>();
+    info.layout = j.at("layout").get<FeatureLayout>();
+    info.phase = parse_phase_source(j.at("phase").get<std::string>());
+    info.ae_run = j.value("ae_run", "");
+    info.data_path = j.value("data_path", "");
+    info.data_format = j.value("data_format", "auto");
+    info.label_pattern = j.value("label_pattern", "");
+    info.fps = j.at("fps").get<double>();
+    info.styles = j.at("styles").get<std::vector<std::string>>();
+    info.skeleton = skeleton_from_json(j.at("skeleton"));
+  } catch (const json::exception& e) {
+    throw InputError(path.string(), 0, std::string("malformed controller run config: ") + e.what());
+  } catch (const InputError&) {
+    throw;
+  } catch (const Error& e) {
+    throw InputError(path.string(), 0, e.what());
+  }
+  return info;
+}
+
+ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector<ControllerClip>& clips,
+                                       const fs::path& dir, bool resume) {
+  auto& cfg = info.config;
+  cfg.features.validate("controller features");
+  const auto& opt = cfg.train;
+  if (opt.steps < 1 || opt.batch_size < 1) throw Error("controller training needs steps >= 1 and batch_size >= 1");
+  if (!(info.fps > 0)) throw Error("controller training needs the frame rate of its clips");
+
+  // Layout from the data.
+  auto& L = info.layout;
+  L.joints = info.skeleton.num_joints();
+  L.past = cfg.features.past_samples;
+  L.future = cfg.features.future_samples;
+  L.step_frames = trajectory_step_frames(cfg.features, info.fps);
+  L.styles = cfg.features.use_style ? static_cast<int64_t>(info.styles.size()) : 0;
+  if (L.styles == 0) info.styles.clear();
+  L.phase_dim = 0;
+  if (info.phase != PhaseSource::None) {
+    for (const auto& c : clips) {
+      if (!c.phase.defined()) throw Error(c.clip.name + ": no phase vectors (phase source " +
+                                          phase_source_name(info.phase) + ")");
+      if (L.phase_dim == 0) L.phase_dim = c.phase.size(1);
+      if (c.phase.size(1) != L.phase_dim) throw Error(c.clip.name + ": phase vectors of another size");
+    }
+  }
+  cfg.net.input_dim = L.input_dim();
+  cfg.net.gating_dim = L.gating_dim();
+  cfg.net.output_dim = L.output_dim();
+  cfg.net.validate("controller network");
+
+  // Frame pairs and start states.
+  std::vector<FramePairs> train_parts, val_parts;
+  std::map<std::string, StartState> starts;
+  for (const auto& c : clips) {
+    if (!c.clip.skeleton.same_topology(info.skeleton)) {
+      throw Error(c.clip.name + ": skeleton differs from the controller's (" + info.skeleton.names.front() +
+                  ", " + std::to_string(info.skeleton.num_joints()) + " joints); one controller drives one skeleton");
+    }
+    if (std::abs(c.clip.fps - info.fps) > 1e-6) {
+      throw Error(c.clip.name + ": at " + std::to_string(c.clip.fps) + " fps, the controller's rate is " +
+                  std::to_string(info.fps));
+    }
+    if (c.clip.num_frames() < 2) continue;
+    if (c.phase.defined() && c.phase.size(0) != c.clip.num_frames()) {
+      throw Error(c.clip.name + ": " + std::to_string(c.phase.size(0)) + " phase vectors for " +
+                  std::to_string(c.clip.num_frames()) + " frames");
+    }
+    torch::Tensor style;
+    std::string style_name;
+    if (L.styles > 0) {
+      style = torch::zeros({L.styles});
+      auto it = c.clip.labels.find("style");
+      if (it != c.clip.labels.end()) {
+        auto pos = std::find(info.styles.begin(), info.styles.end(), it->second);
+        if (pos != info.styles.end()) {
+          style[pos - info.styles.begin()] = 1.0;
+          style_name = it->second;
+        }
+      }
+    }
+    auto f = clip_features(c.clip);
+    auto pairs = frame_pairs(f, L, c.phase, style);
+    if (!c.validation && !starts.count(style_name)) {
+      // Far enough into the clip that the past trajectory is real motion.
+      const int64_t t = std::min<int64_t>(L.past * L.step_frames, c.clip.num_frames() - 2);
+      StartState s;
+      s.clip = c.clip.name;
+      s.frame = t;
+      s.pose = f.pose[t].clone();
+      s.trajectory = trajectory_features(f, L)[t].clone();
+      if (L.phase_dim > 0) s.phase = c.phase[t].to(torch::kFloat32).clone();
+      starts[style_name] = s;
+    }
+    (c.validation ? val_parts : train_parts).push_back(std::move(pairs));
+  }
+  Matrices train_m = concat(train_parts), val_m = concat(val_parts);
+  if (train_m.frames() == 0) throw Error("no training frames for the controller (no train clip of 2 frames or more)");
+
+  fs::create_directories(dir);
+  const fs::path checkpoint = dir / files::kCheckpoint;
+  const fs::path log_path = dir / files::kLog;
+
+  torch::manual_seed(opt.seed);
+  ControllerNet net(cfg.net);
+  net->set_statistics(train_m.input.mean(0), train_m.input.std(0, false), train_m.gating.mean(0),
+                      train_m.gating.std(0, false), train_m.output.mean(0), train_m.output.std(0, false));
+  torch::optim::AdamW optimizer(net->parameters(),
+                                torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
+  int64_t first_step = 0;
+  if (resume) {
+    first_step = train::load_checkpoint(checkpoint, *net, &optimizer, torch::kCPU);
+    train::truncate_log(log_path, first_step);
+  } else {
+    save_controller_run_info(dir, info);
+    json sj = json::object();
+    for (const auto& [name, s] : starts) {
+      sj[name] = json{{"clip", s.clip}, {"frame", s.frame}, {"pose", to_vector(s.pose)},
+                      {"trajectory", to_vector(s.trajectory)},
+                      {"phase", s.phase.defined() ? json(to_vector(s.phase)) : json(nullptr)}};
+    }
+    write_text_atomically(dir / files::kStarts, sj.dump() + "\n");
+    write_text_atomically(log_path, "");
+  }
+
+  ControllerTrainResult result;
+  result.first_step = first_step;
+  result.parameters = net->parameter_count();
+  result.train_frames = train_m.frames();
+  result.val_frames = val_m.frames();
+  std::fprintf(stderr,
+               "funphase train-controller: %s, %lld experts, gating on %s (%lld values), %lld parameters, "
+               "%lld train / %lld val frames at %g fps, %s\n",
+               cfg.preset.c_str(), static_cast<long long>(cfg.net.experts),
+               info.phase == PhaseSource::None ? "joint velocities" : (std::string(phase_source_name(info.phase)) + " phases").c_str(),
+               static_cast<long long>(L.gating_dim()), static_cast<long long>(result.parameters),
+               static_cast<long long>(result.train_frames), static_cast<long long>(result.val_frames), info.fps,
+               first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
+
+  torch::Tensor val_rows;
+  if (val_m.frames() > 0) {
+    const int64_t n = std::min(val_m.frames(), std::max<int64_t>(1, opt.val_frames));
+    val_rows = torch::linspace(0, static_cast<double>(val_m.frames() - 1), n, torch::kFloat64)
+                   .round().to(torch::kInt64);
+  }
+  const train::CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
+  std::ofstream log(log_path, std::ios::app);
+  Progress progress("train-controller", first_step, opt.steps);
+  std::deque<double> recent;
+  double val_loss = std::nan("");
+  net->train();
+  const int64_t N = train_m.frames(), B = opt.batch_size;
+  for (int64_t step = first_step; step < opt.steps; ++step) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto rng = train::step_rng(opt.seed, step);
+    std::uniform_int_distribution<int64_t> pick(0, N - 1);
+    std::vector<int64_t> rows(static_cast<size_t>(B));
+    for (auto& r : rows) r = pick(rng);
+    // Dropout draws from torch's generator: seeded per step for exact resume.
+    torch::manual_seed(static_cast<uint64_t>(rng()));
+    auto idx = torch::tensor(rows, torch::kInt64);
+    auto x = net->normalize_input(train_m.input.index_select(0, idx));
+    auto g = net->normalize_gating(train_m.gating.index_select(0, idx));
+    auto y = net->normalize_output(train_m.output.index_select(0, idx));
+    auto loss = torch::mse_loss(net->forward(x, g), y);
+    const double lr = schedule.at(step);
+    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
+    optimizer.zero_grad();
+    loss.backward();
+    if (opt.grad_clip > 0) torch::nn::utils::clip_grad_norm_(net->parameters(), opt.grad_clip);
+    optimizer.step();
+    const double loss_value = loss.item<double>();
+    if (!std::isfinite(loss_value)) {
+      throw Error("controller training diverged at step " + std::to_string(step) + " (loss is not finite)");
+    }
+    recent.push_back(loss_value);
+    if (recent.size() > 50) recent.pop_front();
+    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++result.steps_done;
+    const int64_t done = step + 1;
+    const bool validate = val_rows.defined() && ((opt.val_every > 0 && done % opt.val_every == 0) || done == opt.steps);
+    if (validate) val_loss = mean_loss(net, val_m, val_rows);
+    if ((opt.log_every > 0 && done % opt.log_every == 0) || done == opt.steps || validate) {
+      json line{{"step", done}, {"loss", loss_value}, {"lr", lr}, {"step_time_s", dt}};
+      if (validate) line["val_loss"] = val_loss;
+      log << line.dump() << "\n";
+      log.flush();
+    }
+    if ((opt.checkpoint_every > 0 && done % opt.checkpoint_every == 0) || done == opt.steps) {
+      train::save_checkpoint(checkpoint, *net, &optimizer, done);
+    }
+    char extra[96];
+    std::snprintf(extra, sizeof extra, "loss %.4f lr %.2e", loss_value, lr);
+    progress.update(step, extra);
+  }
+  progress.finish();
+  double sum = 0;
+  for (double l : recent) sum += l;
+  result.final_loss = recent.empty() ? std::nan("") : sum / static_cast<double>(recent.size());
+  if (val_rows.defined() && std::isnan(val_loss)) val_loss = mean_loss(net, val_m, val_rows);
+  result.val_loss = val_loss;
+  auto finite_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  write_text_atomically(dir / files::kMetrics, json{{"step", opt.steps},
+                                                    {"final_loss", finite_or_null(result.final_loss)},
+                                                    {"val_loss", finite_or_null(result.val_loss)},
+                                                    {"parameters", result.parameters},
+                                                    {"train_frames", result.train_frames},
+                                                    {"val_frames", result.val_frames}}
+                                                   .dump(2) + "\n");
+  return result;
+}
+
+TrainedController load_trained_controller(const fs::path& dir) {
+  TrainedController t;
+  t.dir = dir;
+  t.info = load_controller_run_info(dir);
+  const fs::path starts = dir / files::kStarts;
+  if (!fs::exists(dir / files::kCheckpoint)) throw Error(dir.string() + ": no checkpoint.pt (training never saved one)");
+  t.net = ControllerNet(t.info.config.net);
+  t.step = train::load_checkpoint(dir / files::kCheckpoint, *t.net, nullptr, torch::kCPU);
+  t.net->eval();
+  try {
+    auto j = json::parse(read_file(starts));
+    for (const auto& [name, s] : j.items()) {
+      StartState st;
+      st.clip = s.at("clip").get<std::string>();
+      st.frame = s.at("frame").get<int64_t>();
+      st.pose = from_vector(s.at("pose").get<std::vector<double>>());
+      st.trajectory = from_vector(s.at("trajectory").get<std::vector<double>>());
+      if (!s.at("phase").is_null()) st.phase = from_vector(s.at("phase").get<std::vector<double>>());
+      if (st.pose.numel() != t.info.layout.pose_dim() || st.trajectory.numel() != t.info.layout.trajectory_dim() ||
+          (t.info.layout.phase_dim > 0 && (!st.phase.defined() || st.phase.numel() != t.info.layout.phase_dim))) {
+        throw InputError(starts.string(), 0, "start state '" + name + "' does not match the run's layout");
+      }
+      t.starts[name] = st;
+    }
+  } catch (const json::exception& e) {
+    throw InputError(starts.string(), 0, std::string("malformed start states: ") + e.what());
+  }
+  if (t.starts.empty()) throw InputError(starts.string(), 0, "no start state");
+  return t;
+}
+
+}  // namespace funphase::control
