@@ -1,0 +1,163 @@
+// funphase train-controller: the neural motion controller (paper §5.3) on
+// per-frame phase vectors of a trained FunPhase or DeepPhase run, or without
+// phase (the ablation). docs/controller.md.
+#include <cstdio>
+#include <memory>
+#include <optional>
+
+#include "command.h"
+#include "funphase/control/controller_run.h"
+#include "funphase/core/error.h"
+#include "funphase/core/progress.h"
+#include "funphase/core/runtime.h"
+#include "funphase/data/cache.h"
+#include "funphase/data/resample.h"
+#include "funphase/train/clip_codec.h"
+#include "funphase/train/deepphase_run.h"
+
+namespace funphase::cli {
+namespace {
+
+struct TrainControllerArgs {
+  std::string ae, data, out, config = "small", phase, device = "cpu", cache_dir;
+  bool resume = false, no_cache = false;
+  int64_t steps = 0, batch_size = 0, checkpoint_every = 0;
+  double lr = 0;
+  uint64_t seed = 0;
+};
+
+int run(const TrainControllerArgs& a, const CLI::App& sub) {
+  namespace fs = std::filesystem;
+  control::ControllerRunInfo info;
+  if (a.resume) {
+    info = control::load_controller_run_info(a.out);
+    if (sub.count("--steps")) info.config.train.steps = a.steps;
+  } else {
+    if (fs::exists(fs::path(a.out) / "checkpoint.pt")) {
+      throw Error(a.out + ": already holds a trained controller; pass --resume to continue it, or choose another --out");
+    }
+    if (a.ae.empty()) throw Error("--ae is required (the FunPhase or DeepPhase run whose phases drive the controller)");
+    info.config = control::load_controller_preset(a.config);
+    auto& t = info.config.train;
+    if (sub.count("--steps")) t.steps = a.steps;
+    if (sub.count("--batch-size")) t.batch_size = a.batch_size;
+    if (sub.count("--lr")) t.lr = a.lr;
+    if (sub.count("--seed")) t.seed = a.seed;
+    if (sub.count("--checkpoint-every")) t.checkpoint_every = a.checkpoint_every;
+    info.ae_run = fs::absolute(a.ae).lexically_normal().string();
+  }
+  const auto device = parse_device(a.device);
+  const bool deep = train::is_deepphase_run(info.ae_run);
+  if (!a.resume) {
+    info.phase = a.phase.empty() ? (deep ? control::PhaseSource::DeepPhase : control::PhaseSource::FunPhase)
+                                 : control::parse_phase_source(a.phase);
+    if (info.phase == control::PhaseSource::FunPhase && deep) {
+      throw Error(info.ae_run + ": a DeepPhase run; use --phase deepphase (or none) with it");
+    }
+    if (info.phase == control::PhaseSource::DeepPhase && !deep) {
+      throw Error(info.ae_run + ": not a DeepPhase run; --phase deepphase needs one (train it with train-deepphase)");
+    }
+  }
+  // The phase run: what gives the frame rate, the data, the split and the phases.
+  std::optional<train::TrainedModel> funphase_run;
+  std::optional<train::TrainedDeepPhase> deepphase_run;
+  const data::DatasetMeta* meta = nullptr;
+  std::string data_path, data_format, label_pattern;
+  if (deep) {
+    deepphase_run.emplace(train::load_trained_deepphase(info.ae_run, device));
+    meta = &deepphase_run->meta;
+    data_path = deepphase_run->config.data_path;
+    data_format = deepphase_run->config.data_format;
+    label_pattern = deepphase_run->config.label_pattern;
+  } else {
+    funphase_run.emplace(train::load_trained_model(info.ae_run, device));
+    meta = &funphase_run->meta;
+    data_path = funphase_run->config.data_path;
+    data_format = funphase_run->config.data_format;
+    label_pattern = funphase_run->config.label_pattern;
+  }
+  if (!a.resume) {
+    info.data_path = a.data.empty() ? data_path : a.data;
+    info.data_format = data_format;
+    info.label_pattern = label_pattern;
+  }
+  data::LoadOptions load;
+  load.format = data::parse_format(info.data_format);
+  load.label_pattern = info.label_pattern;
+  data::CacheOptions cache;
+  cache.dir = a.cache_dir;
+  cache.enabled = !a.no_cache;
+  auto loaded = data::load_clips_cached(info.data_path, load, cache);
+  std::fprintf(stderr, "funphase train-controller: %zu clips from %s%s\n", loaded.clips.size(), info.data_path.c_str(),
+               loaded.from_cache ? " (cache)" : "");
+  data::MotionDataset dataset(std::move(loaded.clips), meta->options, meta);
+
+  std::vector<control::ControllerClip> clips;
+  int64_t skipped = 0;
+  Progress progress("phases", 0, static_cast<int64_t>(dataset.clips().size()));
+  for (size_t i = 0; i < dataset.clips().size(); ++i) {
+    const auto split = dataset.split_of(static_cast<int64_t>(i));
+    if (split == data::Split::Test) continue;  // held out for evaluation
+    const auto& original = dataset.clips()[i];
+    const double fps = deep ? deepphase_run->fps() : train::model_fps(*funphase_run, original);
+    if (info.skeleton.names.empty()) info.skeleton = original.skeleton;
+    if (!a.resume && info.fps == 0) info.fps = fps;
+    if (!original.skeleton.same_topology(info.skeleton) || std::abs(fps - info.fps) > 1e-6) {
+      ++skipped;
+      continue;
+    }
+    control::ControllerClip c;
+    c.clip = std::abs(original.fps - fps) > 1e-9 ? data::resample(original, fps) : original;
+    c.validation = split == data::Split::Val;
+    if (info.phase == control::PhaseSource::FunPhase) c.phase = train::phase_manifold(*funphase_run, c.clip);
+    if (info.phase == control::PhaseSource::DeepPhase) c.phase = train::deepphase_phase_manifold(*deepphase_run, c.clip);
+    if (c.phase.defined() && c.phase.size(0) != c.clip.num_frames()) {
+      throw Error(c.clip.name + ": the phase run gave " + std::to_string(c.phase.size(0)) + " phase vectors for " +
+                  std::to_string(c.clip.num_frames()) + " frames");
+    }
+    clips.push_back(std::move(c));
+    progress.update(static_cast<int64_t>(i), clips.back().clip.name);
+  }
+  progress.finish();
+  if (skipped > 0) {
+    std::fprintf(stderr, "funphase train-controller: skipped %lld clips of another skeleton or frame rate than %s\n",
+                 static_cast<long long>(skipped), info.skeleton.names.front().c_str());
+  }
+  if (!a.resume) {
+    auto it = dataset.label_values().find("style");
+    info.styles = it == dataset.label_values().end() ? std::vector<std::string>{} : it->second;
+  }
+  auto result = control::train_controller(info, clips, a.out, a.resume);
+  std::printf("trained %lld controller steps (%lld parameters, %s phases); mean loss of the last steps %.4f, "
+              "validation loss %.4f\n",
+              static_cast<long long>(result.steps_done), static_cast<long long>(result.parameters),
+              control::phase_source_name(info.phase), result.final_loss, result.val_loss);
+  std::printf("controller run folder: %s\n", a.out.c_str());
+  return 0;
+}
+
+std::function<int()> setup(CLI::App& sub) {
+  auto a = std::make_shared<TrainControllerArgs>();
+  sub.add_option("--ae", a->ae, "FunPhase or DeepPhase run folder whose phase manifold drives the controller");
+  sub.add_option("--data", a->data, "motion folder, or 'synthetic' (default: the run's data)");
+  sub.add_option("--out", a->out, "controller run folder to write")->required();
+  sub.add_option("--config", a->config, "controller preset (tiny, small, paper) or a JSON file")->capture_default_str();
+  sub.add_option("--phase", a->phase,
+                 "funphase, deepphase or none (gating on joint velocities; the ablation); default: the run's kind");
+  sub.add_flag("--resume", a->resume, "continue the run in --out from its last checkpoint");
+  sub.add_option("--steps", a->steps, "optimizer steps (default: the preset's)");
+  sub.add_option("--batch-size", a->batch_size, "frames per step (default: the preset's)");
+  sub.add_option("--lr", a->lr, "AdamW peak learning rate (default: the preset's)");
+  sub.add_option("--seed", a->seed, "seed for initialisation, batches and dropout (default: the preset's)");
+  sub.add_option("--checkpoint-every", a->checkpoint_every, "steps between checkpoints (default: the preset's)");
+  sub.add_option("--device", a->device, "device of the phase run (cpu, cuda, cuda:N, auto)")->capture_default_str();
+  sub.add_option("--cache-dir", a->cache_dir, "where parsed datasets are cached");
+  sub.add_flag("--no-cache", a->no_cache, "always parse the BVH files");
+  return [a, &sub] { return run(*a, sub); };
+}
+
+}  // namespace
+
+FUNPHASE_COMMAND("train-controller", "Train the neural motion controller on a run's phase manifold", 60, setup);
+
+}  // namespace funphase::cli
