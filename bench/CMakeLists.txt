@@ -1,7 +1,7 @@
 # Google Benchmark targets: one executable per bench_*.cpp, run by `make bench`.
 file(GLOB FUNPHASE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 set(FUNPHASE_BENCH_LIBS funphase_core)
-foreach(lib funphase_motion funphase_io funphase_data funphase_nn funphase_train funphase_diffusion funphase_eval funphase_viz)
+foreach(lib funphase_motion funphase_io funphase_data funphase_nn funphase_train funphase_diffusion funphase_eval funphase_viz funphase_control)
   if(TARGET ${lib})
     list(APPEND FUNPHASE_BENCH_LIBS ${lib})
   endif()
