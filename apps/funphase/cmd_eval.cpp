@@ -86,7 +86,7 @@ int run(const EvalArgs& a) {
   data::LoadOptions load;
   load.format = data::parse_format(a.format);
   std::fprintf(stderr, "loading %s\n", a.data.c_str());
-  auto clips = data::load_clips_cached(a.data, load).clips;
+  auto clips = eval::clips_as_runs_split(raw, data::load_clips_cached(a.data, load).clips);
 
   eval::EvalOptions options;
   options.split = split;

@@ -142,6 +142,14 @@ std::function<int()> setup(CLI::App& sub) {
   sub.add_option("--window", a->dataset.window_frames, "frames per window")->capture_default_str();
   sub.add_option("--stride", a->dataset.stride, "frames between window starts")->capture_default_str();
   sub.add_option("--split-seed", a->dataset.seed, "seed of the train/val/test split")->capture_default_str();
+  sub.add_option("--val-fraction", a->dataset.val_fraction, "share of clips (or of each clip's frames) for validation")
+      ->check(CLI::Range(0.0, 0.95))
+      ->capture_default_str();
+  sub.add_option("--test-fraction", a->dataset.test_fraction, "share of clips (or of each clip's frames) held out for test")
+      ->check(CLI::Range(0.0, 0.95))
+      ->capture_default_str();
+  sub.add_flag("--split-in-time", a->dataset.split_in_time,
+               "split every clip in time (train, then val, then test frames) instead of holding out whole clips");
   return [a, &sub] { return run_train(*a, sub); };
 }
 

@@ -38,7 +38,7 @@ bool same_offsets(const motion::Skeleton& a, const motion::Skeleton& b) { return
 }  // namespace
 
 MotionDataset::MotionDataset(std::vector<Clip> clips, DatasetOptions options, const DatasetMeta* reuse)
-    : options_(options), clips_(std::move(clips)) {
+    : options_(options), clips_(split_clips_in_time(std::move(clips), options)) {
   validate_dataset_options(options_);
   for (auto& clip : clips_) {
     validate_clip(clip);

@@ -37,17 +37,33 @@ torch::Tensor rows_tensor(const json& rows, int64_t joints, const std::string& f
 
 }  // namespace
 
+json dataset_options_to_json(const DatasetOptions& o) {
+  return json{{"fps", o.fps},
+              {"window_frames", o.window_frames},
+              {"stride", o.stride},
+              {"val_fraction", o.val_fraction},
+              {"test_fraction", o.test_fraction},
+              {"seed", o.seed},
+              {"split_in_time", o.split_in_time}};
+}
+
+DatasetOptions dataset_options_from_json(const json& j) {
+  DatasetOptions o;
+  o.fps = j.value("fps", o.fps);
+  o.window_frames = j.value("window_frames", o.window_frames);
+  o.stride = j.value("stride", o.stride);
+  o.val_fraction = j.value("val_fraction", o.val_fraction);
+  o.test_fraction = j.value("test_fraction", o.test_fraction);
+  o.seed = j.value("seed", o.seed);
+  o.split_in_time = j.value("split_in_time", o.split_in_time);
+  return o;
+}
+
 void save_dataset_meta(const fs::path& dir, const DatasetMeta& meta) {
   json j;
   j["format"] = "funphase-dataset-meta";
   j["version"] = kMetaVersion;
-  const DatasetOptions& o = meta.options;
-  j["options"] = {{"fps", o.fps},
-                  {"window_frames", o.window_frames},
-                  {"stride", o.stride},
-                  {"val_fraction", o.val_fraction},
-                  {"test_fraction", o.test_fraction},
-                  {"seed", o.seed}};
+  j["options"] = dataset_options_to_json(meta.options);
   j["label_values"] = meta.label_values;
   j["stats"]["root_mean"] = meta.stats.root_mean;
   j["stats"]["root_std"] = meta.stats.root_std;
@@ -79,13 +95,7 @@ DatasetMeta load_dataset_meta(const fs::path& dir) {
     if (j.value("version", 0) != kMetaVersion)
       throw InputError(file, 0, "version " + std::to_string(j.value("version", 0)) + " is not supported (expected " +
                                     std::to_string(kMetaVersion) + ")");
-    const json& o = j.at("options");
-    meta.options.fps = o.at("fps").get<double>();
-    meta.options.window_frames = o.at("window_frames").get<int64_t>();
-    meta.options.stride = o.at("stride").get<int64_t>();
-    meta.options.val_fraction = o.at("val_fraction").get<double>();
-    meta.options.test_fraction = o.at("test_fraction").get<double>();
-    meta.options.seed = o.at("seed").get<uint64_t>();
+    meta.options = dataset_options_from_json(j.at("options"));
     meta.label_values = j.at("label_values").get<std::map<std::string, std::vector<std::string>>>();
     const json& s = j.at("stats");
     meta.stats.root_mean = s.at("root_mean").get<std::vector<double>>();

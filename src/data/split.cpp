@@ -30,9 +30,11 @@ std::vector<Split> split_clips(const std::vector<Clip>& clips, const DatasetOpti
 
   std::vector<int64_t> pool;
   int64_t test_count = 0;
+  bool predefined_val = false;
   if (predefined) {
     for (int64_t i = 0; i < n; ++i) {
       if (clips[i].predefined_split == "test") splits[i] = Split::Test;
+      else if (clips[i].predefined_split == "val") splits[i] = Split::Val, predefined_val = true;
       else pool.push_back(i);
     }
   } else {
@@ -42,7 +44,7 @@ std::vector<Split> split_clips(const std::vector<Clip>& clips, const DatasetOpti
   }
   seeded_shuffle(pool, options.seed);
   const int64_t total = static_cast<int64_t>(pool.size());
-  int64_t val_count = share(options.val_fraction, predefined ? total : n);
+  int64_t val_count = predefined_val ? 0 : share(options.val_fraction, predefined ? total : n);
   // Keep one clip for training whenever there is one to keep.
   while (total > 0 && test_count + val_count > total - 1) {
     if (val_count >= test_count && val_count > 0) --val_count;
@@ -53,6 +55,29 @@ std::vector<Split> split_clips(const std::vector<Clip>& clips, const DatasetOpti
     else if (k < test_count + val_count) splits[pool[k]] = Split::Val;
   }
   return splits;
+}
+
+std::vector<Clip> split_clips_in_time(std::vector<Clip> clips, const DatasetOptions& options) {
+  if (!options.split_in_time) return clips;
+  validate_dataset_options(options);
+  std::vector<Clip> parts;
+  for (auto& clip : clips) {
+    const int64_t n = clip.num_frames();
+    const int64_t test = share(options.test_fraction, n), val = share(options.val_fraction, n);
+    const int64_t bounds[4] = {0, n - val - test, n - test, n};
+    const char* names[3] = {"train", "val", "test"};
+    for (int k = 0; k < 3; ++k) {
+      const int64_t first = bounds[k], count = bounds[k + 1] - bounds[k];
+      if (count <= 0) continue;
+      Clip part = clip;
+      part.name = clip.name + "#" + names[k];
+      part.predefined_split = names[k];
+      part.rotations = clip.rotations.narrow(0, first, count).contiguous();
+      part.root_positions = clip.root_positions.narrow(0, first, count).contiguous();
+      parts.push_back(std::move(part));
+    }
+  }
+  return parts;
 }
 
 }  // namespace funphase::data

@@ -52,6 +52,20 @@ const std::vector<std::string>& table1_columns() {
   return columns;
 }
 
+std::vector<data::Clip> clips_as_runs_split(const std::vector<Method*>& methods, std::vector<data::Clip> clips) {
+  if (methods.empty()) throw Error("no runs to evaluate");
+  const auto& first = methods.front()->dataset_options();
+  for (auto* m : methods) {
+    const auto& o = m->dataset_options();
+    const bool same = o.split_in_time == first.split_in_time &&
+                      (!o.split_in_time || (o.val_fraction == first.val_fraction && o.test_fraction == first.test_fraction));
+    if (!same)
+      throw Error(methods.front()->run_dir().string() + " and " + m->run_dir().string() +
+                  " split the clips differently (one in time, or other val / test shares): they have no test frames in common");
+  }
+  return data::split_clips_in_time(std::move(clips), first);
+}
+
 std::vector<int64_t> common_clips(const std::vector<Method*>& methods, const std::vector<data::Clip>& clips,
                                   data::Split split, int64_t max_clips) {
   if (methods.empty()) throw Error("no runs to evaluate");
@@ -172,7 +186,8 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
       if (progress) progress(what, k, steps);
       auto one = train::evaluate_inbetween(*trained, marked, data::Split::Test,
                                            {options.keyframe_distances[static_cast<size_t>(k)]},
-                                           options.inbetween_window, options.inbetween_max_windows);
+                                           options.inbetween_window, options.inbetween_max_windows,
+                                           /*clips_carry_split=*/true);
       rows.push_back(one.front());
     }
     if (progress) progress(what, steps, steps);

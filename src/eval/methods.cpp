@@ -25,6 +25,7 @@ class FunPhaseMethod : public Method {
   std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const override {
     return data::split_clips(clips, trained_.meta.options);
   }
+  const data::DatasetOptions& dataset_options() const override { return trained_.meta.options; }
   data::Clip reconstruct(const data::Clip& clip) override {
     auto code = train::encode_clip(trained_, clip);
     auto out = train::decode_clip(trained_, code, clip.skeleton, clip.fps);
@@ -65,6 +66,7 @@ class DeepPhaseMethod : public Method {
   std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const override {
     return data::split_clips(clips, trained_.meta.options);
   }
+  const data::DatasetOptions& dataset_options() const override { return trained_.meta.options; }
   data::Clip reconstruct(const data::Clip& clip) override {
     auto out = train::deepphase_reconstruct_clip(trained_, clip);
     if (std::abs(out.fps - clip.fps) > 1e-9) out = data::resample(out, clip.fps);

@@ -50,25 +50,6 @@ json train_options_json(const TrainOptions& o) {
               {"seed", o.seed}};
 }
 
-json dataset_options_json(const data::DatasetOptions& o) {
-  return json{{"fps", o.fps},
-              {"window_frames", o.window_frames},
-              {"stride", o.stride},
-              {"val_fraction", o.val_fraction},
-              {"test_fraction", o.test_fraction},
-              {"seed", o.seed}};
-}
-
-data::DatasetOptions dataset_options_from(const json& j) {
-  data::DatasetOptions o;
-  o.fps = j.value("fps", o.fps);
-  o.window_frames = j.value("window_frames", o.window_frames);
-  o.stride = j.value("stride", o.stride);
-  o.val_fraction = j.value("val_fraction", o.val_fraction);
-  o.test_fraction = j.value("test_fraction", o.test_fraction);
-  o.seed = j.value("seed", o.seed);
-  return o;
-}
 
 std::vector<double> to_vector(const torch::Tensor& t) {
   auto c = t.to(torch::kFloat64).contiguous().cpu();
@@ -166,7 +147,7 @@ void save_deepphase_run_config(const fs::path& dir, const DeepPhaseRunConfig& c)
          {"model", model},
          {"train", train_options_json(c.train)},
          {"data", {{"path", c.data_path}, {"format", c.data_format}, {"label_pattern", c.label_pattern},
-                   {"options", dataset_options_json(c.dataset)}}}};
+                   {"options", data::dataset_options_to_json(c.dataset)}}}};
   write_text_atomically(dir / run_files::kConfig, j.dump(2) + "\n");
 }
 
@@ -184,7 +165,7 @@ DeepPhaseRunConfig load_deepphase_run_config(const fs::path& dir) {
     c.data_path = d.value("path", "");
     c.data_format = d.value("format", "auto");
     c.label_pattern = d.value("label_pattern", "");
-    c.dataset = dataset_options_from(d.at("options"));
+    c.dataset = data::dataset_options_from_json(d.at("options"));
   } catch (const json::exception& e) {
     throw InputError(path.string(), 0, std::string("bad run config: ") + e.what());
   } catch (const InputError&) {

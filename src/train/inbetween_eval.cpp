@@ -45,9 +45,10 @@ std::pair<torch::Tensor, torch::Tensor> slerp_inbetween(const torch::Tensor& rot
 
 std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<data::Clip> clips, data::Split split,
                                              const std::vector<int64_t>& distances, int64_t window_frames,
-                                             int64_t max_windows) {
+                                             int64_t max_windows, bool clips_carry_split) {
   torch::NoGradGuard no_grad;
   data::DatasetOptions options = trained.meta.options;
+  if (clips_carry_split) options.split_in_time = false;
   options.window_frames = window_frames;
   options.stride = window_frames;
   data::MotionDataset dataset(std::move(clips), options, &trained.meta);

@@ -58,25 +58,6 @@ void from_json(const json& j, TrainOptions& o) {
 }
 
 namespace {
-json dataset_options_json(const data::DatasetOptions& o) {
-  return json{{"fps", o.fps},
-              {"window_frames", o.window_frames},
-              {"stride", o.stride},
-              {"val_fraction", o.val_fraction},
-              {"test_fraction", o.test_fraction},
-              {"seed", o.seed}};
-}
-
-data::DatasetOptions dataset_options_from(const json& j) {
-  data::DatasetOptions o;
-  o.fps = j.value("fps", o.fps);
-  o.window_frames = j.value("window_frames", o.window_frames);
-  o.stride = j.value("stride", o.stride);
-  o.val_fraction = j.value("val_fraction", o.val_fraction);
-  o.test_fraction = j.value("test_fraction", o.test_fraction);
-  o.seed = j.value("seed", o.seed);
-  return o;
-}
 
 json vec3_list(const std::vector<motion::Vec3>& v) {
   json out = json::array();
@@ -108,7 +89,7 @@ void save_run_config(const fs::path& dir, const RunConfig& c) {
   json j{{"model", model},
          {"train", train},
          {"data", {{"path", c.data_path}, {"format", c.data_format}, {"label_pattern", c.label_pattern},
-                   {"options", dataset_options_json(c.dataset)}}}};
+                   {"options", data::dataset_options_to_json(c.dataset)}}}};
   write_text_atomically(dir / run_files::kConfig, j.dump(2) + "\n");
 }
 
@@ -126,7 +107,7 @@ RunConfig load_run_config(const fs::path& dir) {
     c.data_path = d.value("path", "");
     c.data_format = d.value("format", "auto");
     c.label_pattern = d.value("label_pattern", "");
-    c.dataset = dataset_options_from(d.at("options"));
+    c.dataset = data::dataset_options_from_json(d.at("options"));
   } catch (const json::exception& e) {
     throw InputError(path.string(), 0, std::string("bad run config: ") + e.what());
   }

@@ -12,3 +12,15 @@ cli_test(eval_with_deepphase 0 "\\| FunPhase-8C \\| [0-9.]+ \\|.*\\| DeepPhase-8
   COMMAND eval --data synthetic --runs ${OUT}/run ${OUT}/deepphase_run --max-clips 1 --no-inbetween --out ${OUT}/eval_deepphase)
 cli_test(eval_clips_shorter_than_window 0 "no clip has 1000 frames at the rate of .*run; no in-betweening table" REQUIRES cli_run
   COMMAND eval --data synthetic --runs ${OUT}/run --max-clips 1 --window 1000 --out ${OUT}/eval_long_window)
+# --split-in-time: every clip cut into train / val / test frames; eval cuts
+# the freshly loaded clips the same way (20 synthetic clips -> 60 parts, a
+# third of them test), and refuses to compare it with a run split by clip.
+cli_test(train_split_in_time 0 "trained 10 steps" SETUP cli_time_run REQUIRES cli_clean
+  COMMAND train --config tiny --data synthetic --out ${OUT}/time_run --fps 30 --window 30 --steps 10
+          --split-in-time --val-fraction 0.2 --test-fraction 0.3)
+cli_test(eval_split_in_time 0 "2 of 60 clips are in the test split of every run" REQUIRES cli_time_run
+  COMMAND eval --data synthetic --runs ${OUT}/time_run --max-clips 2 --max-windows 8 --out ${OUT}/eval_time)
+cli_test(eval_split_in_time_mismatch 1 "split the clips differently" REQUIRES "cli_run;cli_time_run"
+  COMMAND eval --data synthetic --runs ${OUT}/time_run ${OUT}/run --out ${OUT}/never)
+cli_test(train_bad_test_fraction 1 "--test-fraction" REQUIRES cli_clean
+  COMMAND train --config tiny --data synthetic --out ${OUT}/never --test-fraction 1.5)

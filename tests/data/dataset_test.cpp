@@ -4,6 +4,8 @@
 
 #include <set>
 
+#include <nlohmann/json.hpp>
+
 #include "data/data_test_util.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
@@ -82,6 +84,63 @@ TEST(SplitClips, PredefinedTestListWinsAndValComesFromTheRest) {
     EXPECT_EQ(std::count(s.begin(), s.end(), data::Split::Test), 3);
     EXPECT_EQ(std::count(s.begin(), s.end(), data::Split::Val), 2);
   }
+}
+
+TEST(SplitClips, PredefinedValIsKeptAndNoMoreIsDrawn) {
+  auto clips = many_clips(6, 3);
+  const char* marks[6] = {"train", "val", "test", "train", "train", ""};
+  for (int i = 0; i < 6; ++i) clips[i].predefined_split = marks[i];
+  data::DatasetOptions o;
+  o.val_fraction = 0.5;  // would draw 2 of the 4 others; the list's "val" wins
+  auto s = data::split_clips(clips, o);
+  EXPECT_EQ(s, (std::vector<data::Split>{data::Split::Train, data::Split::Val, data::Split::Test, data::Split::Train,
+                                         data::Split::Train, data::Split::Train}));
+}
+
+TEST(SplitInTime, CutsEveryClipIntoTrainValTestInOrder) {
+  auto clips = many_clips(2, 100);
+  clips[0].predefined_split = "test";  // replaced by the cut
+  data::DatasetOptions o;
+  o.val_fraction = 0.1;
+  o.test_fraction = 0.25;  // round(25) test, round(10) val, 65 train
+  EXPECT_EQ(data::split_clips_in_time(clips, o).size(), 2u);  // off: unchanged
+  o.split_in_time = true;
+  auto parts = data::split_clips_in_time(clips, o);
+  ASSERT_EQ(parts.size(), 6u);
+  const int64_t first[3] = {0, 65, 75}, count[3] = {65, 10, 25};
+  const char* names[3] = {"train", "val", "test"};
+  for (int c = 0; c < 2; ++c) {
+    for (int k = 0; k < 3; ++k) {
+      const auto& part = parts[static_cast<size_t>(3 * c + k)];
+      EXPECT_EQ(part.name, clips[c].name + "#" + names[k]);
+      EXPECT_EQ(part.predefined_split, names[k]);
+      ASSERT_EQ(part.num_frames(), count[k]);
+      EXPECT_TRUE(torch::equal(part.rotations, clips[c].rotations.narrow(0, first[k], count[k])));
+      EXPECT_TRUE(torch::equal(part.root_positions, clips[c].root_positions.narrow(0, first[k], count[k])));
+      EXPECT_EQ(part.labels, clips[c].labels);
+    }
+  }
+  // No val share: two parts a clip. split_clips keeps them as cut.
+  o.val_fraction = 0;
+  parts = data::split_clips_in_time(clips, o);
+  ASSERT_EQ(parts.size(), 4u);
+  EXPECT_EQ(data::split_clips(parts, o),
+            (std::vector<data::Split>{data::Split::Train, data::Split::Test, data::Split::Train, data::Split::Test}));
+}
+
+TEST(SplitInTime, DatasetWindowsComeFromTheirPartOnly) {
+  auto clips = many_clips(1, 100);
+  auto o = small_options();
+  o.val_fraction = 0.2;
+  o.test_fraction = 0.2;
+  o.split_in_time = true;
+  data::MotionDataset ds(clips, o);
+  ASSERT_EQ(ds.clips().size(), 3u);
+  // 60 train frames: starts 0..50 (11); 20 val / test frames: starts 0, 5, 10 (3 each).
+  EXPECT_EQ(ds.windows(data::Split::Train).size(), 11u);
+  EXPECT_EQ(ds.windows(data::Split::Val).size(), 3u);
+  EXPECT_EQ(ds.windows(data::Split::Test).size(), 3u);
+  for (const auto& ref : ds.windows(data::Split::Test)) EXPECT_EQ(ds.clips()[ref.clip].name, "clip0#test");
 }
 
 TEST(MotionDataset, WindowsStayInsideTheirClipsSplit) {
@@ -185,6 +244,17 @@ TEST(DatasetMeta, SavesAndLoadsExactly) {
   EXPECT_EQ(back.options.seed, 17u);
   EXPECT_EQ(back.options.window_frames, 10);
   EXPECT_EQ(back.options.stride, 5);
+  EXPECT_FALSE(back.options.split_in_time);
+  // Every option survives the JSON form; old files without split_in_time read as false.
+  o.split_in_time = true;
+  o.val_fraction = 0.25;
+  auto j = data::dataset_options_to_json(o);
+  auto again = data::dataset_options_from_json(j);
+  EXPECT_TRUE(again.split_in_time);
+  EXPECT_EQ(again.val_fraction, 0.25);
+  EXPECT_EQ(again.seed, 17u);
+  j.erase("split_in_time");
+  EXPECT_FALSE(data::dataset_options_from_json(j).split_in_time);
   EXPECT_EQ(back.stats.root_mean, ds.stats().root_mean);
   EXPECT_EQ(back.stats.root_std, ds.stats().root_std);
   ASSERT_EQ(back.stats.topologies.size(), 1u);

@@ -28,6 +28,7 @@ class FakeMethod : public Method {
     EXPECT_EQ(clips.size(), splits_.size());
     return splits_;
   }
+  const data::DatasetOptions& dataset_options() const override { return options; }
   data::Clip reconstruct(const data::Clip& clip) override {
     data::Clip out = clip;
     out.root_positions = clip.root_positions.clone();
@@ -37,6 +38,7 @@ class FakeMethod : public Method {
   }
   nlohmann::json describe() const override { return {{"dir", dir_.string()}, {"label", label()}}; }
   int calls = 0;
+  data::DatasetOptions options;
 
  private:
   std::string name_;
@@ -56,6 +58,21 @@ std::vector<data::Clip> walks() {
 }
 
 using S = data::Split;
+
+TEST(Evaluation, ClipsAreCutInTimeAsTheRunsWere) {
+  FakeMethod a("A", 0, {}), b("B", 0, {});
+  auto clips = walks();
+  EXPECT_EQ(clips_as_runs_split({&a, &b}, clips).size(), 3u);  // split by clip: unchanged
+  a.options.split_in_time = b.options.split_in_time = true;
+  auto parts = clips_as_runs_split({&a, &b}, clips);
+  ASSERT_EQ(parts.size(), 9u);
+  EXPECT_EQ(parts[2].name, "clip0#test");
+  EXPECT_EQ(parts[2].num_frames(), std::llround(0.1 * clips[0].num_frames()));
+  b.options.test_fraction = 0.2;  // other test frames
+  EXPECT_THROW(clips_as_runs_split({&a, &b}, clips), Error);
+  b.options = {};  // split by clip
+  EXPECT_THROW(clips_as_runs_split({&a, &b}, clips), Error);
+}
 
 TEST(Evaluation, CommonClipsAreHeldOutByEveryRun) {
   auto clips = walks();

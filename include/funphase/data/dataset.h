@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
 #include <torch/types.h>
 
 #include "funphase/data/canonical.h"
@@ -32,14 +33,34 @@ struct DatasetOptions {
   double val_fraction = 0.1;     // share of clips, in [0, 1)
   double test_fraction = 0.1;    // share of clips, in [0, 1); val + test < 1
   uint64_t seed = 0;             // decides the split; same seed and clips, same split
+  // Split every clip in time instead of holding whole clips out: for a few
+  // long takes (the 100STYLE sample has 3), where a split by clip leaves
+  // nothing to train or test on. See split_clips_in_time.
+  bool split_in_time = false;
 };
 // Throws funphase::Error naming the first bad field.
 void validate_dataset_options(const DatasetOptions& options);
 
+// The options as run folders record them ({"fps", "window_frames", "stride",
+// "val_fraction", "test_fraction", "seed", "split_in_time"}) and back;
+// missing keys keep their defaults (runs written before a key existed).
+nlohmann::json dataset_options_to_json(const DatasetOptions& options);
+DatasetOptions dataset_options_from_json(const nlohmann::json& j);
+
+// With options.split_in_time, every clip of N frames becomes up to three
+// clips, in order: frames [0, N - v - t) "train", then v = round(val_fraction
+// * N) frames "val", then the last t = round(test_fraction * N) frames "test"
+// (Clip::predefined_split; names get "#train" / "#val" / "#test"; empty parts
+// are left out). The clip's own predefined split is replaced. Without
+// split_in_time the clips come back unchanged. MotionDataset applies it;
+// code that reproduces a run's split on freshly loaded clips (evaluation)
+// applies it first too.
+std::vector<Clip> split_clips_in_time(std::vector<Clip> clips, const DatasetOptions& options);
+
 // Split of every clip, by clip (windows of one clip never cross splits).
 // When any clip has a predefined_split, "test" clips form the test set and
-// val_fraction of the others (rounded, drawn by the seed) the validation set;
-// test_fraction is then unused. Otherwise the clips are shuffled with the
+// "val" clips the validation set; when none is "val", val_fraction of the
+// others (rounded, drawn by the seed) are; test_fraction is then unused. Otherwise the clips are shuffled with the
 // seed (mt19937_64, Fisher-Yates: identical on every platform) and the first
 // round(test_fraction * N) are test, the next round(val_fraction * N) val,
 // keeping at least one train clip.
@@ -96,7 +117,8 @@ DatasetMeta load_dataset_meta(const std::filesystem::path& dir);
 
 class MotionDataset {
  public:
-  // Resamples (options.fps > 0), splits, enumerates windows and computes the
+  // Cuts the clips in time when options.split_in_time (split_clips_in_time:
+  // clips() are then the parts), resamples (options.fps > 0), splits, enumerates windows and computes the
   // statistics. Clips shorter than window_frames give no windows. Throws
   // funphase::Error for bad options or an invalid clip. When `reuse` is
   // given its statistics and label vocabulary replace the computed ones

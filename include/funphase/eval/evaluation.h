@@ -30,6 +30,13 @@ struct EvalOptions {
   bool inbetween = true;                  // compute Table 7 at all
 };
 
+// Freshly loaded clips as the runs saw them: cut in time when the runs were
+// trained with split_in_time (data::split_clips_in_time), else unchanged.
+// Throws funphase::Error naming two runs whose cuts differ (one split in
+// time and one by clip, or other val / test shares), as their test frames
+// would not be the same.
+std::vector<data::Clip> clips_as_runs_split(const std::vector<Method*>& methods, std::vector<data::Clip> clips);
+
 // The clips to evaluate: indices of `clips` that are in `split` for every
 // method (no run trained on them), then at most `max_clips` of those, spread
 // evenly. Throws funphase::Error naming the runs when none is left.

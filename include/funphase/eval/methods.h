@@ -34,7 +34,10 @@ class Method {
   virtual const std::filesystem::path& run_dir() const = 0;
   // The split `clips` had in this method's training run (same order as
   // `clips`), reproduced from the run's dataset options and seed.
+  // `clips` are as split_clips_in_time(loaded clips, dataset_options()) gave them.
   virtual std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const = 0;
+  // The dataset options (split, frame rate, window) the run was trained with.
+  virtual const data::DatasetOptions& dataset_options() const = 0;
   // Reconstructs a whole clip of any length through the method's
   // overlapping windows; returns it at `clip`'s frame rate on `clip`'s
   // skeleton (a frame or so shorter when the model rate does not divide the

@@ -34,10 +34,13 @@ std::vector<int64_t> keyframes(int64_t frames, int64_t distance);
 
 // Evaluates `trained` on the windows of `split` of `clips` (cut into
 // non-overlapping windows of `window_frames` at the run's frame rate, split
-// as the run's dataset was) for each distance. At most `max_windows`
-// windows, spread evenly.
+// as the run's dataset was, its cut in time included) for each distance. At
+// most `max_windows` windows, spread evenly. With `clips_carry_split` every
+// clip's predefined_split is taken as it is and the run's cut in time is not
+// applied again (the clips are parts that evaluation already cut).
 std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<data::Clip> clips,
                                              data::Split split, const std::vector<int64_t>& distances,
-                                             int64_t window_frames, int64_t max_windows = 512);
+                                             int64_t window_frames, int64_t max_windows = 512,
+                                             bool clips_carry_split = false);
 
 }  // namespace funphase::train
