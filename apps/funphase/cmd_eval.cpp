@@ -68,6 +68,7 @@ int run(const EvalArgs& a) {
     methods.push_back(eval::load_method(dir, device));
     raw.push_back(methods.back().get());
   }
+  const auto cut = eval::runs_cut(raw);  // before the data: runs split differently fail at once
   // A run's split is reproduced on this folder's clip list: only the folder
   // it was trained on gives back its held-out clips.
   auto normal = [](const std::string& p) {
@@ -86,7 +87,7 @@ int run(const EvalArgs& a) {
   data::LoadOptions load;
   load.format = data::parse_format(a.format);
   std::fprintf(stderr, "loading %s\n", a.data.c_str());
-  auto clips = eval::clips_as_runs_split(raw, data::load_clips_cached(a.data, load).clips);
+  auto clips = data::split_clips_in_time(data::load_clips_cached(a.data, load).clips, cut);
 
   eval::EvalOptions options;
   options.split = split;

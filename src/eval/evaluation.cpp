@@ -52,7 +52,7 @@ const std::vector<std::string>& table1_columns() {
   return columns;
 }
 
-std::vector<data::Clip> clips_as_runs_split(const std::vector<Method*>& methods, std::vector<data::Clip> clips) {
+data::DatasetOptions runs_cut(const std::vector<Method*>& methods) {
   if (methods.empty()) throw Error("no runs to evaluate");
   const auto& first = methods.front()->dataset_options();
   for (auto* m : methods) {
@@ -63,7 +63,7 @@ std::vector<data::Clip> clips_as_runs_split(const std::vector<Method*>& methods,
       throw Error(methods.front()->run_dir().string() + " and " + m->run_dir().string() +
                   " split the clips differently (one in time, or other val / test shares): they have no test frames in common");
   }
-  return data::split_clips_in_time(std::move(clips), first);
+  return first;
 }
 
 std::vector<int64_t> common_clips(const std::vector<Method*>& methods, const std::vector<data::Clip>& clips,

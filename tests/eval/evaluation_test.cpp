@@ -62,16 +62,16 @@ using S = data::Split;
 TEST(Evaluation, ClipsAreCutInTimeAsTheRunsWere) {
   FakeMethod a("A", 0, {}), b("B", 0, {});
   auto clips = walks();
-  EXPECT_EQ(clips_as_runs_split({&a, &b}, clips).size(), 3u);  // split by clip: unchanged
+  EXPECT_EQ(data::split_clips_in_time(clips, runs_cut({&a, &b})).size(), 3u);  // split by clip: unchanged
   a.options.split_in_time = b.options.split_in_time = true;
-  auto parts = clips_as_runs_split({&a, &b}, clips);
+  auto parts = data::split_clips_in_time(clips, runs_cut({&a, &b}));
   ASSERT_EQ(parts.size(), 9u);
   EXPECT_EQ(parts[2].name, "clip0#test");
   EXPECT_EQ(parts[2].num_frames(), std::llround(0.1 * clips[0].num_frames()));
   b.options.test_fraction = 0.2;  // other test frames
-  EXPECT_THROW(clips_as_runs_split({&a, &b}, clips), Error);
+  EXPECT_THROW(runs_cut({&a, &b}), Error);
   b.options = {};  // split by clip
-  EXPECT_THROW(clips_as_runs_split({&a, &b}, clips), Error);
+  EXPECT_THROW(runs_cut({&a, &b}), Error);
 }
 
 TEST(Evaluation, CommonClipsAreHeldOutByEveryRun) {

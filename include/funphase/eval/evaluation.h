@@ -30,12 +30,13 @@ struct EvalOptions {
   bool inbetween = true;                  // compute Table 7 at all
 };
 
-// Freshly loaded clips as the runs saw them: cut in time when the runs were
-// trained with split_in_time (data::split_clips_in_time), else unchanged.
+// The dataset options that cut freshly loaded clips as every run saw them:
+// data::split_clips_in_time(clips, runs_cut(methods)) leaves them whole for
+// runs split by clip and cuts them for runs trained with split_in_time.
 // Throws funphase::Error naming two runs whose cuts differ (one split in
 // time and one by clip, or other val / test shares), as their test frames
 // would not be the same.
-std::vector<data::Clip> clips_as_runs_split(const std::vector<Method*>& methods, std::vector<data::Clip> clips);
+data::DatasetOptions runs_cut(const std::vector<Method*>& methods);
 
 // The clips to evaluate: indices of `clips` that are in `split` for every
 // method (no run trained on them), then at most `max_clips` of those, spread
