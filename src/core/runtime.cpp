@@ -1,5 +1,6 @@
 #include "funphase/core/runtime.h"
 
+#include <dlfcn.h>
 #include <sched.h>
 
 #include <thread>
@@ -10,6 +11,19 @@
 #include "funphase/core/error.h"
 
 namespace funphase {
+namespace {
+
+// OpenBLAS (loaded by LibTorch) keeps its own worker threads, one per core
+// by default, whatever at::set_num_threads says; idle, they spin on
+// sched_yield. A "--threads 1" process then takes two cores, and several
+// runs sharing a machine slow each other several-fold. Looked up at run
+// time: the library may be absent or another BLAS.
+void set_blas_threads(int threads) {
+  using SetThreads = void (*)(int);
+  if (auto set = reinterpret_cast<SetThreads>(::dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(threads);
+}
+
+}  // namespace
 
 int configure_threads(int threads) {
   if (threads <= 0) {
@@ -23,6 +37,7 @@ int configure_threads(int threads) {
     if (threads <= 0) threads = 1;
   }
   at::set_num_threads(threads);
+  set_blas_threads(threads);
   return at::get_num_threads();
 }
 

@@ -1,0 +1,16 @@
+// jemalloc's options, read by jemalloc itself at start-up (its documented
+// `malloc_conf` symbol; ignored when the program runs on another allocator).
+//
+// Why: by default jemalloc hands freed pages back to the kernel after 10 s
+// ("decay"). A training or encoding step frees and re-allocates tensors of
+// several MiB thousands of times, so every step paid the page faults of
+// fresh, zeroed pages: measured on the 2-core dev machine, `funphase encode`
+// of a 952-frame dog clip with its per-frame manifold took 33.7 s (14.5 s
+// user, 11.4 s sys) with decay and 5.6 s (3.8 s user, 0.7 s sys) without,
+// and 30 training steps 62 s against 16 s, for 25 % more peak memory (the
+// pages a run once used stay with it until it exits). Linked into the
+// executables only (a static library's unreferenced object would be dropped).
+extern "C" {
+// NOLINTNEXTLINE: jemalloc looks this name up; it must be a mutable global of C linkage.
+const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
+}
