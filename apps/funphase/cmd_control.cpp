@@ -34,9 +34,9 @@ int run(const ControlArgs& a) {
   std::printf("generated %lld frames at %g fps along %s (%.0f cm) in %.2f s (%.3f ms a frame, %s phases)\n",
               static_cast<long long>(frames), generated.clip.fps, a.path.c_str(), path.length(), seconds,
               1000.0 * seconds / static_cast<double>(frames), control::phase_source_name(controller.info.phase));
-  std::printf("trajectory error: mean root distance to the path %.2f cm (max %.2f), heading error %.2f deg; "
-              "travelled %.0f cm (%.0f cm/s); foot sliding %.4f\n",
-              e.mean_distance_cm, e.max_distance_cm, e.mean_heading_deg, e.travelled_cm,
+  std::printf("trajectory error: mean root distance to the path %.2f cm (max %.2f), to the timed target %.2f cm, "
+              "heading error %.2f deg; travelled %.0f cm (%.0f cm/s); foot sliding %.4f\n",
+              e.mean_distance_cm, e.max_distance_cm, e.mean_target_distance_cm, e.mean_heading_deg, e.travelled_cm,
               e.travelled_cm / std::max(1e-9, a.seconds), e.foot_sliding);
   auto clip = a.fps > 0 && std::abs(a.fps - generated.clip.fps) > 1e-9 ? data::resample(generated.clip, a.fps)
                                                                         : generated.clip;

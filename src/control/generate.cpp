@@ -40,8 +40,12 @@ FollowingError following_error(const data::Clip& clip, const ControlPath& path) 
   auto yaw = f.yaw.to(torch::kFloat64).contiguous();
   const double* o = origin.data_ptr<double>();
   const double* y = yaw.data_ptr<double>();
-  double dist_sum = 0, head_sum = 0;
+  double dist_sum = 0, head_sum = 0, target_sum = 0;
+  double arc = 0;  // the target's arc length at frame t
   for (int64_t t = 0; t < T; ++t) {
+    const auto target = path.at(arc);
+    target_sum += std::hypot(o[2 * t] - target.x, o[2 * t + 1] - target.z);
+    arc += target.speed / clip.fps;
     double d = 0;
     auto p = path.closest(o[2 * t], o[2 * t + 1], &d);
     dist_sum += d;
@@ -50,6 +54,7 @@ FollowingError following_error(const data::Clip& clip, const ControlPath& path) 
     if (t > 0) e.travelled_cm += std::hypot(o[2 * t] - o[2 * t - 2], o[2 * t + 1] - o[2 * t - 1]);
   }
   e.mean_distance_cm = dist_sum / static_cast<double>(T);
+  e.mean_target_distance_cm = target_sum / static_cast<double>(T);
   e.mean_heading_deg = head_sum / static_cast<double>(T) * 180.0 / M_PI;
   e.foot_sliding = std::nan("");
   try {

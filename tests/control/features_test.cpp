@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include "funphase/control/features.h"
+#include "funphase/control/generate.h"
 #include "funphase/control/path.h"
 #include "funphase/core/error.h"
 #include "funphase/data/synthetic.h"
@@ -153,6 +154,32 @@ TEST(ControlPath, FilesAndErrors) {
   EXPECT_THROW(make_path(bad.string(), 100, 5), funphase::InputError);
   EXPECT_THROW(make_path("spiral", 100, 5), funphase::Error);
   EXPECT_THROW(make_path("line", -1, 5), funphase::Error);
+}
+
+TEST(FollowingError, TimedTargetSeesACharacterThatStandsStill) {
+  // A clip that walks +Z at its own speed follows a line at that speed; the
+  // same clip frozen on its first frame is on the path too (distance to the
+  // path stays small) but the timed target walks away from it at v:
+  // mean over frames k of v·k/fps = v·(T−1)/(2·fps) for T frames.
+  auto clip = walk(0.0);
+  const int64_t T = clip.num_frames();
+  auto f = clip_features(clip);
+  const double x0 = f.origin[0][0].item<double>(), z0 = f.origin[0][1].item<double>();
+  const double walked = std::hypot(f.origin[T - 1][0].item<double>() - x0, f.origin[T - 1][1].item<double>() - z0);
+  const double v = walked / ((T - 1) / clip.fps);
+  // A line from where the clip starts, along +Z.
+  ControlPath path({{x0, z0, v}, {x0, z0 + 2 * walked, v}}, false);
+  auto moving = following_error(clip, path);
+  EXPECT_LT(moving.mean_target_distance_cm, 15.0);
+
+  auto still = clip;
+  still.rotations = clip.rotations.narrow(0, 0, 1).expand_as(clip.rotations).contiguous();
+  still.root_positions = clip.root_positions.narrow(0, 0, 1).expand_as(clip.root_positions).contiguous();
+  auto e = following_error(still, path);
+  EXPECT_LT(e.mean_distance_cm, 10.0);
+  EXPECT_NEAR(e.travelled_cm, 0.0, 1e-6);
+  EXPECT_NEAR(e.mean_target_distance_cm, v * (T - 1) / (2 * clip.fps), 1.0);
+  EXPECT_GT(e.mean_target_distance_cm, 5 * moving.mean_target_distance_cm);
 }
 
 }  // namespace

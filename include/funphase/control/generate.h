@@ -30,6 +30,11 @@ struct FollowingError {
   double mean_heading_deg = 0;   // mean |facing − path tangent at the closest point|
   double foot_sliding = 0;       // eval's foot_sliding (docs/metrics.md), NaN when no feet are found
   double travelled_cm = 0;       // length of the root's ground track
+  // Mean over frames of the root's ground distance to where the path's
+  // schedule puts the target at that frame (start of the path at frame 0,
+  // moving at the waypoints' speeds): unlike the distance to the path, it
+  // grows when the character lags behind or stands still on the path.
+  double mean_target_distance_cm = 0;
 };
 
 struct Generated {
