@@ -26,7 +26,9 @@ struct EvalGenArgs {
 };
 
 int run(const EvalGenArgs& a) {
-  const int threads = configure_threads(a.threads);
+  // 0 keeps the global --threads: one per core by default, so two runs
+  // sharing a machine must say --threads 1 once, not twice.
+  const int threads = a.threads > 0 ? configure_threads(a.threads) : thread_count();
   eval::validate_generation_eval_options(a.options);
   const auto device = parse_device(a.device);
   auto classifier = eval::load_style_classifier(a.classifier, device);
@@ -90,7 +92,7 @@ std::function<int()> setup(CLI::App& sub) {
       ->capture_default_str();
   sub.add_option("--label-pattern", a->label_pattern, "generic folders: regex with one capture group for the label");
   sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
-  sub.add_option("--threads", a->threads, "CPU threads (0: one per core)")->capture_default_str();
+  sub.add_option("--threads", a->threads, "CPU threads (0: the global --threads)")->capture_default_str();
   return [a] { return run(*a); };
 }
 

@@ -19,7 +19,7 @@ struct TrainClassifierArgs {
 };
 
 int run(TrainClassifierArgs a) {
-  configure_threads(a.threads);
+  if (a.threads > 0) configure_threads(a.threads);  // 0 keeps the global --threads
   eval::validate_style_train_options(a.options);
   if (std::filesystem::exists(std::filesystem::path(a.out) / "classifier.json")) {
     throw Error(a.out + ": already holds a trained classifier; choose another --out");
@@ -69,7 +69,7 @@ std::function<int()> setup(CLI::App& sub) {
   sub.add_option("--lr", o.lr, "Adam learning rate")->capture_default_str()->check(CLI::PositiveNumber);
   sub.add_option("--format", a->format, "auto, bandai, 100style, dog, generic, synthetic")->capture_default_str();
   sub.add_option("--label-pattern", a->label_pattern, "generic folders: regex with one capture group for the label");
-  sub.add_option("--threads", a->threads, "CPU threads (0: one per core)")->capture_default_str();
+  sub.add_option("--threads", a->threads, "CPU threads (0: the global --threads)")->capture_default_str();
   return [a] { return run(*a); };
 }
 

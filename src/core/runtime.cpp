@@ -41,6 +41,8 @@ int configure_threads(int threads) {
   return at::get_num_threads();
 }
 
+int thread_count() { return at::get_num_threads(); }
+
 c10::Device parse_device(const std::string& spec) {
   if (spec == "auto") return torch::cuda::is_available() ? c10::Device(c10::kCUDA, 0) : c10::Device(c10::kCPU);
   if (spec == "cpu") return c10::Device(c10::kCPU);

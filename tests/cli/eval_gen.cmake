@@ -20,6 +20,7 @@ cli_test(eval_gen_count_too_small 1 "--count must be at least 2" REQUIRES "cli_c
 cli_test(train_diffusion_no_phase_transform 0 "diffusion run folder" SETUP cli_diff_nopt REQUIRES cli_run
   COMMAND train-diffusion --ae ${OUT}/run --data synthetic --out ${OUT}/diff_nopt --config tiny --steps 20
           --checkpoint-every 10 --no-phase-transform)
-cli_test(eval_gen_phase_ablation 0 "\\| No \\| `[^`]*diff_nopt` \\|" REQUIRES "cli_classifier;cli_diff;cli_diff_nopt"
-  COMMAND eval-gen --data synthetic --classifier ${OUT}/classifier --diffusion ${OUT}/diff ${OUT}/diff_nopt
-          --count 2 --repeats 1 --steps 2 --threads 1 --out ${OUT}/eval_gen_ablation)
+# The global --threads holds (eval-gen's own --threads 0 once reset it to one per core).
+cli_test(eval_gen_phase_ablation 0 "1 threads\\..*\\| No \\| `[^`]*diff_nopt` \\|" REQUIRES "cli_classifier;cli_diff;cli_diff_nopt"
+  COMMAND --threads 1 eval-gen --data synthetic --classifier ${OUT}/classifier --diffusion ${OUT}/diff ${OUT}/diff_nopt
+          --count 2 --repeats 1 --steps 2 --out ${OUT}/eval_gen_ablation)

@@ -12,6 +12,8 @@ namespace funphase {
 // affinity). Debian's libtorch otherwise starts with a single thread.
 // Returns the count in effect.
 int configure_threads(int threads = 0);
+// The intra-op thread count in effect (what the last configure_threads set).
+int thread_count();
 
 // Parses "cpu", "cuda", "cuda:N" or "auto" (CUDA when available, else CPU).
 // Throws funphase::Error for anything else, or for "cuda" when no CUDA device
