@@ -32,8 +32,10 @@ bool contains(const std::string& haystack, const std::string& needle) {
 int side_of(const std::string& name) {
   std::string lower;
   for (char c : name) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (contains(lower, "left") || name.size() > 2 && (name.rfind("_L") == name.size() - 2 || name.rfind("L_", 0) == 0)) return -1;
-  if (contains(lower, "right") || name.size() > 2 && (name.rfind("_R") == name.size() - 2 || name.rfind("R_", 0) == 0)) return 1;
+  if (contains(lower, "left") || (name.size() > 2 && (name.rfind("_L") == name.size() - 2 || name.rfind("L_", 0) == 0)))
+    return -1;
+  if (contains(lower, "right") || (name.size() > 2 && (name.rfind("_R") == name.size() - 2 || name.rfind("R_", 0) == 0)))
+    return 1;
   return 0;
 }
 

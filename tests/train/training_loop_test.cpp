@@ -30,7 +30,9 @@ TEST(TrainingLoop, InputFramesAreSortedDistinctAndWithinTheShareRange) {
     for (int64_t k = 0; k < n; ++k) {
       EXPECT_GE(v[k], 0);
       EXPECT_LT(v[k], 60);
-      if (k > 0) EXPECT_LT(v[k - 1], v[k]);
+      if (k > 0) {
+        EXPECT_LT(v[k - 1], v[k]);
+      }
     }
   }
   // u is uniform on [0.1, 1]: over 400 draws both ends of the range occur.
