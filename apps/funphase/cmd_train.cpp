@@ -1,5 +1,7 @@
 // funphase train: fit a FunPhase (or Function AE) autoencoder, or the
 // DeepPhase PAE baseline, on a motion folder.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "command.h"
@@ -11,6 +13,10 @@
 
 namespace funphase::cli {
 namespace {
+
+// The paper's windows: one second (supp. 7.1: 60 frames at 60 fps, 30 at
+// 30 fps for the Zoo).
+constexpr double kDefaultWindowSeconds = 1.0;
 
 struct TrainArgs {
   std::string config = "small";
@@ -25,11 +31,24 @@ struct TrainArgs {
   std::string cache_dir;
   bool no_cache = false;
   train::TrainOptions train;
-  data::DatasetOptions dataset;
+  // window_frames 0: one model window (window_seconds, 1 s) at the data's rate.
+  data::DatasetOptions dataset = [] {
+    data::DatasetOptions d;
+    d.window_frames = 0;
+    return d;
+  }();
 };
 
+// A window of `seconds` at the rate the dataset will have: --fps, or (0)
+// the first clip's own rate.
+int64_t one_window(double seconds, const data::DatasetOptions& options, const std::vector<data::Clip>& clips) {
+  const double rate = options.fps > 0 ? options.fps : (clips.empty() ? 30.0 : clips.front().fps);
+  return std::max<int64_t>(2, std::llround(seconds * rate));
+}
+
 data::MotionDataset load_dataset(const TrainArgs& a, const std::string& path, const std::string& format,
-                                 const std::string& label_pattern, const data::DatasetOptions& options) {
+                                 const std::string& label_pattern, data::DatasetOptions& options,
+                                 double window_seconds) {
   data::LoadOptions load;
   load.format = data::parse_format(format);
   load.label_pattern = label_pattern;
@@ -39,6 +58,11 @@ data::MotionDataset load_dataset(const TrainArgs& a, const std::string& path, co
   auto loaded = data::load_clips_cached(path, load, cache);
   std::fprintf(stderr, "funphase train: %zu clips from %s%s\n", loaded.clips.size(), path.c_str(),
                loaded.from_cache ? " (cache)" : "");
+  if (options.window_frames == 0) {
+    options.window_frames = one_window(window_seconds, options, loaded.clips);
+    std::fprintf(stderr, "funphase train: windows of %lld frames (%.2g s)\n",
+                 static_cast<long long>(options.window_frames), window_seconds);
+  }
   return data::MotionDataset(std::move(loaded.clips), options);
 }
 
@@ -71,10 +95,13 @@ int run_deepphase(const TrainArgs& a, const CLI::App& sub) {
     config.data_format = a.format;
     config.label_pattern = a.label_pattern;
     config.dataset = a.dataset;
-    if (config.dataset.window_frames < 4) throw Error("--window must be at least 4 frames for the DeepPhase FFT layer");
+    if (config.dataset.window_frames != 0 && config.dataset.window_frames < 4) {
+      throw Error("--window must be at least 4 frames for the DeepPhase FFT layer");
+    }
   }
   auto device = parse_device(a.device);
-  auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset);
+  auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset,
+                              kDefaultWindowSeconds);
   print_result(a, train::train_deepphase(config, dataset, a.out, device, a.resume));
   return 0;
 }
@@ -97,12 +124,13 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
     config.data_format = a.format;
     config.label_pattern = a.label_pattern;
     config.dataset = a.dataset;
-    if (config.dataset.window_frames <= 0) {
+    if (config.dataset.window_frames != 0 && config.dataset.window_frames < 2) {
       throw Error("--window must be at least 2 frames");
     }
   }
   auto device = parse_device(a.device);
-  auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset);
+  auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset,
+                              config.model.window_seconds);
   print_result(a, train::train_autoencoder(config, dataset, a.out, device, a.resume));
   return 0;
 }
@@ -138,8 +166,27 @@ std::function<int()> setup(CLI::App& sub) {
                  "lowest share of a window's frames the encoder sees per step (1: always the whole window)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  sub.add_option("--input-whole", a->train.input_whole_window_share,
+                 "share of steps whose encoder sees the whole window regardless of --input-times")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  sub.add_option("--continuous-times", a->train.continuous_query_times,
+                 "decode at random times between frames against interpolated truth (1) or at frames (0)")
+      ->capture_default_str();
+  sub.add_option("--w-rotation", a->train.weights.rotation, "loss weight of the geodesic rotation term")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  sub.add_option("--w-root", a->train.weights.root, "loss weight of the normalised root MSE")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  sub.add_option("--w-fk", a->train.weights.fk, "loss weight of the FK joint position MSE (m^2)")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  sub.add_option("--w-foot", a->train.weights.foot, "loss weight of the foot sliding and penetration term")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  sub.add_option("--w-velocity", a->train.weights.velocity,
+                 "loss weight of the joint velocity error between consecutive queries ((m/s)^2; 0 = off)")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
   sub.add_option("--fps", a->dataset.fps, "resample clips to this rate (0 keeps each clip's)")->capture_default_str();
-  sub.add_option("--window", a->dataset.window_frames, "frames per window")->capture_default_str();
+  sub.add_option("--window", a->dataset.window_frames, "frames per window (0: one second at the data's rate)")
+      ->capture_default_str();
   sub.add_option("--stride", a->dataset.stride, "frames between window starts")->capture_default_str();
   sub.add_option("--split-seed", a->dataset.seed, "seed of the train/val/test split")->capture_default_str();
   sub.add_option("--val-fraction", a->dataset.val_fraction, "share of clips (or of each clip's frames) for validation")

@@ -86,6 +86,32 @@ std::vector<double> to_vector(const torch::Tensor& t) {
 
 }  // namespace
 
+WindowBlend::WindowBlend(int64_t frames, int64_t joints, double span, double edge)
+    : rot_(torch::zeros({frames, joints, 6})),
+      root_(torch::zeros({frames, 3})),
+      weight_(torch::zeros({frames})),
+      span_(span),
+      edge_(edge) {}
+
+void WindowBlend::add(const torch::Tensor& frames, const torch::Tensor& u, torch::Tensor rot6d, torch::Tensor root,
+                      double yaw, double origin_x, double origin_z, bool root_joint) {
+  auto turn = yaw_matrix(yaw);
+  root = torch::matmul(root, turn.transpose(0, 1)) + torch::tensor({origin_x, 0.0, origin_z}, torch::kFloat32);
+  if (root_joint) {  // the root's rotation back to world space
+    rot6d = rot6d.clone();
+    auto r0 = motion::sixd_to_matrix(rot6d.select(1, 0));
+    rot6d.select(1, 0).copy_(motion::matrix_to_6d(torch::matmul(turn, r0)));
+  }
+  auto weight = (0.5 - 0.5 * torch::cos(2 * M_PI * (u + edge_) / (span_ + 2 * edge_))).to(torch::kFloat32);
+  rot_.index_add_(0, frames, rot6d * weight.view({-1, 1, 1}));
+  root_.index_add_(0, frames, root * weight.view({-1, 1}));
+  weight_.index_add_(0, frames, weight);
+}
+
+torch::Tensor WindowBlend::rot6d() const { return rot_ / weight_.clamp_min(1e-12).view({-1, 1, 1}); }
+
+torch::Tensor WindowBlend::root() const { return root_ / weight_.clamp_min(1e-12).view({-1, 1}); }
+
 std::vector<int64_t> overlapping_window_starts(int64_t frames, int64_t window) {
   if (frames <= window) return {0};
   std::vector<int64_t> starts;
@@ -161,9 +187,7 @@ data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion
   auto query_codes = codes.index_select(0, joint_index).unsqueeze(0).to(trained.device);
   const auto root_norm = root_stats(trained.meta.stats);
 
-  auto rot_acc = torch::zeros({out_frames, static_cast<int64_t>(decoded.size()), 6});
-  auto root_acc = torch::zeros({out_frames, 3});
-  auto weight_acc = torch::zeros({out_frames});
+  WindowBlend blend(out_frames, static_cast<int64_t>(decoded.size()), span, edge);
   for (const auto& w : code.windows) {
     const double t0 = w.start_frame / code.fps;
     std::vector<int64_t> frames;
@@ -186,22 +210,11 @@ data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion
     auto out = trained.model->decode(latent, {times, query_codes});
     auto rot6d = out.rot6d[0].cpu();                   // [Q, Jq, 6]
     auto root = out.root[0].cpu() * root_norm.std + root_norm.mean;       // [Q, 3] canonical cm
-    auto turn = yaw_matrix(w.yaw);
-    root = torch::matmul(root, turn.transpose(0, 1)) + torch::tensor({w.origin_x, 0.0, w.origin_z}, torch::kFloat32);
-    if (decoded.front() == 0) {  // the root's rotation back to world space
-      auto r0 = motion::sixd_to_matrix(rot6d.select(1, 0));
-      rot6d.select(1, 0).copy_(motion::matrix_to_6d(torch::matmul(turn, r0)));
-    }
-    auto u = torch::tensor(local, torch::kFloat64);
-    auto weight = (0.5 - 0.5 * torch::cos(2 * M_PI * (u + edge) / (span + 2 * edge))).to(torch::kFloat32);
-    auto idx = torch::tensor(frames, torch::kInt64);
-    rot_acc.index_add_(0, idx, rot6d * weight.view({-1, 1, 1}));
-    root_acc.index_add_(0, idx, root * weight.view({-1, 1}));
-    weight_acc.index_add_(0, idx, weight);
+    blend.add(torch::tensor(frames, torch::kInt64), torch::tensor(local, torch::kFloat64), rot6d, root, w.yaw,
+              w.origin_x, w.origin_z, /*root_joint=*/decoded.front() == 0);
   }
-  auto norm = weight_acc.clamp_min(1e-12);
-  auto rot6d = rot_acc / norm.view({-1, 1, 1});
-  auto root = root_acc / norm.view({-1, 1});
+  auto rot6d = blend.rot6d();
+  auto root = blend.root();
 
   data::Clip out;
   out.name = fill ? fill->name : "decoded";

@@ -89,8 +89,17 @@ LossTerms funphase_loss(const LossInputs& in, const LossWeights& w) {
     depth = torch::stack(depth_terms).mean();
   }
   terms.foot = slide + depth;
+  terms.velocity = zero;
+  if (Q >= 2) {
+    auto dt = (in.query_times.slice(1, 1) - in.query_times.slice(1, 0, Q - 1));  // [B,Q-1]
+    auto pair = (dt >= in.velocity_min_dt_s).unsqueeze(-1).unsqueeze(-1) & joint_mask;  // [B,Q-1,J,1]
+    auto step = diff_m.slice(1, 1) - diff_m.slice(1, 0, Q - 1);                      // m, [B,Q-1,J,3]
+    auto rate = step / dt.clamp_min(in.velocity_min_dt_s).unsqueeze(-1).unsqueeze(-1);  // m/s
+    terms.velocity = masked_mean(rate.pow(2), pair);
+  }
   terms.pred_positions = pred_pos;
   terms.total = w.rotation * terms.rotation + w.root * terms.root + w.fk * terms.fk + w.foot * terms.foot;
+  if (w.velocity > 0) terms.total = terms.total + w.velocity * terms.velocity;
   return terms;
 }
 

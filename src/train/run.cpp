@@ -22,13 +22,16 @@ void to_json(json& j, const TrainOptions& o) {
            {"query_time_fraction", o.query_time_fraction},
            {"query_joint_fraction", o.query_joint_fraction},
            {"input_time_fraction_min", o.input_time_fraction_min},
+           {"input_whole_window_share", o.input_whole_window_share},
+           {"continuous_query_times", o.continuous_query_times},
            {"val_every", o.val_every},
            {"val_windows", o.val_windows},
            {"checkpoint_every", o.checkpoint_every},
            {"log_every", o.log_every},
            {"seed", o.seed},
            {"loss_weights",
-            {{"rotation", o.weights.rotation}, {"root", o.weights.root}, {"fk", o.weights.fk}, {"foot", o.weights.foot}}}};
+            {{"rotation", o.weights.rotation}, {"root", o.weights.root}, {"fk", o.weights.fk}, {"foot", o.weights.foot},
+             {"velocity", o.weights.velocity}}}};
 }
 
 void from_json(const json& j, TrainOptions& o) {
@@ -43,6 +46,9 @@ void from_json(const json& j, TrainOptions& o) {
   o.query_time_fraction = j.value("query_time_fraction", d.query_time_fraction);
   o.query_joint_fraction = j.value("query_joint_fraction", d.query_joint_fraction);
   o.input_time_fraction_min = j.value("input_time_fraction_min", d.input_time_fraction_min);
+  // Runs written before these options existed trained without them.
+  o.input_whole_window_share = j.value("input_whole_window_share", 0.0);
+  o.continuous_query_times = j.value("continuous_query_times", false);
   o.val_every = j.value("val_every", d.val_every);
   o.val_windows = j.value("val_windows", d.val_windows);
   o.checkpoint_every = j.value("checkpoint_every", d.checkpoint_every);
@@ -54,6 +60,7 @@ void from_json(const json& j, TrainOptions& o) {
     o.weights.root = w.value("root", d.weights.root);
     o.weights.fk = w.value("fk", d.weights.fk);
     o.weights.foot = w.value("foot", d.weights.foot);
+    o.weights.velocity = w.value("velocity", 0.0);
   }
 }
 

@@ -15,6 +15,7 @@
 #include "funphase/core/progress.h"
 #include "funphase/motion/rotation.h"
 #include "funphase/train/checkpoint.h"
+#include "funphase/train/query_targets.h"
 #include "funphase/train/schedule.h"
 #include "funphase/train/training_loop.h"
 
@@ -33,6 +34,34 @@ torch::Tensor padded_codes(const std::vector<SkeletonCodes>& skeletons, int64_t 
     out[static_cast<int64_t>(s)].slice(0, 0, c.size(0)).copy_(c);
   }
   return out;
+}
+
+// Whether this step's encoder sees the whole window (with probability
+// `share`) instead of a random subset of its frames. Draws nothing when the
+// share is 0 or 1, so runs with either keep their random streams.
+bool whole_window_step(std::mt19937_64& rng, double share) {
+  if (share <= 0.0) return false;
+  if (share >= 1.0) return true;
+  return std::uniform_real_distribution<double>(0.0, 1.0)(rng) < share;
+}
+
+// The time code's highest frequency may not pass half the Nyquist rate of
+// the slowest training clip: above it, sin and cos of a frame's time flip
+// from one frame to the next (at exactly Nyquist sin is 0 on every frame
+// and cos alternates), a per-frame switch the decoder latches on to, and
+// between frames it then has nothing to go by.
+void check_time_frequencies(const nn::FunPhaseConfig& model, const data::MotionDataset& dataset) {
+  double slowest = 0;
+  for (const auto& clip : dataset.clips()) slowest = slowest == 0 ? clip.fps : std::min(slowest, clip.fps);
+  const double limit = 0.25 * slowest;
+  if (slowest > 0 && model.time_max_freq > limit + 1e-9) {
+    char text[256];
+    std::snprintf(text, sizeof text,
+                  "model %s: time_max_freq %.3g Hz is above half the Nyquist rate of the %.3g fps training data "
+                  "(%.3g Hz); lower it in the config, or train at a higher --fps",
+                  model.preset.c_str(), model.time_max_freq, slowest, limit);
+    throw Error(text);
+  }
 }
 
 json metrics_json(const ReconstructionMetrics& m) {
@@ -60,19 +89,18 @@ nn::MotionInput model_input(const data::Batch& batch, const std::vector<Skeleton
   return input;
 }
 
-LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, const torch::Tensor& frames,
+LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, const QueryTargets& targets,
                        const torch::Tensor& joints, const data::MotionDataset& dataset) {
   auto device = batch.rot6d.device();
-  auto f = frames.to(device), j = joints.to(device);
   const int64_t jmax = batch.rot6d.size(2);
   LossInputs in;
   in.pred_rot6d = out.rot6d;
   in.pred_root = out.root;
-  in.target_rot6d = batch.rot6d.index_select(1, f);
-  in.target_root = batch.root_normalized.index_select(1, f);
-  in.target_positions = batch.positions.index_select(1, f);
-  in.query_joints = j;
-  in.query_times = batch.times.index_select(1, f);
+  in.target_rot6d = targets.rot6d;
+  in.target_root = targets.root_normalized;
+  in.target_positions = targets.positions;
+  in.query_joints = joints.to(device);
+  in.query_times = targets.times;
   in.joint_mask = batch.joint_mask;
   in.offsets = batch.offsets;
   auto root = root_stats(dataset.stats(), device);
@@ -87,6 +115,11 @@ LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, co
     in.feet.push_back(motion::find_foot_joints(s));
   }
   return in;
+}
+
+LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, const torch::Tensor& frames,
+                       const torch::Tensor& joints, const data::MotionDataset& dataset) {
+  return loss_inputs(batch, out, query_targets(batch, grid_queries(frames), dataset.skeletons()), joints, dataset);
 }
 
 void JointErrorSums::add(const data::Batch& batch, const torch::Tensor& pred_positions,
@@ -142,6 +175,7 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
     throw Error("no training windows: every train clip is shorter than " +
                 std::to_string(dataset.options().window_frames) + " frames");
   }
+  check_time_frequencies(config.model, dataset);
   fs::create_directories(dir);
   torch::manual_seed(static_cast<uint64_t>(opt.seed));
   nn::FunPhase model(config.model);
@@ -186,19 +220,19 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
     const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
     const int64_t Q = std::clamp<int64_t>(std::llround(opt.query_time_fraction * T), std::min<int64_t>(2, T), T);
     const int64_t Jq = std::clamp<int64_t>(std::llround(opt.query_joint_fraction * J), 1, J);
-    auto frames = sample_sorted(rng, T, Q);
+    auto queries = opt.continuous_query_times ? continuous_queries(rng, T, Q) : grid_queries(sample_sorted(rng, T, Q));
     auto joints = sample_sorted(rng, J, Jq);
+    auto targets = query_targets(batch, queries, dataset.skeletons());
     auto input = model_input(batch, skeletons);
-    nn::DecodeQuery query{batch.times.index_select(1, frames.to(device)),
-                          input.joint_codes.index_select(1, joints.to(device))};
-    if (opt.input_time_fraction_min < 1.0) {
+    nn::DecodeQuery query{targets.times, input.joint_codes.index_select(1, joints.to(device))};
+    if (opt.input_time_fraction_min < 1.0 && !whole_window_step(rng, opt.input_whole_window_share)) {
       auto seen = sample_input_frames(rng, T, opt.input_time_fraction_min).to(device);
       input.rot6d = input.rot6d.index_select(1, seen);
       input.root = input.root.index_select(1, seen);
       input.times = input.times.index_select(1, seen);
     }
     auto out = model->forward(input, query);
-    auto terms = funphase_loss(loss_inputs(batch, out, frames, joints, dataset), opt.weights);
+    auto terms = funphase_loss(loss_inputs(batch, out, targets, joints, dataset), opt.weights);
 
     const double lr = schedule.at(step);
     for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
@@ -219,6 +253,7 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
       line = {{"step", done},         {"loss", loss},
               {"rotation", terms.rotation.item<double>()}, {"root", terms.root.item<double>()},
               {"fk", terms.fk.item<double>()},             {"foot", terms.foot.item<double>()},
+              {"velocity", terms.velocity.item<double>()},
               {"lr", lr},             {"step_time_s", dt}, {"windows_per_s", opt.batch_size / dt}};
     }
     if (!val_refs.empty() && ((opt.val_every > 0 && done % opt.val_every == 0) || done == opt.steps)) {

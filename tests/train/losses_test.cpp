@@ -105,3 +105,37 @@ TEST(FunPhaseLoss, GradientsReachThePrediction) {
   EXPECT_GT(in.pred_rot6d.grad().abs().sum().item<double>(), 0.0);
   EXPECT_GT(in.pred_root.grad().abs().sum().item<double>(), 0.0);
 }
+
+TEST(FunPhaseLoss, VelocityTermOfAGlidingRoot) {
+  auto in = still_chain();
+  // A constant offset moves no joint relative to the truth from one query
+  // to the next: no velocity error, though the FK error is large.
+  in.pred_root.select(2, 0).fill_(5.0f);
+  auto terms = funphase_loss(in);
+  EXPECT_NEAR(terms.velocity.item<double>(), 0.0, 1e-8);
+  EXPECT_GT(terms.fk.item<double>(), 1e-4);
+  // Gliding at 30 cm/s along +x: every joint's velocity is off by 0.3 m/s in x,
+  // the mean over xyz of the squared error is 0.09 / 3.
+  in.pred_root.select(2, 0).copy_(in.query_times * 30.0f);
+  terms = funphase_loss(in);
+  EXPECT_NEAR(terms.velocity.item<double>(), 0.09 / 3.0, 1e-5);
+  // Off by default; counted with a weight.
+  EXPECT_NEAR(terms.total.item<double>(), (0.5 * terms.root + 0.5 * terms.fk + 0.005 * terms.foot).item<double>(), 1e-6);
+  LossWeights w;
+  w.velocity = 2.0;
+  auto weighted = funphase_loss(in, w);
+  EXPECT_NEAR(weighted.total.item<double>() - terms.total.item<double>(), 2.0 * 0.09 / 3.0, 1e-5);
+}
+
+TEST(FunPhaseLoss, VelocityTermSkipsQueriesTooCloseInTime) {
+  auto in = still_chain(3);
+  // Queries at 0, 1e-6 s and 1/60 s; the prediction jumps 1 cm between the
+  // first two. The close pair is left out; the other pair sees the 1 cm step
+  // back over 1/60 s less the 1e-6 s.
+  in.query_times = torch::tensor({0.0f, 1e-6f, 1.0f / 60.0f}).unsqueeze(0).expand({2, 3}).clone();
+  in.pred_root.select(2, 0).copy_(torch::tensor({0.0f, 1.0f, 0.0f}).unsqueeze(0).expand({2, 3}));
+  auto terms = funphase_loss(in);
+  ASSERT_TRUE(std::isfinite(terms.velocity.item<double>()));
+  const double rate = 0.01 / (1.0 / 60.0 - 1e-6);  // m/s on the kept pair, x only
+  EXPECT_NEAR(terms.velocity.item<double>(), rate * rate / 3.0, 1e-3);  // mean over xyz
+}

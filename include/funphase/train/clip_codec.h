@@ -34,6 +34,37 @@ struct ClipCode {
   std::vector<WindowCode> windows;
 };
 
+// Raised-cosine blending of windows decoded in their canonical frames into
+// one world-space sequence: what decode_clip does with the model's windows,
+// shared with other per-window decoders (eval/pca_method.h). Each window's
+// root is turned back by its yaw and moved to its origin, and joint 0's
+// rotation turned back by its yaw; frames are weighted by
+// 0.5 - 0.5 cos(2π (u + e) / (span + 2e)) at u seconds from the window's
+// start (e = `edge`, so a window's edges keep a small, non-zero weight) and
+// summed. The blend is the weighted mean; float32 on the CPU.
+class WindowBlend {
+ public:
+  // `frames` output frames of `joints` joints; windows lasting `span` seconds
+  // (first to last frame).
+  WindowBlend(int64_t frames, int64_t joints, double span, double edge);
+  // One window: `frames` [n] int64 output frame indices, `u` [n] float64
+  // seconds from the window's start, `rot6d` [n, joints, 6] and `root`
+  // [n, 3] (cm) float32 in the window's canonical frame (yaw, origin_x,
+  // origin_z as data::canonicalize gave them). `root_joint`: rot6d's joint 0
+  // is the skeleton's root, so its rotation is turned back too. The
+  // arguments are not modified.
+  void add(const torch::Tensor& frames, const torch::Tensor& u, torch::Tensor rot6d, torch::Tensor root, double yaw,
+           double origin_x, double origin_z, bool root_joint);
+  // The weighted means: [frames, joints, 6] (6D, not yet re-orthonormalised:
+  // motion::sixd_to_matrix does that) and [frames, 3] cm.
+  torch::Tensor rot6d() const;
+  torch::Tensor root() const;
+
+ private:
+  torch::Tensor rot_, root_, weight_;
+  double span_, edge_;
+};
+
 // Starts of the windows of `window` frames that cover a clip of `frames`
 // frames, overlapping by half (hop = window / 2, at least 1); the last window
 // ends at the last frame. {0} when the clip is no longer than one window.

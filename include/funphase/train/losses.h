@@ -1,6 +1,6 @@
 // The FunPhase training objective (paper Eq. 8):
-//   L = w_rot·L_rot + w_root·L_root + w_fk·L_FK + w_foot·L_foot
-// with the paper's weights 0.5, 0.5, 0.5, 0.5·0.01 as defaults.
+//   L = w_rot·L_rot + w_root·L_root + w_fk·L_FK + w_foot·L_foot (+ w_vel·L_vel)
+// with the paper's weights 0.5, 0.5, 0.5, 0.5·0.01 (and 0) as defaults.
 //
 // Units: L_rot is the mean geodesic angle (radians); L_root the MSE of the
 // normalised root positions; L_FK the MSE of global joint positions in
@@ -24,10 +24,14 @@ struct LossWeights {
   double root = 0.5;
   double fk = 0.5;
   double foot = 0.005;
+  // Not in the paper: the squared error of joint velocities between
+  // consecutive queries (m/s)², which ties neighbouring decoded times together
+  // (queries otherwise never see each other). 0 = off.
+  double velocity = 0.0;
 };
 
 struct LossTerms {
-  torch::Tensor total, rotation, root, fk, foot;  // scalars
+  torch::Tensor total, rotation, root, fk, foot, velocity;  // scalars
   torch::Tensor pred_positions;                   // [B,Q,J,3] cm: FK of the prediction
 };
 
@@ -52,6 +56,9 @@ struct LossInputs {
   std::vector<std::vector<int64_t>> feet;
   double contact_height_cm = 5.0; // target foot within this height of its ground -> contact
   double contact_speed_cm_s = 50.0;
+  // Consecutive queries closer than this (seconds) are left out of the
+  // velocity term: their difference quotient is mostly float rounding.
+  double velocity_min_dt_s = 1.0 / 240.0;
 };
 
 // Joints that were not decoded keep their ground-truth rotation in the FK of

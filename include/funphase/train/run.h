@@ -44,6 +44,13 @@ struct TrainOptions {
   // What lets a model encode sparse keyframes (in-betweening, keyframe
   // conditioning); 1 = always the whole window.
   double input_time_fraction_min = 0.1;
+  // Share of steps whose encoder sees the whole window all the same (0..1):
+  // Table 1 encodes whole windows, in-betweening sparse ones.
+  double input_whole_window_share = 0.0;
+  // Decode at times drawn uniformly between the window's first and last
+  // frame, against interpolated truth (train/query_targets.h), instead of
+  // at a subset of its frames.
+  bool continuous_query_times = false;
   int64_t val_every = 100;        // steps between validations (0: only at the end)
   int64_t val_windows = 64;       // validation windows, spread evenly over the val split
   int64_t checkpoint_every = 200; // steps between checkpoints (and always at the end)

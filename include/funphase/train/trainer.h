@@ -16,6 +16,7 @@
 
 #include "funphase/data/batch.h"
 #include "funphase/data/dataset.h"
+#include "funphase/train/query_targets.h"
 #include "funphase/train/run.h"
 
 namespace funphase::train {
@@ -35,6 +36,9 @@ nn::MotionInput model_input(const data::Batch& batch, const std::vector<Skeleton
 // The loss inputs for decoding `batch` at frame indices `frames` [Q] and
 // joints `joints` [Jq] (both int64, ascending), given the decoded output.
 LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, const torch::Tensor& frames,
+                       const torch::Tensor& joints, const data::MotionDataset& dataset);
+// The same for queries between frames: `targets` from query_targets().
+LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, const QueryTargets& targets,
                        const torch::Tensor& joints, const data::MotionDataset& dataset);
 
 // Sums of joint errors over batches, for means over real joints and frames.
