@@ -1,6 +1,7 @@
 // funphase eval: the paper's autoencoder tables (Table 1 reconstruction,
-// Table 7 keyframe in-betweening) for several runs on the same held-out
-// clips; writes results.md and results.json (docs/evaluation.md).
+// with a PCA of each code size as the linear floor; Table 7 keyframe
+// in-betweening) for several runs on the same held-out clips; writes
+// results.md and results.json (docs/evaluation.md).
 #include <cstdio>
 #include <ctime>
 #include <fstream>
@@ -17,6 +18,7 @@
 #include "funphase/core/runtime.h"
 #include "funphase/data/cache.h"
 #include "funphase/eval/evaluation.h"
+#include "funphase/eval/pca_method.h"
 
 namespace funphase::cli {
 namespace {
@@ -27,6 +29,9 @@ struct EvalArgs {
   int64_t max_clips = 0, window = 50, max_windows = 512;
   std::vector<int64_t> distances{25, 15, 10, 5};
   bool no_inbetween = false;
+  bool no_pca = false;
+  std::vector<int64_t> pca;     // PCA sizes; empty: one per distinct code size of the runs
+  int64_t pca_windows = eval::PcaOptions{}.max_fit_windows;
 };
 
 data::Split parse_split(const std::string& s) {
@@ -59,6 +64,10 @@ std::string command_line(const EvalArgs& a) {
 }
 
 int run(const EvalArgs& a) {
+  if (a.no_pca && !a.pca.empty()) throw Error("--pca and --no-pca: give one of them");
+  for (int64_t k : a.pca) {
+    if (k < 1) throw Error("--pca: component counts must be >= 1, got " + std::to_string(k));
+  }
   const auto split = parse_split(a.split);
   const auto device = parse_device(a.device);
   // Runs first: a wrong folder fails before the data is read.
@@ -101,6 +110,28 @@ int run(const EvalArgs& a) {
   std::fprintf(stderr, "%zu of %zu clips are in the %s split of every run\n", selected.size(), clips.size(),
                a.split.c_str());
 
+  // The linear floor: a PCA of each code size, fitted on a run's training windows.
+  std::vector<std::unique_ptr<eval::PcaMethod>> floors;
+  if (!a.no_pca) {
+    eval::PcaOptions pca_options;
+    pca_options.max_fit_windows = a.pca_windows;
+    std::fprintf(stderr, "fitting the PCA floor on the runs' training windows\n");
+    floors = eval::make_pca_floor(raw, clips, a.pca, pca_options);
+    for (const auto& f : floors) {
+      const auto d = f->describe();
+      for (const auto& t : d["topologies"]) {
+        std::fprintf(stderr, "%s: %lld components of %lld numbers from %lld of %lld training windows of %s\n",
+                     f->label().c_str(), static_cast<long long>(t["components"].get<int64_t>()),
+                     static_cast<long long>(t["feature_numbers"].get<int64_t>()),
+                     static_cast<long long>(t["fit_windows"].get<int64_t>()),
+                     static_cast<long long>(t["train_windows"].get<int64_t>()),
+                     d["fitted_like"].get<std::string>().c_str());
+      }
+    }
+  }
+  std::vector<eval::Method*> rows = raw;
+  for (const auto& f : floors) rows.push_back(f.get());
+
   std::filesystem::create_directories(a.out);
   const auto log_path = std::filesystem::path(a.out) / "eval.log";
   std::FILE* log = std::fopen(log_path.c_str(), "w");
@@ -122,7 +153,7 @@ int run(const EvalArgs& a) {
   };
   eval::EvalResults results;
   try {
-    results = eval::evaluate(raw, clips, selected, options, progress);
+    results = eval::evaluate(rows, clips, selected, options, progress);
   } catch (...) {
     std::fclose(log);
     throw;
@@ -131,6 +162,8 @@ int run(const EvalArgs& a) {
 
   nlohmann::json runs = nlohmann::json::array();
   for (auto* m : raw) runs.push_back(m->describe());
+  nlohmann::json pca = nlohmann::json::array();
+  for (const auto& f : floors) pca.push_back(f->describe());
   std::time_t now = std::time(nullptr);
   char when[32];
   std::strftime(when, sizeof(when), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
@@ -139,6 +172,7 @@ int run(const EvalArgs& a) {
   doc["data"] = normal(a.data);
   doc["split"] = a.split;
   doc["runs"] = runs;
+  doc["pca"] = pca;
   doc["created"] = when;
 
   std::ostringstream pre;
@@ -147,6 +181,23 @@ int run(const EvalArgs& a) {
   for (const auto& r : runs) {
     pre << "- " << r["label"].get<std::string>() << ": `" << r["dir"].get<std::string>() << "`, step "
         << r["step"].get<int64_t>() << ", seed " << r["seed"].get<uint64_t>() << "\n";
+  }
+  if (!floors.empty()) {
+    pre << "\nPCA-K rows are the linear floor: a PCA autoencoder of the same windows (the model input: canonical 6D "
+           "rotations and normalised root) with K numbers per window, fitted on the training windows of a run:\n\n";
+    for (const auto& p : pca) {
+      pre << "- " << p["label"].get<std::string>() << ": like `" << p["fitted_like"].get<std::string>() << "`";
+      for (const auto& t : p["topologies"]) {
+        pre << ", " << t["fit_windows"].get<int64_t>() << " windows of " << t["feature_numbers"].get<int64_t>()
+            << " numbers";
+        if (!t["explained_variance"].is_null()) {
+          char share[32];
+          std::snprintf(share, sizeof(share), "%.1f", 100 * t["explained_variance"].get<double>());
+          pre << ", " << share << " % of their variance";
+        }
+      }
+      pre << "\n";
+    }
   }
   pre << "\n";
   const auto md_path = std::filesystem::path(a.out) / "results.md";
@@ -174,8 +225,19 @@ std::function<int()> setup(CLI::App& sub) {
       ->check(CLI::Range(int64_t{2}, int64_t{100000}));
   sub.add_option("--max-windows", a->max_windows, "at most this many in-betweening windows")->capture_default_str();
   sub.add_flag("--no-inbetween", a->no_inbetween, "skip the in-betweening table");
+  sub.add_flag("--no-pca", a->no_pca, "no PCA rows (the linear floor) in the reconstruction table");
+  sub.add_option("--pca", a->pca,
+                 "PCA rows with these numbers per window, comma-separated, fitted like the first run "
+                 "(default: one per distinct code size of the runs, each fitted like the first run with it)")
+      ->delimiter(',');
+  sub.add_option("--pca-windows", a->pca_windows, "training windows each PCA is fitted on, spread evenly (0: all)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
   sub.add_option("--format", a->format, "dataset format (auto, bandai, 100style, dog, generic)")->capture_default_str();
   sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
+  sub.footer(
+      "The reconstruction table gets PCA-K rows, the linear floor: a PCA autoencoder of the run's own windows (canonical\n"
+      "6D rotations and normalised root) with K numbers per window, as many as a run's code holds (FunPhase and DeepPhase\n"
+      "4C, Function AE C x latent length), fitted on that run's training windows only (docs/evaluation.md).");
   return [a] { return run(*a); };
 }
 

@@ -150,6 +150,7 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
     MetricRow row;
     row.label = methods[m]->label();
     row.run = methods[m]->run_dir().string();
+    row.code_numbers = methods[m]->code_numbers();
     for (const auto& metric : metrics) row.values[metric->info().name] = evaluate(*metric, pred, ref_motions);
     out.reconstruction.push_back(std::move(row));
   }
@@ -250,6 +251,11 @@ std::string results_markdown(const EvalResults& r, const std::string& preamble) 
   for (const auto& f : r.feet) md << " " << f;
   md << ". Ground truth: the physical metrics of the reference clips themselves.\n\n";
   table(table1_columns());
+  std::string sizes;
+  for (const auto& row : r.reconstruction) {
+    if (row.code_numbers > 0) sizes += (sizes.empty() ? "" : ", ") + row.label + " " + std::to_string(row.code_numbers);
+  }
+  if (!sizes.empty()) md << "\nNumbers per window in each code: " << sizes << ".\n";
   std::vector<std::string> rest;
   for (const auto& i : r.metrics) {
     if (std::find(table1_columns().begin(), table1_columns().end(), i.name) == table1_columns().end()) rest.push_back(i.name);
@@ -292,6 +298,7 @@ nlohmann::json results_json(const EvalResults& r) {
     for (const auto& [k, v] : row.values) values[k] = number(v);
     json j{{"label", row.label}, {"values", values}};
     if (!row.run.empty()) j["run"] = row.run;
+    if (row.code_numbers > 0) j["code_numbers"] = row.code_numbers;
     return j;
   };
   json recon = json::array();

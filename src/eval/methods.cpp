@@ -21,6 +21,11 @@ class FunPhaseMethod : public Method {
   explicit FunPhaseMethod(train::TrainedModel trained) : trained_(std::move(trained)) {}
   std::string name() const override { return trained_.config.model.use_phase ? "FunPhase" : "Function AE"; }
   int64_t channels() const override { return trained_.config.model.channels; }
+  // FunPhase: (s, a, f, b) per channel; Function AE: the bottleneck [C, N].
+  int64_t code_numbers() const override {
+    const auto& m = trained_.config.model;
+    return m.use_phase ? 4 * m.channels : m.channels * m.latent_length;
+  }
   const std::filesystem::path& run_dir() const override { return trained_.dir; }
   std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const override {
     return data::split_clips(clips, trained_.meta.options);
@@ -40,6 +45,7 @@ class FunPhaseMethod : public Method {
             {"method", name()},
             {"label", label()},
             {"channels", channels()},
+            {"code_numbers", code_numbers()},
             {"step", trained_.step},
             {"steps", c.train.steps},
             {"seed", c.train.seed},
@@ -62,6 +68,8 @@ class DeepPhaseMethod : public Method {
   explicit DeepPhaseMethod(train::TrainedDeepPhase trained) : trained_(std::move(trained)) {}
   std::string name() const override { return "DeepPhase"; }
   int64_t channels() const override { return trained_.config.model.channels; }
+  // (s, a, f, b) per channel and window.
+  int64_t code_numbers() const override { return 4 * trained_.config.model.channels; }
   const std::filesystem::path& run_dir() const override { return trained_.dir; }
   std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const override {
     return data::split_clips(clips, trained_.meta.options);
@@ -80,6 +88,7 @@ class DeepPhaseMethod : public Method {
             {"method", name()},
             {"label", label()},
             {"channels", channels()},
+            {"code_numbers", code_numbers()},
             {"step", trained_.step},
             {"steps", c.train.steps},
             {"seed", c.train.seed},

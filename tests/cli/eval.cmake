@@ -10,6 +10,13 @@ cli_test(eval_bad_split 1 "--split: expected train, val or test, got 'holdout'" 
 cli_test(eval_with_deepphase 0 "\\| FunPhase-8C \\| [0-9.]+ \\|.*\\| DeepPhase-8C \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\|.*\\| Ground truth \\|"
   REQUIRES "cli_run;cli_deepphase_resumed"
   COMMAND eval --data synthetic --runs ${OUT}/run ${OUT}/deepphase_run --max-clips 1 --no-inbetween --out ${OUT}/eval_deepphase)
+# The linear floor: PCA rows of the sizes --pca names (by default one per code
+# size: the tiny FunPhase-8C's 4 x 8 = 32); --pca with --no-pca is refused.
+cli_test(eval_pca 0 "\\| FunPhase-8C \\| [0-9.]+ \\|.*\\| PCA-32 \\| [0-9.]+ \\|.*\\| PCA-5 \\| [0-9.]+ \\|.*Numbers per window in each code: FunPhase-8C 32, PCA-32 32, PCA-5 5\\."
+  REQUIRES cli_run
+  COMMAND eval --data synthetic --runs ${OUT}/run --max-clips 1 --no-inbetween --pca 32,5 --out ${OUT}/eval_pca)
+cli_test(eval_pca_and_no_pca 1 "--pca and --no-pca" REQUIRES cli_run
+  COMMAND eval --data synthetic --runs ${OUT}/run --pca 8 --no-pca --out ${OUT}/never)
 cli_test(eval_clips_shorter_than_window 0 "no clip has 1000 frames at the rate of .*run; no in-betweening table" REQUIRES cli_run
   COMMAND eval --data synthetic --runs ${OUT}/run --max-clips 1 --window 1000 --out ${OUT}/eval_long_window)
 # --split-in-time: every clip cut into train / val / test frames; eval cuts

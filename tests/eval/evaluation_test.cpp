@@ -23,6 +23,7 @@ class FakeMethod : public Method {
       : name_(std::move(name)), lift_(lift), splits_(std::move(splits)), dir_("/runs/" + name_) {}
   std::string name() const override { return name_; }
   int64_t channels() const override { return 8; }
+  int64_t code_numbers() const override { return 4 * channels(); }
   const std::filesystem::path& run_dir() const override { return dir_; }
   std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const override {
     EXPECT_EQ(clips.size(), splits_.size());
@@ -138,6 +139,10 @@ TEST(Evaluation, KnownReconstructionErrorsAndTables) {
   EXPECT_NE(md.find("| Ground truth | — | — | — |"), std::string::npos) << md;
   auto j = results_json(r);
   EXPECT_EQ(j["reconstruction"][1]["label"], "Lifted-8C");
+  EXPECT_EQ(j["reconstruction"][1]["code_numbers"], 32);
+  EXPECT_EQ(j["ground_truth"].count("code_numbers"), 0u);
+  EXPECT_NE(md.find("Numbers per window in each code: Perfect-8C 32, Lifted-8C 32, Sunk-8C 32."), std::string::npos)
+      << md;
   EXPECT_NEAR(j["reconstruction"][1]["values"]["position_cm"].get<double>(), 2.0, 1e-4);
   EXPECT_EQ(j["metrics"].size(), 8u);
 }

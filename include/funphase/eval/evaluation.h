@@ -45,9 +45,10 @@ std::vector<int64_t> common_clips(const std::vector<Method*>& methods, const std
                                   data::Split split, int64_t max_clips);
 
 struct MetricRow {
-  std::string label;                    // "FunPhase-32C", "Ground truth"
-  std::string run;                      // run folder ("" for ground truth and SLERP)
+  std::string label;                    // "FunPhase-32C", "PCA-128", "Ground truth"
+  std::string run;                      // run folder ("" for ground truth, SLERP and PCA)
   std::map<std::string, double> values; // metric name -> value (NaN: undefined)
+  int64_t code_numbers = 0;             // Method::code_numbers (0: ground truth)
 };
 
 struct InbetweenRowOut {
@@ -60,7 +61,7 @@ struct InbetweenRowOut {
 
 struct EvalResults {
   std::vector<MetricInfo> metrics;      // columns, in reconstruction_metrics order
-  std::vector<MetricRow> reconstruction;  // one row per method, in the order given
+  std::vector<MetricRow> reconstruction;  // one row per method, in the order given (PCA rows are methods too)
   MetricRow ground_truth;               // physical metrics of the reference clips
   std::vector<std::string> clips;       // names of the evaluated clips
   int64_t frames = 0;                   // reference frames evaluated, all clips

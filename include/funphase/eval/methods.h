@@ -25,12 +25,16 @@ namespace funphase::eval {
 class Method {
  public:
   virtual ~Method() = default;
-  // "FunPhase", "Function AE", "DeepPhase".
+  // "FunPhase", "Function AE", "DeepPhase" ("PCA" for the linear floor, pca_method.h).
   virtual std::string name() const = 0;
   // Latent channels C (the paper's "-32C").
   virtual int64_t channels() const = 0;
-  // name + "-" + channels + "C": the row label of Table 1.
-  std::string label() const;
+  // How many numbers the method's code holds per window: FunPhase 4C (s, a,
+  // f, b per channel), Function AE C x latent_length, DeepPhase 4C; the size
+  // a PCA of the same windows is compared at (eval/pca_method.h).
+  virtual int64_t code_numbers() const = 0;
+  // The row label of Table 1; by default name + "-" + channels + "C".
+  virtual std::string label() const;
   virtual const std::filesystem::path& run_dir() const = 0;
   // The split `clips` had in this method's training run (same order as
   // `clips`), reproduced from the run's dataset options and seed.
