@@ -9,7 +9,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(FUNPHASE_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(FUNPHASE_BUILD_BENCH "Build the Google Benchmark targets" ON)
+option(FUNPHASE_BUILD_BENCH "Define the Google Benchmark targets (built by make bench, not by default)" ON)
 option(FUNPHASE_WERROR "Treat warnings as errors" OFF)
 
 # LibTorch: Debian's libtorch-dev 1.13 by default; point CMAKE_PREFIX_PATH at a
@@ -31,7 +31,13 @@ if(FUNPHASE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# The benchmarks are not part of the default build: `make bench` builds the
+# target funphase_bench (see bench/CMakeLists.txt).
 if(FUNPHASE_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+else()
+  add_custom_target(funphase_bench
+    COMMAND ${CMAKE_COMMAND} -E echo "benchmarks are off in this build folder (FUNPHASE_BUILD_BENCH=OFF)"
+    COMMAND ${CMAKE_COMMAND} -E false)
 endif()

@@ -28,8 +28,10 @@ test: build
 test-fast: build
 	cd $(BUILD) && ctest --output-on-failure -j$(JOBS) -LE slow
 
+# The benchmarks are not in the default build (so not in test or demo):
+# scripts/bench.sh builds them in the same build folder, then runs them.
 bench: build
-	scripts/bench.sh $(BUILD)
+	JOBS=$(JOBS) scripts/bench.sh $(BUILD)
 
 demo: build
 	scripts/demo.sh $(BUILD)

@@ -3,4 +3,3 @@
 funphase_add_module(control
   SOURCES controller.cpp features.cpp path.cpp controller_config.cpp controller_run.cpp generate.cpp
   DEPENDS funphase_eval funphase_train funphase_data funphase_nn funphase_motion funphase_core)
-target_compile_definitions(funphase_control PRIVATE FUNPHASE_CONFIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}/configs")

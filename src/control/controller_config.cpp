@@ -3,13 +3,13 @@
 // that uses them is controller_run.cpp.
 #include <filesystem>
 #include <string>
-#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "funphase/control/controller_run.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/preset_path.h"
 
 namespace funphase::control {
 namespace fs = std::filesystem;
@@ -55,29 +55,10 @@ void from_json(const json& j, ControllerConfig& c) {
 }
 
 ControllerConfig load_controller_preset(const std::string& name) {
-  fs::path path;
-  std::string tried;
-  if ((name.size() > 5 && name.substr(name.size() - 5) == ".json") || name.find('/') != std::string::npos) {
-    path = name;
-    if (!fs::is_regular_file(path)) throw Error("controller config '" + name + "': no such file");
-  } else {
-    const std::string stem = name.rfind("controller_", 0) == 0 ? name : "controller_" + name;
-    std::vector<fs::path> dirs;
-    if (const char* env = std::getenv("FUNPHASE_CONFIG_DIR")) dirs.emplace_back(env);
-#ifdef FUNPHASE_CONFIG_SOURCE_DIR
-    dirs.emplace_back(FUNPHASE_CONFIG_SOURCE_DIR);
-#endif
-    dirs.emplace_back("configs");
-    for (const auto& dir : dirs) {
-      fs::path candidate = dir / (stem + ".json");
-      if (fs::is_regular_file(candidate)) {
-        path = candidate;
-        break;
-      }
-      tried += (tried.empty() ? "" : ", ") + candidate.string();
-    }
-    if (path.empty()) throw Error("controller preset '" + name + "' not found (looked for " + tried + ")");
+  if (is_preset_file_path(name) && !fs::is_regular_file(name)) {
+    throw Error("controller config '" + name + "': no such file");
   }
+  const fs::path path = find_preset_file(name, {"controller", "controller_"});
   ControllerConfig c;
   try {
     c = json::parse(read_file(path)).get<ControllerConfig>();

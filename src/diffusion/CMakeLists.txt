@@ -1,4 +1,3 @@
 funphase_add_module(diffusion
   SOURCES config.cpp phase_transform.cpp schedule.cpp dit.cpp trainer.cpp generate.cpp
   DEPENDS funphase_train funphase_data funphase_nn funphase_motion funphase_core)
-target_compile_definitions(funphase_diffusion PRIVATE FUNPHASE_CONFIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}/configs")

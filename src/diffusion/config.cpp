@@ -1,14 +1,14 @@
 #include "funphase/diffusion/config.h"
 
-#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <set>
-#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/preset_path.h"
 
 namespace funphase::diffusion {
 namespace fs = std::filesystem;
@@ -32,25 +32,6 @@ void read(const json& j, const char* key, T& out) {
       throw Error(std::string(key) + ": " + e.what());
     }
   }
-}
-
-fs::path find_preset(const std::string& name) {
-  if (name.size() > 5 && name.substr(name.size() - 5) == ".json") return name;
-  if (name.find('/') != std::string::npos) return name;
-  const std::string stem = name.rfind("diffusion_", 0) == 0 ? name : "diffusion_" + name;
-  std::vector<fs::path> dirs;
-  if (const char* env = std::getenv("FUNPHASE_CONFIG_DIR")) dirs.emplace_back(env);
-#ifdef FUNPHASE_CONFIG_SOURCE_DIR
-  dirs.emplace_back(FUNPHASE_CONFIG_SOURCE_DIR);
-#endif
-  dirs.emplace_back("configs");
-  std::string tried;
-  for (const auto& dir : dirs) {
-    fs::path candidate = dir / (stem + ".json");
-    if (fs::is_regular_file(candidate)) return candidate;
-    tried += (tried.empty() ? "" : ", ") + candidate.string();
-  }
-  throw Error("diffusion preset '" + name + "' not found (looked for " + tried + ")");
 }
 
 }  // namespace
@@ -152,7 +133,7 @@ void from_json(const json& j, DiffusionConfig& c) {
 }
 
 DiffusionConfig load_diffusion_preset(const std::string& name_or_path) {
-  const fs::path path = find_preset(name_or_path);
+  const fs::path path = find_preset_file(name_or_path, {"diffusion", "diffusion_"});
   json j;
   try {
     j = json::parse(read_file(path));

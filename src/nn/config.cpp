@@ -1,7 +1,6 @@
 #include "funphase/nn/config.h"
 
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <set>
 
@@ -9,6 +8,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/preset_path.h"
 #include "funphase/nn/graph_encoding.h"
 
 namespace funphase::nn {
@@ -38,28 +38,12 @@ const std::set<std::string>& known_keys() {
       "joint_encoder_blocks", "joint_decoder_blocks", "root_latents", "root_dim", "root_encoder_blocks",
       "root_decoder_blocks", "encoder_depth", "heads", "mlp_ratio", "bottleneck_kernel", "time_frequencies",
       "time_min_freq", "time_max_freq", "joint_code_dim", "joint_code", "heat_times", "heat_probes",
-      "heat_seed", "window_seconds"};
+      "heat_seed", "window_seconds", "latent_at_query_time"};
   return keys;
 }
 
 void require(bool ok, const std::string& source, const std::string& key, const std::string& problem) {
   if (!ok) throw InputError(source, 0, key + ": " + problem);
-}
-
-fs::path find_preset(const std::string& name) {
-  std::vector<fs::path> dirs;
-  if (const char* env = std::getenv("FUNPHASE_CONFIG_DIR")) dirs.emplace_back(env);
-#ifdef FUNPHASE_CONFIG_SOURCE_DIR
-  dirs.emplace_back(FUNPHASE_CONFIG_SOURCE_DIR);
-#endif
-  dirs.emplace_back("configs");
-  std::string tried;
-  for (const auto& dir : dirs) {
-    fs::path candidate = dir / (name + ".json");
-    if (fs::is_regular_file(candidate)) return candidate;
-    tried += (tried.empty() ? "" : ", ") + candidate.string();
-  }
-  throw Error("preset '" + name + "' not found (looked for " + tried + ")");
 }
 
 }  // namespace
@@ -132,7 +116,8 @@ void to_json(nlohmann::json& json, const FunPhaseConfig& c) {
                         {"heat_times", c.heat_times},
                         {"heat_probes", c.heat_probes},
                         {"heat_seed", c.heat_seed},
-                        {"window_seconds", c.window_seconds}};
+                        {"window_seconds", c.window_seconds},
+                        {"latent_at_query_time", c.latent_at_query_time}};
 }
 
 void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
@@ -166,13 +151,12 @@ void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
   read_optional(json, "heat_probes", out.heat_probes);
   read_optional(json, "heat_seed", out.heat_seed);
   read_optional(json, "window_seconds", out.window_seconds);
+  read_optional(json, "latent_at_query_time", out.latent_at_query_time);
   c = out;
 }
 
 FunPhaseConfig load_preset(const std::string& name_or_path) {
-  const bool is_path = name_or_path.find('/') != std::string::npos ||
-                       (name_or_path.size() > 5 && name_or_path.substr(name_or_path.size() - 5) == ".json");
-  const fs::path path = is_path ? fs::path(name_or_path) : find_preset(name_or_path);
+  const fs::path path = find_preset_file(name_or_path);
   const std::string text = read_file(path);
   nlohmann::json json;
   try {

@@ -1,7 +1,6 @@
 #include "funphase/nn/deepphase.h"
 
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <set>
 
@@ -10,6 +9,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/preset_path.h"
 
 namespace funphase::nn {
 namespace {
@@ -32,28 +32,6 @@ void read_key(const nlohmann::json& json, const char* key, T& out, bool required
   } catch (const nlohmann::json::exception&) {
     throw Error(std::string(key) + ": wrong type (" + it->type_name() + ")");
   }
-}
-
-// The folders nn::load_preset searches, in its order.
-fs::path find_preset(const std::string& name) {
-  std::vector<fs::path> dirs;
-  if (const char* env = std::getenv("FUNPHASE_CONFIG_DIR")) dirs.emplace_back(env);
-#ifdef FUNPHASE_CONFIG_SOURCE_DIR
-  dirs.emplace_back(FUNPHASE_CONFIG_SOURCE_DIR);
-#endif
-  dirs.emplace_back("configs");
-  std::vector<std::string> names;
-  if (name.rfind("deepphase_", 0) != 0) names.push_back("deepphase_" + name);
-  names.push_back(name);
-  std::string tried;
-  for (const auto& n : names) {
-    for (const auto& dir : dirs) {
-      fs::path candidate = dir / (n + ".json");
-      if (fs::is_regular_file(candidate)) return candidate;
-      tried += (tried.empty() ? "" : ", ") + candidate.string();
-    }
-  }
-  throw Error("DeepPhase preset '" + name + "' not found (looked for " + tried + ")");
 }
 
 }  // namespace
@@ -93,9 +71,9 @@ void from_json(const nlohmann::json& json, DeepPhaseConfig& c) {
 }
 
 DeepPhaseConfig load_deepphase_preset(const std::string& name_or_path) {
-  const bool is_path = name_or_path.find('/') != std::string::npos ||
-                       (name_or_path.size() > 5 && name_or_path.substr(name_or_path.size() - 5) == ".json");
-  const fs::path path = is_path ? fs::path(name_or_path) : find_preset(name_or_path);
+  // "deepphase_<name>" first, then <name> itself: a FunPhase preset named by
+  // mistake is found and reported as the wrong kind below.
+  const fs::path path = find_preset_file(name_or_path, {"DeepPhase", "deepphase_", true});
   nlohmann::json json;
   try {
     json = nlohmann::json::parse(read_file(path));

@@ -40,13 +40,31 @@ FunPhaseImpl::FunPhaseImpl(FunPhaseConfig config)
   if (c.use_phase) phase_ = register_module("phase", PhaseLayer(c.channels, c.latent_length));
   latent_to_joint = register_module("latent_to_joint", torch::nn::Linear(c.latent_length, c.joint_dim));
   latent_to_root = register_module("latent_to_root", torch::nn::Linear(c.latent_length, c.root_dim));
-  joint_query = register_module("joint_query", Mlp(c.joint_code_dim + time_dim, c.joint_dim, c.joint_dim));
-  root_query = register_module("root_query", Mlp(time_dim, c.root_dim, c.root_dim));
+  const int64_t at_time = c.latent_at_query_time ? c.channels : 0;
+  joint_query =
+      register_module("joint_query", Mlp(c.joint_code_dim + time_dim + at_time, c.joint_dim, c.joint_dim));
+  root_query = register_module("root_query", Mlp(time_dim + at_time, c.root_dim, c.root_dim));
   joint_decoder = register_module("joint_decoder",
                                   PerceiverDecoder(c.joint_dim, c.joint_decoder_blocks, c.heads, c.mlp_ratio, 6));
   root_decoder = register_module("root_decoder",
                                  PerceiverDecoder(c.root_dim, c.root_decoder_blocks, c.heads, c.mlp_ratio, 3));
   xavier_init(*this);
+}
+
+torch::Tensor latent_at_times(const torch::Tensor& decoder_latent, const torch::Tensor& times, double window_seconds) {
+  TORCH_CHECK(decoder_latent.dim() == 3 && times.dim() == 2 && times.size(0) == decoder_latent.size(0),
+              "latent_at_times: latent [B,C,N] and times [B,Q] expected");
+  const int64_t batch = decoder_latent.size(0), channels = decoder_latent.size(1), n = decoder_latent.size(2);
+  auto position = times * (static_cast<double>(n) / window_seconds);  // [B,Q]
+  auto below = position.floor();
+  auto weight = (position - below).unsqueeze(1);                            // [B,1,Q]
+  auto lo = below.to(torch::kInt64).remainder(n), hi = (lo + 1).remainder(n);
+  const int64_t q = times.size(1);
+  auto gather = [&](const torch::Tensor& index) {
+    return decoder_latent.gather(2, index.unsqueeze(1).expand({batch, channels, q}));
+  };
+  auto value = gather(lo) * (1 - weight) + gather(hi) * weight;  // [B,C,Q]
+  return value.transpose(1, 2);                                   // [B,Q,C]
 }
 
 torch::Tensor FunPhaseImpl::model_tensor(const torch::Tensor& t) const {
@@ -127,6 +145,10 @@ DecodeOutput FunPhaseImpl::decode(const torch::Tensor& decoder_latent, const Dec
   torch::Tensor root_latents = latent_to_root(parts[1]);    // [B,Lr,dr]
 
   torch::Tensor time_code = time_encoding_(model_tensor(query.times));  // [B,Q,2K]
+  if (c.latent_at_query_time) {
+    auto at_time = latent_at_times(model_tensor(decoder_latent), model_tensor(query.times), c.window_seconds);
+    time_code = torch::cat({time_code, at_time}, -1);
+  }
   torch::Tensor codes = model_tensor(query.joint_codes);
   torch::Tensor joint_features =
       torch::cat({codes.unsqueeze(1).expand({batch, q_count, jq, c.joint_code_dim}),

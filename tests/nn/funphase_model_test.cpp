@@ -185,3 +185,33 @@ TEST(FunPhase, PresetParameterCounts) {
     }
   }
 }
+
+TEST(FunPhase, LatentAtTimesReadsTheCurvesCircularly) {
+  // Two channels of four samples over a 1-s window: samples at 0, 0.25, 0.5, 0.75 s.
+  auto latent = torch::tensor({0.0f, 1.0f, 2.0f, 3.0f, 10.0f, 20.0f, 30.0f, 40.0f}).view({1, 2, 4});
+  auto times = torch::tensor({0.0f, 0.25f, 0.125f, 0.875f, 1.0f}).view({1, 5});
+  auto at = latent_at_times(latent, times, 1.0);  // [1,5,2]
+  ASSERT_EQ(at.sizes(), (std::vector<int64_t>{1, 5, 2}));
+  const float expected[5][2] = {{0, 10}, {1, 20}, {0.5f, 15}, {1.5f, 25}, {0, 10}};  // 0.875 s: halfway 3 -> 0
+  for (int q = 0; q < 5; ++q) {
+    for (int c = 0; c < 2; ++c) EXPECT_NEAR(at[0][q][c].item<float>(), expected[q][c], 1e-5) << q << "," << c;
+  }
+  // A 2-s window stretches the axis: 0.5 s is sample 1.
+  EXPECT_NEAR(latent_at_times(latent, torch::tensor({{0.5f}}), 2.0)[0][0][0].item<float>(), 1.0f, 1e-6);
+}
+
+TEST(FunPhase, QueriesCanReadTheLatentAtTheirTime) {
+  FunPhaseConfig c = load_preset("tiny");
+  c.latent_at_query_time = true;
+  FunPhase model(c);
+  auto in = random_input(c, 2, 12, 5, 3);
+  auto enc = model->encode(in);
+  auto out = model->decode(enc.decoder_latent, query_of(in));
+  EXPECT_EQ(out.rot6d.sizes(), (std::vector<int64_t>{2, 12, 5, 6}));
+  // The queries' extra inputs are the C latent values.
+  FunPhaseConfig plain = load_preset("tiny");
+  EXPECT_EQ(model->parameter_count() - FunPhase(plain)->parameter_count(), c.channels * (c.joint_dim + c.root_dim));
+  // Gradients reach the phase parameters through the read-out too.
+  out.rot6d.pow(2).mean().backward();
+  EXPECT_GT(model->named_parameters()["joint_query.fc1.weight"].grad().abs().sum().item<double>(), 0.0);
+}

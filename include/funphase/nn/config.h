@@ -44,6 +44,12 @@ struct FunPhaseConfig {
   uint64_t heat_seed = 0;           // heat codes: probe seed
 
   double window_seconds = 1.0;    // window length the model is trained on (data pipeline hint)
+  // The decoder also reads the latent curves where a query's time falls on
+  // the latent axis (taken to span one window_seconds, circularly): each
+  // query gets the C values of the rebuilt sinusoids at its time, besides
+  // cross-attending to all latent tokens (paper Fig. 2: "the functions are
+  // evaluated at the coordinates given as input to the decoder").
+  bool latent_at_query_time = false;
 
   // Throws funphase::Error naming `source` and the offending key when a value
   // is out of range or the sizes are inconsistent.

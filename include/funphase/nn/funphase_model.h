@@ -6,8 +6,8 @@
 //   Conv1d(Lj+Lr -> C, kernel K, circular) over the latent axis -> latent [B,C,N]
 //   phase layer: latent -> (s,a,f,b) [B,C] each -> a·sin(2π(f·τ − s)) + b [B,C,N]    (FunPhase only)
 //   Conv1d(C -> Lj+Lr, kernel K, circular) -> split -> Linear -> [B,Lj,dj], [B,Lr,dr]
-//   joint queries (t',j'): MLP([joint code, time enc]) -> PerceiverDecoder -> 6D
-//   root queries (t'):     MLP(time enc)               -> PerceiverDecoder -> 3
+//   joint queries (t',j'): MLP([joint code, time enc (, latent at t')]) -> PerceiverDecoder -> 6D
+//   root queries (t'):     MLP(time enc (, latent at t'))               -> PerceiverDecoder -> 3
 // Shapes and conventions in docs/model.md; phase conventions in phase_layer.h.
 //
 // All input tensors must be on the model's device; floating inputs are cast
@@ -54,6 +54,12 @@ struct DecodeOutput {
   torch::Tensor rot6d;  // [B,Q,Jq,6] (raw 6D, not orthonormalised)
   torch::Tensor root;   // [B,Q,3]
 };
+
+// Latent curves [B,C,N] read at times [B,Q] (seconds), the N samples taken to
+// span `window_seconds` circularly: sample n sits at n·window_seconds/N,
+// values in between are linear. Returns [B,Q,C]. Used by the decoder of a
+// config with latent_at_query_time.
+torch::Tensor latent_at_times(const torch::Tensor& latent, const torch::Tensor& times, double window_seconds);
 
 class FunPhaseImpl : public torch::nn::Module {
  public:
