@@ -2,11 +2,13 @@
 // with a PCA of each code size as the linear floor; Table 7 keyframe
 // in-betweening) for several runs on the same held-out clips; writes
 // results.md and results.json (docs/evaluation.md).
+#include <algorithm>
 #include <cstdio>
 #include <ctime>
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -23,22 +25,76 @@
 namespace funphase::cli {
 namespace {
 
+// Table 7's window (paper supp. 9: "a fixed window of 50 frames").
+constexpr int64_t kPaperInbetweenWindow = 50;
+
 struct EvalArgs {
   std::string data, split = "test", out = "eval", device = "cpu", format = "auto", feet;
   std::vector<std::string> runs;
-  int64_t max_clips = 0, window = 50, max_windows = 512;
+  int64_t max_clips = 0, window = 0, max_windows = 512;
   std::vector<int64_t> distances{25, 15, 10, 5};
   bool no_inbetween = false;
   bool no_pca = false;
+  bool no_superres = false;
   std::vector<int64_t> pca;     // PCA sizes; empty: one per distinct code size of the runs
   int64_t pca_windows = eval::PcaOptions{}.max_fit_windows;
 };
 
-data::Split parse_split(const std::string& s) {
+// A split every run must put the clips in, or nullopt for "all" (every clip
+// of the folder, no split reproduced).
+std::optional<data::Split> parse_split(const std::string& s) {
+  if (s == "all") return std::nullopt;
   for (auto split : {data::Split::Train, data::Split::Val, data::Split::Test}) {
     if (s == data::split_name(split)) return split;
   }
-  throw Error("--split: expected train, val or test, got '" + s + "'");
+  throw Error("--split: expected train, val, test or all, got '" + s + "'");
+}
+
+// A data path as compared between runs and --data.
+std::string normal_path(const std::string& p) {
+  if (p == "synthetic") return p;
+  auto s = std::filesystem::absolute(p).lexically_normal().string();
+  while (s.size() > 1 && s.back() == '/') s.pop_back();
+  return s;
+}
+
+// --split all: the clips the PCA floor is fitted on are the runs' own
+// training data (the folder and format their runs record), cut in time as
+// the runs cut theirs; make_pca_floor then keeps the training split of them.
+// `loaded` are the --data clips as loaded (uncut), reused when that is the
+// same folder. Throws funphase::Error ending in "pass --no-pca" when the runs
+// record no data, or different data, or cuts that differ.
+std::vector<data::Clip> runs_training_clips(const std::vector<eval::Method*>& runs, const EvalArgs& a,
+                                            const std::vector<data::Clip>& loaded) {
+  std::string path, format;
+  for (auto* m : runs) {
+    const auto d = m->describe();
+    const auto p = d.value("data", std::string());
+    auto f = d.value("data_format", std::string());
+    if (f.empty()) f = "auto";
+    if (p.empty())
+      throw Error("--split all: " + m->run_dir().string() +
+                  " records no training data, which the PCA floor is fitted on; pass --no-pca");
+    if (path.empty()) {
+      path = p;
+      format = f;
+    } else if (normal_path(p) != normal_path(path) || f != format) {
+      throw Error("--split all: " + runs.front()->run_dir().string() + " was trained on " + path + " (" + format +
+                  ") and " + m->run_dir().string() + " on " + p + " (" + f +
+                  "), and the PCA floor is fitted on one run's training data; pass --no-pca or evaluate them separately");
+    }
+  }
+  try {
+    const auto cut = eval::runs_cut(runs);
+    if (normal_path(path) == normal_path(a.data) && format == a.format) return data::split_clips_in_time(loaded, cut);
+    data::LoadOptions load;
+    load.format = data::parse_format(format);
+    std::fprintf(stderr, "loading %s (the runs' training data, for the PCA floor)\n", path.c_str());
+    return data::split_clips_in_time(data::load_clips_cached(path, load).clips, cut);
+  } catch (const Error& e) {
+    throw Error(std::string("--split all: the PCA floor is fitted on the runs' own training clips: ") + e.what() +
+                "; pass --no-pca");
+  }
 }
 
 std::vector<std::string> split_list(const std::string& list) {
@@ -69,6 +125,7 @@ int run(const EvalArgs& a) {
     if (k < 1) throw Error("--pca: component counts must be >= 1, got " + std::to_string(k));
   }
   const auto split = parse_split(a.split);
+  const bool all = !split.has_value();  // --split all: every clip, no split reproduced
   const auto device = parse_device(a.device);
   // Runs first: a wrong folder fails before the data is read.
   std::vector<std::unique_ptr<eval::Method>> methods;
@@ -77,18 +134,16 @@ int run(const EvalArgs& a) {
     methods.push_back(eval::load_method(dir, device));
     raw.push_back(methods.back().get());
   }
-  const auto cut = eval::runs_cut(raw);  // before the data: runs split differently fail at once
+  // Before the data: runs at different rates, or split differently, fail at once.
+  eval::runs_fps(raw);
+  // --split all reproduces no split, so the clips stay whole (uncut even for
+  // runs split in time; docs/evaluation.md).
+  const auto cut = all ? data::DatasetOptions{} : eval::runs_cut(raw);
   // A run's split is reproduced on this folder's clip list: only the folder
   // it was trained on gives back its held-out clips.
-  auto normal = [](const std::string& p) {
-    if (p == "synthetic") return p;
-    auto s = std::filesystem::absolute(p).lexically_normal().string();
-    while (s.size() > 1 && s.back() == '/') s.pop_back();
-    return s;
-  };
   for (auto* m : raw) {
     const auto trained_on = m->describe().value("data", std::string());
-    if (!trained_on.empty() && normal(trained_on) != normal(a.data)) {
+    if (!all && !trained_on.empty() && normal_path(trained_on) != normal_path(a.data)) {
       std::fprintf(stderr, "warning: %s was trained on %s, not %s: its split is reproduced on this data's clips\n",
                    m->run_dir().c_str(), trained_on.c_str(), a.data.c_str());
     }
@@ -99,16 +154,36 @@ int run(const EvalArgs& a) {
   auto clips = data::split_clips_in_time(data::load_clips_cached(a.data, load).clips, cut);
 
   eval::EvalOptions options;
-  options.split = split;
+  options.split = split.value_or(data::Split::Test);  // unused with --split all
   options.max_clips = a.max_clips;
   options.foot_patterns = split_list(a.feet);
   options.keyframe_distances = a.distances;
+  // A model asked for more frames than its own window decodes times it never
+  // saw: Table 7's window is at most the shortest run's (the paper's 50
+  // frames sit inside its 60-frame windows).
   options.inbetween_window = a.window;
+  if (options.inbetween_window <= 0) {
+    options.inbetween_window = kPaperInbetweenWindow;
+    for (auto* m : raw) {
+      const int64_t own = m->dataset_options().window_frames;
+      if (own > 0) options.inbetween_window = std::min(options.inbetween_window, own);
+    }
+  }
   options.inbetween_max_windows = a.max_windows;
   options.inbetween = !a.no_inbetween;
-  auto selected = eval::common_clips(raw, clips, split, a.max_clips);
-  std::fprintf(stderr, "%zu of %zu clips are in the %s split of every run\n", selected.size(), clips.size(),
-               a.split.c_str());
+  options.superres = !a.no_superres;
+  std::vector<int64_t> selected;
+  std::string which;  // the clips, for the preamble
+  if (all) {
+    selected = eval::every_clip(clips, a.max_clips);
+    which = "all " + std::to_string(clips.size()) + " clips (no split reproduced)";
+    if (selected.size() < clips.size()) which += ", " + std::to_string(selected.size()) + " of them spread evenly";
+  } else {
+    selected = eval::common_clips(raw, clips, *split, a.max_clips);
+    which = std::to_string(selected.size()) + " of " + std::to_string(clips.size()) + " clips are in the " + a.split +
+            " split of every run";
+  }
+  std::fprintf(stderr, "%s\n", which.c_str());
 
   // The linear floor: a PCA of each code size, fitted on a run's training windows.
   std::vector<std::unique_ptr<eval::PcaMethod>> floors;
@@ -116,7 +191,8 @@ int run(const EvalArgs& a) {
     eval::PcaOptions pca_options;
     pca_options.max_fit_windows = a.pca_windows;
     std::fprintf(stderr, "fitting the PCA floor on the runs' training windows\n");
-    floors = eval::make_pca_floor(raw, clips, a.pca, pca_options);
+    floors = all ? eval::make_pca_floor(raw, runs_training_clips(raw, a, clips), a.pca, pca_options)
+                 : eval::make_pca_floor(raw, clips, a.pca, pca_options);
     for (const auto& f : floors) {
       const auto d = f->describe();
       for (const auto& t : d["topologies"]) {
@@ -169,7 +245,7 @@ int run(const EvalArgs& a) {
   std::strftime(when, sizeof(when), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
   auto doc = eval::results_json(results);
   doc["command"] = command_line(a);
-  doc["data"] = normal(a.data);
+  doc["data"] = normal_path(a.data);
   doc["split"] = a.split;
   doc["runs"] = runs;
   doc["pca"] = pca;
@@ -177,7 +253,13 @@ int run(const EvalArgs& a) {
 
   std::ostringstream pre;
   pre << "# Evaluation\n\n`" << doc["command"].get<std::string>() << "`\n\nData: `" << doc["data"].get<std::string>()
-      << "`, " << a.split << " split of every run (" << results.clips.size() << " clips). Runs:\n\n";
+      << "`, ";
+  if (all) {
+    pre << which << "; whether any run trained on them is the user's to vouch for";
+  } else {
+    pre << a.split << " split of every run (" << results.clips.size() << " clips)";
+  }
+  pre << ". Runs:\n\n";
   for (const auto& r : runs) {
     pre << "- " << r["label"].get<std::string>() << ": `" << r["dir"].get<std::string>() << "`, step "
         << r["step"].get<int64_t>() << ", seed " << r["seed"].get<uint64_t>() << "\n";
@@ -214,18 +296,24 @@ std::function<int()> setup(CLI::App& sub) {
   auto a = std::make_shared<EvalArgs>();
   sub.add_option("--data", a->data, "motion folder (or \"synthetic\"), split as each run's dataset was")->required();
   sub.add_option("--runs", a->runs, "run folders to compare (FunPhase, Function AE, DeepPhase)")->required();
-  sub.add_option("--split", a->split, "train, val or test: clips in this split of every run")->capture_default_str();
+  sub.add_option("--split", a->split,
+                 "train, val or test: clips in this split of every run; all: every clip of --data, no split "
+                 "reproduced (new recordings no run saw)")
+      ->capture_default_str();
   sub.add_option("--out", a->out, "folder for results.md, results.json and eval.log")->capture_default_str();
   sub.add_option("--max-clips", a->max_clips, "at most this many clips, spread evenly (0: all)")->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   sub.add_option("--feet", a->feet, "foot joint name patterns, comma-separated (default: auto)");
   sub.add_option("--distances", a->distances, "keyframe distances of the in-betweening table")->delimiter(',')
       ->capture_default_str();
-  sub.add_option("--window", a->window, "in-betweening window in frames (paper: 50)")->capture_default_str()
+  sub.add_option("--window", a->window,
+                 "in-betweening window in frames (0: the paper's 50, or the shortest run window if shorter)")->capture_default_str()
       ->check(CLI::Range(int64_t{2}, int64_t{100000}));
   sub.add_option("--max-windows", a->max_windows, "at most this many in-betweening windows")->capture_default_str();
   sub.add_flag("--no-inbetween", a->no_inbetween, "skip the in-betweening table");
   sub.add_flag("--no-pca", a->no_pca, "no PCA rows (the linear floor) in the reconstruction table");
+  sub.add_flag("--no-superres", a->no_superres,
+               "skip the super-resolution table (clips at a multiple of the runs' rate, decoded at their own)");
   sub.add_option("--pca", a->pca,
                  "PCA rows with these numbers per window, comma-separated, fitted like the first run "
                  "(default: one per distinct code size of the runs, each fitted like the first run with it)")
@@ -237,7 +325,10 @@ std::function<int()> setup(CLI::App& sub) {
   sub.footer(
       "The reconstruction table gets PCA-K rows, the linear floor: a PCA autoencoder of the run's own windows (canonical\n"
       "6D rotations and normalised root) with K numbers per window, as many as a run's code holds (FunPhase and DeepPhase\n"
-      "4C, Function AE C x latent length), fitted on that run's training windows only (docs/evaluation.md).");
+      "4C, Function AE C x latent length), fitted on that run's training windows only (docs/evaluation.md).\n"
+      "Table 1 is scored at the runs' own frame rate (the clips are resampled to it; all runs must share one). Clips\n"
+      "whose rate is a multiple m >= 2 of it also get a super-resolution table: decoded at their own rate, error on\n"
+      "the frames of the runs' grid and between them, ACL at that rate (--no-superres skips it).");
   return [a] { return run(*a); };
 }
 

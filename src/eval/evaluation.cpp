@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -11,6 +12,7 @@
 
 #include "funphase/core/error.h"
 #include "funphase/data/cache.h"
+#include "funphase/data/resample.h"
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/inbetween_eval.h"
 #include "funphase/train/run.h"
@@ -44,6 +46,154 @@ bool same_values(const std::vector<double>& a, const std::vector<double>& b) {
   return true;
 }
 
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// A method in a message: its run folder, or its label for a PCA row.
+// The row label of methods[m]: its label(), with the run folder's name added
+// when another method of the table has the same label (two FunPhase-32C runs).
+std::string row_label(const std::vector<Method*>& methods, size_t m) {
+  const std::string label = methods[m]->label();
+  for (size_t k = 0; k < methods.size(); ++k) {
+    if (k != m && methods[k]->label() == label && !methods[m]->run_dir().empty()) {
+      return label + " (" + methods[m]->run_dir().filename().string() + ")";
+    }
+  }
+  return label;
+}
+
+std::string who(const Method* m) { return m->run_dir().empty() ? m->label() : m->run_dir().string(); }
+
+// "30", "29.97".
+std::string rate_number(double fps) {
+  const bool whole = std::abs(fps - std::round(fps)) < 1e-6;
+  return format_value(fps, whole ? 0 : 2);
+}
+
+// "30 fps", "29.97 fps"; "each clip's own rate" for 0.
+std::string fps_text(double fps) { return fps > 0 ? rate_number(fps) + " fps" : std::string("each clip's own rate"); }
+
+// "60 fps" / "60, 120 fps".
+std::string rates_text(const std::vector<double>& rates) {
+  std::string out;
+  for (double r : rates) out += (out.empty() ? "" : ", ") + rate_number(r);
+  return out + " fps";
+}
+
+// At most `max_clips` of `all`, spread evenly (max_clips <= 0: all of them).
+std::vector<int64_t> spread_evenly(const std::vector<int64_t>& all, int64_t max_clips) {
+  const auto n = static_cast<int64_t>(all.size());
+  if (max_clips <= 0 || max_clips >= n) return all;
+  std::vector<int64_t> picked;
+  for (int64_t i = 0; i < max_clips; ++i) picked.push_back(all[static_cast<size_t>(i * n / max_clips)]);
+  return picked;
+}
+
+// Frames `index` ([n] int64, n >= 1) of a motion.
+Motion frames_of(const Motion& m, const torch::Tensor& index) {
+  Motion out = m;
+  out.positions = m.positions.index_select(0, index);
+  if (m.local_rotations.defined()) out.local_rotations = m.local_rotations.index_select(0, index);
+  return out;
+}
+
+// The super-resolution table: every selected clip whose own rate is an
+// integer multiple m >= 2 of the runs' `rate`, reconstructed by every method
+// at that own rate; position error on the frames of the runs' grid (index %
+// m == 0) and between them, ACL at the clip's rate.
+SuperResResults superres_table(const std::vector<Method*>& methods, const std::vector<data::Clip>& clips,
+                               const std::vector<int64_t>& selected, double rate,
+                               const std::vector<std::string>& patterns, const MetricOptions& metric_options,
+                               const ProgressFn& progress) {
+  SuperResResults s;
+  s.fps = rate;
+  if (!(rate > 0)) {
+    s.note = "No super-resolution table: the runs work at each clip's own frame rate, so no clip is sampled above it";
+    return s;
+  }
+  std::vector<const data::Clip*> high;
+  std::vector<int64_t> multiple;
+  for (int64_t i : selected) {
+    const auto& c = clips[static_cast<size_t>(i)];
+    const auto m = static_cast<int64_t>(std::llround(c.fps / rate));
+    if (m < 2 || std::abs(c.fps - static_cast<double>(m) * rate) > 1e-6 * c.fps) continue;
+    high.push_back(&c);
+    multiple.push_back(m);
+    s.clips.push_back(c.name);
+    if (std::none_of(s.clip_fps.begin(), s.clip_fps.end(), [&](double f) { return std::abs(f - c.fps) < 1e-6; }))
+      s.clip_fps.push_back(c.fps);
+    if (std::find(s.multiples.begin(), s.multiples.end(), m) == s.multiples.end()) s.multiples.push_back(m);
+  }
+  std::sort(s.clip_fps.begin(), s.clip_fps.end());
+  std::sort(s.multiples.begin(), s.multiples.end());
+  if (high.empty()) {
+    s.note = "No super-resolution table: no evaluated clip's frame rate is an integer multiple (2 or more) of the runs' " +
+             fps_text(rate);
+    return s;
+  }
+  const size_t n = high.size();
+  const auto total = static_cast<int64_t>(n);
+  std::vector<int64_t> frames(n);
+  for (size_t i = 0; i < n; ++i) frames[i] = high[i]->num_frames();
+  std::vector<std::vector<data::Clip>> recon(methods.size());
+  for (size_t m = 0; m < methods.size(); ++m) {
+    const std::string what = methods[m]->label() + " super-resolution";
+    for (size_t i = 0; i < n; ++i) {
+      if (progress) progress(what, static_cast<int64_t>(i), total);
+      recon[m].push_back(methods[m]->reconstruct(*high[i]));
+      frames[i] = std::min(frames[i], recon[m].back().num_frames());
+    }
+    if (progress) progress(what, total, total);
+  }
+
+  // The truth at the clips' own rate, on the frames every method returned,
+  // and which of those frames lie on the runs' grid.
+  const auto position = make_metric("position_cm", metric_options);
+  const auto acl = make_metric("acl", metric_options);
+  std::vector<Motion> truth;
+  std::vector<torch::Tensor> seen, unseen;
+  for (size_t i = 0; i < n; ++i) {
+    truth.push_back(make_motion(first_frames(*high[i], frames[i]), select_feet(high[i]->skeleton, patterns)));
+    const auto index = torch::arange(frames[i], torch::kInt64);
+    const auto on_grid = index.remainder(multiple[i]) == 0;
+    seen.push_back(index.masked_select(on_grid));
+    unseen.push_back(index.masked_select(on_grid.logical_not()));
+    s.frames += frames[i];
+    s.seen_frames += seen.back().numel();
+    s.unseen_frames += unseen.back().numel();
+  }
+  s.ground_truth_acl = evaluate(*acl, truth);
+  for (size_t m = 0; m < methods.size(); ++m) {
+    auto seen_acc = position->start();
+    auto unseen_acc = position->start();
+    auto acl_acc = acl->start();
+    for (size_t i = 0; i < n; ++i) {
+      const Motion pred = make_motion(first_frames(recon[m][i], frames[i]), truth[i].feet, truth[i].ground_cm);
+      if (seen[i].numel() > 0) {
+        const Motion p = frames_of(pred, seen[i]), t = frames_of(truth[i], seen[i]);
+        seen_acc->add(p, &t);
+      }
+      if (unseen[i].numel() > 0) {
+        const Motion p = frames_of(pred, unseen[i]), t = frames_of(truth[i], unseen[i]);
+        unseen_acc->add(p, &t);
+      }
+      acl_acc->add(pred, nullptr);
+    }
+    SuperResRow row;
+    row.label = row_label(methods, m);
+    row.run = methods[m]->run_dir().string();
+    row.code_numbers = methods[m]->code_numbers();
+    row.resampled = !methods[m]->decodes_any_rate();
+    row.seen_position_cm = seen_acc->value();
+    row.unseen_position_cm = unseen_acc->value();
+    // NaN when the seen error is 0 (a ratio to nothing) or either is undefined.
+    row.unseen_over_seen = row.seen_position_cm > 0 ? row.unseen_position_cm / row.seen_position_cm : kNaN;
+    row.acl = acl_acc->value();
+    row.acl_over_truth = s.ground_truth_acl > 0 ? row.acl / s.ground_truth_acl : kNaN;
+    s.rows.push_back(std::move(row));
+  }
+  return s;
+}
+
 }  // namespace
 
 const std::vector<std::string>& table1_columns() {
@@ -66,6 +216,30 @@ data::DatasetOptions runs_cut(const std::vector<Method*>& methods) {
   return first;
 }
 
+double runs_fps(const std::vector<Method*>& methods) {
+  if (methods.empty()) throw Error("no runs to evaluate");
+  const Method* fixed = nullptr;
+  for (auto* m : methods) {
+    const double fps = m->model_fps();
+    if (!(fps > 0)) continue;  // works at each clip's own rate
+    if (!fixed) {
+      fixed = m;
+    } else if (std::abs(fps - fixed->model_fps()) > 1e-6) {
+      throw Error(who(fixed) + " works at " + fps_text(fixed->model_fps()) + " and " + who(m) + " at " +
+                  fps_text(fps) + ": Table 1 scores every run at its own rate, so the runs of one evaluation must "
+                  "share one; evaluate them separately");
+    }
+  }
+  return fixed ? fixed->model_fps() : 0.0;
+}
+
+std::vector<int64_t> every_clip(const std::vector<data::Clip>& clips, int64_t max_clips) {
+  if (clips.empty()) throw Error("no clips to evaluate");
+  std::vector<int64_t> all;
+  for (size_t i = 0; i < clips.size(); ++i) all.push_back(static_cast<int64_t>(i));
+  return spread_evenly(all, max_clips);
+}
+
 std::vector<int64_t> common_clips(const std::vector<Method*>& methods, const std::vector<data::Clip>& clips,
                                   data::Split split, int64_t max_clips) {
   if (methods.empty()) throw Error("no runs to evaluate");
@@ -84,11 +258,7 @@ std::vector<int64_t> common_clips(const std::vector<Method*>& methods, const std
     throw Error(std::string("no clip of the data is in the ") + data::split_name(split) + " split of every run (" +
                 runs + "); runs trained with different split seeds or data hold out different clips");
   }
-  const auto n = static_cast<int64_t>(all.size());
-  if (max_clips <= 0 || max_clips >= n) return all;
-  std::vector<int64_t> picked;
-  for (int64_t i = 0; i < max_clips; ++i) picked.push_back(all[static_cast<size_t>(i * n / max_clips)]);
-  return picked;
+  return spread_evenly(all, max_clips);
 }
 
 EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data::Clip>& clips,
@@ -104,12 +274,29 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
   const auto patterns = options.foot_patterns.empty() ? auto_foot_patterns(first) : options.foot_patterns;
   for (int64_t f : select_feet(first.skeleton, patterns)) out.feet.push_back(first.skeleton.names[static_cast<size_t>(f)]);
 
-  // References, once: the clips as loaded, at their own frame rate.
+  // One rate for every method: Table 1 is scored where the models work.
+  const double rate = runs_fps(methods);
+  out.fps = rate;
+  if (rate > 0) {
+    for (auto* m : methods) {
+      if (m->model_fps() > 0) continue;
+      for (int64_t i : selected) {
+        const auto& c = clips[static_cast<size_t>(i)];
+        if (std::abs(c.fps - rate) > 1e-6)
+          throw Error(who(m) + " works at each clip's own frame rate and the other runs at " + fps_text(rate) +
+                      ", but clip '" + c.name + "' is at " + fps_text(c.fps) +
+                      ": Table 1 needs one rate for every run; evaluate them separately");
+      }
+    }
+  }
+
+  // References, once: the clips resampled to the methods' rate (as loaded
+  // when they work at each clip's own).
   std::vector<data::Clip> refs;
   std::vector<std::vector<int64_t>> feet;
   for (int64_t i : selected) {
     const auto& c = clips[static_cast<size_t>(i)];
-    refs.push_back(c);
+    refs.push_back(rate > 0 && std::abs(c.fps - rate) > 1e-9 ? data::resample(c, rate) : c);
     feet.push_back(select_feet(c.skeleton, patterns));
     out.clips.push_back(c.name);
   }
@@ -148,11 +335,19 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
       pred.push_back(make_motion(first_frames(recon[m][i], frames[i]), feet[i], ref_motions[i].ground_cm));
     }
     MetricRow row;
-    row.label = methods[m]->label();
+    row.label = row_label(methods, m);
     row.run = methods[m]->run_dir().string();
     row.code_numbers = methods[m]->code_numbers();
     for (const auto& metric : metrics) row.values[metric->info().name] = evaluate(*metric, pred, ref_motions);
     out.reconstruction.push_back(std::move(row));
+  }
+
+  // Super-resolution: the clips as loaded, where their rate is a multiple of the runs'.
+  if (options.superres) {
+    out.superres = superres_table(methods, clips, selected, rate, patterns, options.metrics, progress);
+  } else {
+    out.superres.fps = rate;
+    out.superres.note = "Super-resolution table: not computed (--no-superres)";
   }
 
   if (!options.inbetween) return out;
@@ -162,7 +357,8 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
   for (auto& c : marked) c.predefined_split = "test";
   out.keyframe_distances = options.keyframe_distances;
   std::vector<InbetweenRowOut> slerps, function_ae, funphase;
-  for (auto* method : methods) {
+  for (size_t index = 0; index < methods.size(); ++index) {
+    auto* method = methods[index];
     auto* trained = method->funphase_model();
     if (!trained) continue;
     // Clips shorter than a window at the run's rate give no window; with
@@ -193,7 +389,7 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
     }
     if (progress) progress(what, steps, steps);
     InbetweenRowOut model, slerp;
-    model.label = method->label();
+    model.label = row_label(methods, index);
     model.run = method->run_dir().string();
     slerp.label = "SLERP";
     for (const auto& r : rows) {
@@ -247,7 +443,10 @@ std::string results_markdown(const EvalResults& r, const std::string& preamble) 
   };
   md << "## Reconstruction (Table 1)\n\n";
   md << r.clips.size() << " whole clips, " << r.frames << " frames (" << format_value(r.seconds_of_motion, 1)
-     << " s of motion), each at its own frame rate; feet:";
+     << " s of motion), "
+     << (r.fps > 0 ? "resampled to the runs' " + fps_text(r.fps) + ", where every method reconstructs and is scored"
+                   : std::string("each at its own frame rate (the runs work at each clip's own)"))
+     << "; feet:";
   for (const auto& f : r.feet) md << " " << f;
   md << ". Ground truth: the physical metrics of the reference clips themselves.\n\n";
   table(table1_columns());
@@ -264,6 +463,34 @@ std::string results_markdown(const EvalResults& r, const std::string& preamble) 
     md << "\nFurther physical metrics on the same reconstructions:\n\n";
     table(rest);
   }
+  const auto& sr = r.superres;
+  if (!sr.rows.empty()) {
+    const std::string high = rates_text(sr.clip_fps);
+    std::string times;
+    for (auto m : sr.multiples) times += (times.empty() ? "" : ", ") + std::to_string(m) + "×";
+    md << "\n## Super-resolution\n\n"
+       << sr.clips.size() << " clips at " << high << " (" << times << " the runs' " << fps_text(sr.fps) << "), "
+       << sr.frames << " frames, each reconstructed whole at its own rate. Seen: the " << sr.seen_frames
+       << " frames on the runs' " << fps_text(sr.fps)
+       << " grid (index % m = 0), the frames the encoder reads and the training clips hold; unseen: the "
+       << sr.unseen_frames << " frames between them, which no training clip holds. ACL at the clips' rate. Rows \"decoded\" query their decoder at the clips' rate; "
+          "rows \"resampled\" reconstruct at "
+       << fps_text(sr.fps)
+       << " and are resampled (rotations by SLERP, the root linearly), a baseline of their own. Unseen ÷ seen is n/a "
+          "where the seen error is 0.\n\n"
+       << "| Method | Frames | Seen (cm) ↓ | Unseen (cm) ↓ | Unseen ÷ seen | ACL (m/s^2) | ACL ÷ truth |\n"
+       << "|---|---|---:|---:|---:|---:|---:|\n";
+    const std::string decoded = sr.clip_fps.size() == 1 ? "decoded at " + high : std::string("decoded at the clip's rate");
+    for (const auto& row : sr.rows) {
+      md << "| " << row.label << " | " << (row.resampled ? "resampled from " + fps_text(sr.fps) : decoded) << " | "
+         << format_value(row.seen_position_cm, 2) << " | " << format_value(row.unseen_position_cm, 2) << " | "
+         << format_value(row.unseen_over_seen, 3) << " | " << format_value(row.acl, 3) << " | "
+         << format_value(row.acl_over_truth, 3) << " |\n";
+    }
+    md << "| Ground truth | " << high << " | — | — | — | " << format_value(sr.ground_truth_acl, 3) << " | "
+       << format_value(sr.ground_truth_acl > 0 ? 1.0 : kNaN, 3) << " |\n";
+  }
+  if (!sr.note.empty()) md << "\n" << sr.note << ".\n";
   if (!r.inbetween.empty()) {
     md << "\n## Keyframe in-betweening (Table 7)\n\nMean joint position error (cm) by keyframe distance; windows of "
           "the runs' frame rate, keyframes every K frames plus each window's last frame.\n\n| KF Dist. |";
@@ -312,14 +539,40 @@ nlohmann::json results_json(const EvalResults& r) {
     if (!row.run.empty()) j["run"] = row.run;
     inbetween.push_back(j);
   }
+  const auto& sr = r.superres;
+  json superres_rows = json::array();
+  for (const auto& row : sr.rows) {
+    json j{{"label", row.label},
+           {"resampled", row.resampled},
+           {"seen_position_cm", number(row.seen_position_cm)},
+           {"unseen_position_cm", number(row.unseen_position_cm)},
+           {"unseen_over_seen", number(row.unseen_over_seen)},
+           {"acl", number(row.acl)},
+           {"acl_over_truth", number(row.acl_over_truth)}};
+    if (!row.run.empty()) j["run"] = row.run;
+    if (row.code_numbers > 0) j["code_numbers"] = row.code_numbers;
+    superres_rows.push_back(j);
+  }
+  json superres{{"fps", sr.fps > 0 ? json(sr.fps) : json(nullptr)},
+                {"clip_fps", sr.clip_fps},
+                {"multiples", sr.multiples},
+                {"clips", sr.clips},
+                {"frames", sr.frames},
+                {"seen_frames", sr.seen_frames},
+                {"unseen_frames", sr.unseen_frames},
+                {"ground_truth", {{"label", "Ground truth"}, {"acl", number(sr.ground_truth_acl)}}},
+                {"rows", superres_rows},
+                {"note", sr.note}};
   return {{"metrics", metrics},
+          {"reconstruction_fps", r.fps > 0 ? json(r.fps) : json(nullptr)},
           {"reconstruction", recon},
           {"ground_truth", row_json(r.ground_truth)},
           {"clips", r.clips},
           {"frames", r.frames},
           {"seconds_of_motion", r.seconds_of_motion},
           {"feet", r.feet},
-          {"inbetween", {{"keyframe_distances", r.keyframe_distances}, {"rows", inbetween}, {"note", r.inbetween_note}}}};
+          {"inbetween", {{"keyframe_distances", r.keyframe_distances}, {"rows", inbetween}, {"note", r.inbetween_note}}},
+          {"superres", superres}};
 }
 
 }  // namespace funphase::eval

@@ -31,6 +31,8 @@ class FunPhaseMethod : public Method {
     return data::split_clips(clips, trained_.meta.options);
   }
   const data::DatasetOptions& dataset_options() const override { return trained_.meta.options; }
+  // The encoder reads the clip at the run's rate; the decoder is queried at the clip's.
+  bool decodes_any_rate() const override { return true; }
   data::Clip reconstruct(const data::Clip& clip) override {
     auto code = train::encode_clip(trained_, clip);
     auto out = train::decode_clip(trained_, code, clip.skeleton, clip.fps);
@@ -75,6 +77,8 @@ class DeepPhaseMethod : public Method {
     return data::split_clips(clips, trained_.meta.options);
   }
   const data::DatasetOptions& dataset_options() const override { return trained_.meta.options; }
+  // The PAE's own rate (its dataset's --fps, or the one rate of its clips).
+  double model_fps() const override { return trained_.fps(); }
   data::Clip reconstruct(const data::Clip& clip) override {
     auto out = train::deepphase_reconstruct_clip(trained_, clip);
     if (std::abs(out.fps - clip.fps) > 1e-9) out = data::resample(out, clip.fps);

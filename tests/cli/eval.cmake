@@ -5,7 +5,7 @@ cli_test(eval 0 "Position \\(cm\\) ↓ \\| Orientation \\(rad\\) ↓ \\| NPSS �
   COMMAND eval --data synthetic --runs ${OUT}/run --split test --max-clips 2 --max-windows 16 --out ${OUT}/eval)
 cli_test(eval_unknown_run 1 "no_such_run: not a run folder" REQUIRES cli_run
   COMMAND eval --data synthetic --runs ${OUT}/run ${OUT}/no_such_run --out ${OUT}/never)
-cli_test(eval_bad_split 1 "--split: expected train, val or test, got 'holdout'" REQUIRES cli_run
+cli_test(eval_bad_split 1 "--split: expected train, val, test or all, got 'holdout'" REQUIRES cli_run
   COMMAND eval --data synthetic --runs ${OUT}/run --split holdout --out ${OUT}/never)
 cli_test(eval_with_deepphase 0 "\\| FunPhase-8C \\| [0-9.]+ \\|.*\\| DeepPhase-8C \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\|.*\\| Ground truth \\|"
   REQUIRES "cli_run;cli_deepphase_resumed"
@@ -31,3 +31,22 @@ cli_test(eval_split_in_time_mismatch 1 "split the clips differently" REQUIRES "c
   COMMAND eval --data synthetic --runs ${OUT}/time_run ${OUT}/run --out ${OUT}/never)
 cli_test(train_bad_test_fraction 1 "--test-fraction" REQUIRES cli_clean
   COMMAND train --config tiny --data synthetic --out ${OUT}/never --test-fraction 1.5)
+# --split all: every clip of the folder, no run's split reproduced (new
+# recordings); for a run split in time the clips stay whole (20, not 60
+# parts). The PCA floor is still fitted on the run's own training windows.
+cli_test(eval_split_all 0 "all 20 clips \\(no split reproduced\\), 2 of them spread evenly.*\\| FunPhase-8C \\| [0-9.]+ \\|.*\\| PCA-32 \\| [0-9.]+ \\|"
+  REQUIRES cli_run
+  COMMAND eval --data synthetic --runs ${OUT}/run --split all --max-clips 2 --no-inbetween --no-superres --out ${OUT}/eval_all)
+cli_test(eval_split_all_in_time 0 "all 20 clips \\(no split reproduced\\), 1 of them spread evenly.*\\| FunPhase-8C \\| [0-9.]+ \\|.*\\| PCA-32 \\| [0-9.]+ \\|"
+  REQUIRES cli_time_run
+  COMMAND eval --data synthetic --runs ${OUT}/time_run --split all --max-clips 1 --no-inbetween --no-superres --out ${OUT}/eval_all_time)
+# Table 1 at the runs' 30 fps (the 60 fps synthetic clips resampled to it);
+# the super-resolution table decodes the clips at their own 60 fps: FunPhase
+# queries its decoder there, DeepPhase and PCA are resampled from 30 fps.
+cli_test(eval_superres 0 "resampled to the runs' 30 fps.*## Super-resolution.*\\| FunPhase-8C \\| decoded at 60 fps \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.na/]+ \\| [0-9.]+ \\|.*\\| DeepPhase-8C \\| resampled from 30 fps \\| [0-9.]+ \\|.*\\| PCA-32 \\| resampled from 30 fps \\| [0-9.]+ \\|.*\\| Ground truth \\| 60 fps \\| — \\| — \\| — \\| [0-9.]+ \\|"
+  REQUIRES "cli_run;cli_deepphase_resumed"
+  COMMAND eval --data synthetic --runs ${OUT}/run ${OUT}/deepphase_run --max-clips 1 --no-inbetween --out ${OUT}/eval_superres)
+# --no-superres: no such section (no heading after Table 1), one line saying so.
+cli_test(eval_no_superres 0 "Numbers per window in each code: [^#]*Super-resolution table: not computed \\(--no-superres\\)\\.[^#]*wrote .*results\\.md"
+  REQUIRES cli_run
+  COMMAND eval --data synthetic --runs ${OUT}/run --max-clips 1 --no-inbetween --no-pca --no-superres --out ${OUT}/eval_no_superres)

@@ -42,11 +42,22 @@ class Method {
   virtual std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const = 0;
   // The dataset options (split, frame rate, window) the run was trained with.
   virtual const data::DatasetOptions& dataset_options() const = 0;
+  // The frame rate the method works at (its run's training rate), or 0 when
+  // it works at each clip's own rate (a run trained with the clips' native
+  // rates). By default dataset_options().fps; DeepPhase: its model's rate.
+  // Table 1 is scored at this rate (eval::runs_fps).
+  virtual double model_fps() const { return dataset_options().fps; }
+  // Whether reconstruct() decodes at the clip's own rate itself (a decoder
+  // of continuous time: FunPhase, Function AE) rather than reconstructing at
+  // model_fps() and resampling (DeepPhase, PCA). The super-resolution table
+  // says which rows got there how.
+  virtual bool decodes_any_rate() const { return false; }
   // Reconstructs a whole clip of any length through the method's
   // overlapping windows; returns it at `clip`'s frame rate on `clip`'s
   // skeleton (a frame or so shorter when the model rate does not divide the
-  // clip's). Throws funphase::Error naming the clip when the skeleton is not
-  // the run's.
+  // clip's): decoded at that rate when decodes_any_rate(), else
+  // reconstructed at model_fps() and resampled. Throws funphase::Error
+  // naming the clip when the skeleton is not the run's.
   virtual data::Clip reconstruct(const data::Clip& clip) = 0;
   // The FunPhase model of the run, for keyframe in-betweening (Table 7);
   // nullptr for methods that have none (DeepPhase).

@@ -86,7 +86,8 @@ class PcaMethod : public Method {
   // The split each clip had in the run it was fitted like (by clip name,
   // as given to make_pca_method), else as that run's dataset options split them.
   std::vector<data::Split> split_of(const std::vector<data::Clip>& clips) const override;
-  // The options of the run it was fitted like.
+  // The options of the run it was fitted like (so model_fps() is that
+  // run's dataset rate, 0 when it kept each clip's own).
   const data::DatasetOptions& dataset_options() const override;
   // Resampled to the run's rate, cut into windows overlapping by half (the
   // last ending at the last frame; a clip shorter than a window is padded
