@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job on the embedded synthetic gaits: train the tiny FunPhase
 # preset, then reconstruct a walk at twice its frame rate and encode its
-# phases. A few minutes on 2 cores. Outputs go to $FUNPHASE_DEMO_OUT
+# phases, and the model beside a PCA of the same code size. A few minutes
+# on 2 cores. Outputs go to $FUNPHASE_DEMO_OUT
 # (default: demo-out/), replaced on every run.
 set -euo pipefail
 build=${1:-build}
@@ -18,7 +19,12 @@ echo "== a synthetic walk at 30 fps (stride frequency known)"
 echo
 echo "== training the tiny FunPhase preset on the synthetic set"
 "$bin" train --config tiny --data synthetic --out "$out/run" --fps 30 --window 30 --stride 5 \
-  --steps 1200 --batch-size 16 --lr 3e-3 --warmup 50 --val-every 200 --checkpoint-every 200
+  --steps 1200 --batch-size 16 --lr 3e-3 --warmup 50 --val-every 200 --checkpoint-every 200 \
+  --input-times 1
+echo
+echo "== the model beside the linear floor: a PCA with as many numbers per window (validation clips)"
+"$bin" eval --data synthetic --runs "$out/run" --split val --no-inbetween --no-superres --out "$out/eval" 2>/dev/null |
+  sed -n '/^| Method | Position/,/^| Ground truth/p'
 echo
 echo "== reconstruction at twice the frame rate (60 fps) and the phase parameters"
 "$bin" reconstruct "$out/run" "$out/walk_30fps.bvh" --fps 60 --out "$out/walk_reconstructed_60fps.bvh"

@@ -161,10 +161,12 @@ int run(const EvalArgs& a) {
   // A model asked for more frames than its own window decodes times it never
   // saw: Table 7's window is at most the shortest run's (the paper's 50
   // frames sit inside its 60-frame windows).
+  if (a.window == 1) throw Error("--window must be 0 (automatic) or at least 2 frames");
   options.inbetween_window = a.window;
   if (options.inbetween_window <= 0) {
     options.inbetween_window = kPaperInbetweenWindow;
     for (auto* m : raw) {
+      if (!m->funphase_model()) continue;  // DeepPhase and PCA get no Table 7 row
       const int64_t own = m->dataset_options().window_frames;
       if (own > 0) options.inbetween_window = std::min(options.inbetween_window, own);
     }
@@ -308,7 +310,7 @@ std::function<int()> setup(CLI::App& sub) {
       ->capture_default_str();
   sub.add_option("--window", a->window,
                  "in-betweening window in frames (0: the paper's 50, or the shortest run window if shorter)")->capture_default_str()
-      ->check(CLI::Range(int64_t{2}, int64_t{100000}));
+      ->check(CLI::Range(int64_t{0}, int64_t{100000}));
   sub.add_option("--max-windows", a->max_windows, "at most this many in-betweening windows")->capture_default_str();
   sub.add_flag("--no-inbetween", a->no_inbetween, "skip the in-betweening table");
   sub.add_flag("--no-pca", a->no_pca, "no PCA rows (the linear floor) in the reconstruction table");

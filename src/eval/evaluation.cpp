@@ -54,9 +54,14 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 std::string row_label(const std::vector<Method*>& methods, size_t m) {
   const std::string label = methods[m]->label();
   for (size_t k = 0; k < methods.size(); ++k) {
-    if (k != m && methods[k]->label() == label && !methods[m]->run_dir().empty()) {
-      return label + " (" + methods[m]->run_dir().filename().string() + ")";
+    if (k == m || methods[k]->label() != label || methods[m]->run_dir().empty()) continue;
+    // The folder's name, or its whole path where two runs share the name.
+    const auto name = methods[m]->run_dir().filename();
+    bool same_name = false;
+    for (size_t o = 0; o < methods.size(); ++o) {
+      same_name = same_name || (o != m && methods[o]->label() == label && methods[o]->run_dir().filename() == name);
     }
+    return label + " (" + (same_name ? methods[m]->run_dir().string() : name.string()) + ")";
   }
   return label;
 }

@@ -50,17 +50,37 @@ bool whole_window_step(std::mt19937_64& rng, double share) {
 // from one frame to the next (at exactly Nyquist sin is 0 on every frame
 // and cos alternates), a per-frame switch the decoder latches on to, and
 // between frames it then has nothing to go by.
+// (1 % of slack, so 29.97 fps data keeps the presets' 7.5 Hz.) Checked for new
+// runs only: a run trained before the check existed resumes as it was.
 void check_time_frequencies(const nn::FunPhaseConfig& model, const data::MotionDataset& dataset) {
   double slowest = 0;
   for (const auto& clip : dataset.clips()) slowest = slowest == 0 ? clip.fps : std::min(slowest, clip.fps);
   const double limit = 0.25 * slowest;
-  if (slowest > 0 && model.time_max_freq > limit + 1e-9) {
+  if (slowest > 0 && model.time_max_freq > 1.01 * limit) {
     char text[256];
     std::snprintf(text, sizeof text,
                   "model %s: time_max_freq %.3g Hz is above half the Nyquist rate of the %.3g fps training data "
                   "(%.3g Hz); lower it in the config, or train at a higher --fps",
                   model.preset.c_str(), model.time_max_freq, slowest, limit);
     throw Error(text);
+  }
+}
+
+// latent_at_query_time places a window's times on the latent axis as
+// fractions of window_seconds: every training window must last that long.
+void check_window_seconds(const nn::FunPhaseConfig& model, const data::MotionDataset& dataset) {
+  if (!model.latent_at_query_time) return;
+  const auto frames = static_cast<double>(dataset.options().window_frames);
+  for (const auto& clip : dataset.clips()) {
+    if (std::abs(frames / clip.fps - model.window_seconds) > 1e-6 * model.window_seconds) {
+      char text[256];
+      std::snprintf(text, sizeof text,
+                    "model %s reads the latent at query times over %.4g s windows, but %.0f frames at %.4g fps "
+                    "(clip %s) last %.4g s; train with --window %lld or change window_seconds",
+                    model.preset.c_str(), model.window_seconds, frames, clip.fps, clip.name.c_str(), frames / clip.fps,
+                    static_cast<long long>(std::llround(model.window_seconds * clip.fps)));
+      throw Error(text);
+    }
   }
 }
 
@@ -175,7 +195,8 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
     throw Error("no training windows: every train clip is shorter than " +
                 std::to_string(dataset.options().window_frames) + " frames");
   }
-  check_time_frequencies(config.model, dataset);
+  if (!resume) check_time_frequencies(config.model, dataset);
+  check_window_seconds(config.model, dataset);
   fs::create_directories(dir);
   torch::manual_seed(static_cast<uint64_t>(opt.seed));
   nn::FunPhase model(config.model);

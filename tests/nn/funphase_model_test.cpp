@@ -211,7 +211,9 @@ TEST(FunPhase, QueriesCanReadTheLatentAtTheirTime) {
   // The queries' extra inputs are the C latent values.
   FunPhaseConfig plain = load_preset("tiny");
   EXPECT_EQ(model->parameter_count() - FunPhase(plain)->parameter_count(), c.channels * (c.joint_dim + c.root_dim));
-  // Gradients reach the phase parameters through the read-out too.
+  // The read-out is the last C inputs of the query MLP: those weight
+  // columns get gradients only through it.
   out.rot6d.pow(2).mean().backward();
-  EXPECT_GT(model->named_parameters()["joint_query.fc1.weight"].grad().abs().sum().item<double>(), 0.0);
+  auto readout = model->named_parameters()["joint_query.fc1.weight"].grad().slice(1, -c.channels);
+  EXPECT_GT(readout.abs().sum().item<double>(), 0.0);
 }

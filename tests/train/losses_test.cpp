@@ -120,7 +120,10 @@ TEST(FunPhaseLoss, VelocityTermOfAGlidingRoot) {
   terms = funphase_loss(in);
   EXPECT_NEAR(terms.velocity.item<double>(), 0.09 / 3.0, 1e-5);
   // Off by default; counted with a weight.
-  EXPECT_NEAR(terms.total.item<double>(), (0.5 * terms.root + 0.5 * terms.fk + 0.005 * terms.foot).item<double>(), 1e-6);
+  const LossWeights d;
+  EXPECT_NEAR(terms.total.item<double>(),
+              (d.rotation * terms.rotation + d.root * terms.root + d.fk * terms.fk + d.foot * terms.foot).item<double>(),
+              1e-5);
   LossWeights w;
   w.velocity = 2.0;
   auto weighted = funphase_loss(in, w);

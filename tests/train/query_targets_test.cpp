@@ -2,12 +2,15 @@
 #include "funphase/train/query_targets.h"
 
 #include <gtest/gtest.h>
+
+#include <algorithm>
 #include <torch/torch.h>
 
 #include "funphase/data/batch.h"
 #include "funphase/data/synthetic.h"
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
+#include "data/data_test_util.h"
 
 using namespace funphase;
 using namespace funphase::train;
@@ -89,4 +92,43 @@ TEST(QueryTargets, BetweenFramesTheyInterpolateAndKeepTheBones) {
     auto rest = batch.offsets.select(1, static_cast<int64_t>(j)).norm(2, -1).unsqueeze(1).expand_as(bone);
     EXPECT_TRUE(torch::allclose(bone, rest, 1e-3, 1e-3)) << "joint " << j;
   }
+}
+
+TEST(QueryTargets, MixedSkeletonsKeepTheirOwnKinematics) {
+  // Two skeletons of 5 and 7 joints in one batch: the 5-joint windows are
+  // padded to 7. On the frames, FK between frames must give each window's
+  // own positions on its real joints.
+  std::vector<data::Clip> clips = {funphase::testing::walking_clip("short", 40, 5, 0.3, 2.0),
+                                   funphase::testing::walking_clip("long", 40, 7, -0.5, 3.0)};
+  data::DatasetOptions d;
+  d.window_frames = 20;
+  d.stride = 10;
+  d.val_fraction = 0;
+  d.test_fraction = 0;
+  data::MotionDataset dataset(clips, d);
+  ASSERT_EQ(dataset.skeletons().size(), 2u);
+  const auto& all = dataset.windows(data::Split::Train);
+  std::vector<data::WindowRef> refs;
+  for (int64_t clip : {0, 1}) {  // the first window of each clip
+    auto it = std::find_if(all.begin(), all.end(), [&](const data::WindowRef& r) { return r.clip == clip; });
+    ASSERT_NE(it, all.end());
+    refs.push_back(*it);
+  }
+  ASSERT_EQ(refs.size(), 2u);
+  auto batch = data::make_batch(dataset, refs, torch::kCPU);
+  ASSERT_EQ(batch.rot6d.size(2), 7);
+  QueryFrames q{torch::tensor({3, 3, 11}, torch::kInt64), torch::tensor({0.0f, 1.0f, 0.25f})};
+  auto t = query_targets(batch, q, dataset.skeletons());
+  auto mask = batch.joint_mask.unsqueeze(1).unsqueeze(-1).to(torch::kFloat32);  // [B,1,J,1]
+  auto on3 = (t.positions.select(1, 0) - batch.positions.select(1, 3)).unsqueeze(1) * mask;
+  auto on4 = (t.positions.select(1, 1) - batch.positions.select(1, 4)).unsqueeze(1) * mask;
+  EXPECT_LT(on3.abs().max().item<float>(), 1e-3);
+  EXPECT_LT(on4.abs().max().item<float>(), 1e-3);
+  // Between frames the real joints lie between their neighbours' positions
+  // (smooth motion, a quarter of a frame): within the two frames' spread.
+  auto a = batch.positions.select(1, 11), b = batch.positions.select(1, 12);
+  auto mid = t.positions.select(1, 2);
+  auto spread = (a - b).norm(2, -1) + 1e-3;
+  auto off = torch::min((mid - a).norm(2, -1), (mid - b).norm(2, -1));
+  EXPECT_TRUE(((off <= spread) | ~batch.joint_mask).all().item<bool>());
 }

@@ -89,33 +89,60 @@ TEST(Trainer, OverfitsOneBatchWithThePaperLoss) {
 
 TEST(Trainer, WritesTheRunFolderAndResumesExactly) {
   auto dataset = small_dataset();
-  auto straight = funphase::testing::temp_dir("train_straight");
-  auto resumed = funphase::testing::temp_dir("train_resumed");
-  train_autoencoder(tiny_config(10), dataset, straight, torch::kCPU, false);
-  for (const char* f : {run_files::kConfig, run_files::kSkeletons, run_files::kLog, run_files::kCheckpoint,
-                        "dataset_meta.json"}) {
-    EXPECT_TRUE(std::filesystem::exists(straight / f)) << f;
-  }
-  // Five steps, "killed", then resumed to ten: same weights and log as ten straight.
-  train_autoencoder(tiny_config(5), dataset, resumed, torch::kCPU, false);
-  auto config = load_run_config(resumed);
-  config.train.steps = 10;
-  auto result = train_autoencoder(config, dataset, resumed, torch::kCPU, true);
-  EXPECT_EQ(result.first_step, 5);
-  EXPECT_EQ(result.steps_done, 5);
+  // On frames and between them (continuous query times draw more per step).
+  for (bool continuous : {false, true}) {
+    SCOPED_TRACE(continuous ? "continuous query times" : "queries on frames");
+    auto config_of = [&](int64_t steps) {
+      auto c = tiny_config(steps);
+      c.train.continuous_query_times = continuous;
+      return c;
+    };
+    auto straight = funphase::testing::temp_dir("train_straight");
+    auto resumed = funphase::testing::temp_dir("train_resumed");
+    train_autoencoder(config_of(10), dataset, straight, torch::kCPU, false);
+    for (const char* f : {run_files::kConfig, run_files::kSkeletons, run_files::kLog, run_files::kCheckpoint,
+                          "dataset_meta.json"}) {
+      EXPECT_TRUE(std::filesystem::exists(straight / f)) << f;
+    }
+    // Five steps, "killed", then resumed to ten: same weights and log as ten straight.
+    train_autoencoder(config_of(5), dataset, resumed, torch::kCPU, false);
+    auto config = load_run_config(resumed);
+    EXPECT_EQ(config.train.continuous_query_times, continuous);
+    config.train.steps = 10;
+    auto result = train_autoencoder(config, dataset, resumed, torch::kCPU, true);
+    EXPECT_EQ(result.first_step, 5);
+    EXPECT_EQ(result.steps_done, 5);
 
-  nn::FunPhase a(tiny_config(10).model), b(tiny_config(10).model);
-  EXPECT_EQ(load_checkpoint(straight / run_files::kCheckpoint, *a, nullptr, torch::kCPU), 10);
-  EXPECT_EQ(load_checkpoint(resumed / run_files::kCheckpoint, *b, nullptr, torch::kCPU), 10);
-  auto pa = a->parameters(), pb = b->parameters();
-  ASSERT_EQ(pa.size(), pb.size());
-  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::allclose(pa[i], pb[i], 1e-6, 1e-7)) << i;
-  auto la = read_log(straight / run_files::kLog), lb = read_log(resumed / run_files::kLog);
-  ASSERT_EQ(la.size(), 10u);
-  ASSERT_EQ(lb.size(), 10u);
-  EXPECT_NEAR(la.back()["loss"].get<double>(), lb.back()["loss"].get<double>(), 1e-5);
-  std::filesystem::remove_all(straight);
-  std::filesystem::remove_all(resumed);
+    nn::FunPhase a(config_of(10).model), b(config_of(10).model);
+    EXPECT_EQ(load_checkpoint(straight / run_files::kCheckpoint, *a, nullptr, torch::kCPU), 10);
+    EXPECT_EQ(load_checkpoint(resumed / run_files::kCheckpoint, *b, nullptr, torch::kCPU), 10);
+    auto pa = a->parameters(), pb = b->parameters();
+    ASSERT_EQ(pa.size(), pb.size());
+    for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::allclose(pa[i], pb[i], 1e-6, 1e-7)) << i;
+    auto la = read_log(straight / run_files::kLog), lb = read_log(resumed / run_files::kLog);
+    ASSERT_EQ(la.size(), 10u);
+    ASSERT_EQ(lb.size(), 10u);
+    EXPECT_NEAR(la.back()["loss"].get<double>(), lb.back()["loss"].get<double>(), 1e-5);
+    std::filesystem::remove_all(straight);
+    std::filesystem::remove_all(resumed);
+  }
+}
+
+TEST(Trainer, RefusesTimeCodesAboveHalfTheNyquistRate) {
+  auto dataset = small_dataset();  // 30 fps: at most 7.5 Hz
+  auto config = tiny_config(1);
+  config.model.time_max_freq = 10.0;
+  auto dir = funphase::testing::temp_dir("train_nyquist");
+  try {
+    train_autoencoder(config, dataset, dir, torch::kCPU, false);
+    ADD_FAILURE() << "trained with a 10 Hz time code at 30 fps";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("half the Nyquist rate"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / run_files::kCheckpoint));
+  config.model.time_max_freq = 7.5;  // exactly half: allowed
+  EXPECT_NO_THROW(train_autoencoder(config, dataset, dir, torch::kCPU, false));
+  std::filesystem::remove_all(dir);
 }
 
 class TrainedTinyModel : public ::testing::Test {

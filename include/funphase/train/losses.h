@@ -1,6 +1,7 @@
 // The FunPhase training objective (paper Eq. 8):
 //   L = w_rot·L_rot + w_root·L_root + w_fk·L_FK + w_foot·L_foot (+ w_vel·L_vel)
-// with the paper's weights 0.5, 0.5, 0.5, 0.5·0.01 (and 0) as defaults.
+// The paper's weights are 0.5, 0.5, 0.5, 0.5·0.01; the defaults here differ
+// in w_fk (50, below) and add w_vel = 0.
 //
 // Units: L_rot is the mean geodesic angle (radians); L_root the MSE of the
 // normalised root positions; L_FK the MSE of global joint positions in
@@ -22,7 +23,10 @@ namespace funphase::train {
 struct LossWeights {
   double rotation = 0.5;
   double root = 0.5;
-  double fk = 0.5;
+  // The paper's 0.5 on an FK term in m² leaves it nearly free (about 4 % of
+  // the objective at 19 cm errors); 50 (the same term in cm²/200) measured
+  // better on joint positions, at some cost in rotation (docs/fidelity.md).
+  double fk = 50.0;
   double foot = 0.005;
   // Not in the paper: the squared error of joint velocities between
   // consecutive queries (m/s)², which ties neighbouring decoded times together

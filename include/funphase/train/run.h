@@ -30,7 +30,9 @@ namespace funphase::train {
 struct TrainOptions {
   int64_t steps = 2000;           // optimizer steps in total (a resumed run continues to this)
   int64_t batch_size = 32;        // windows per step
-  double lr = 1e-4;               // AdamW peak learning rate (paper: 1e-4)
+  // AdamW peak learning rate. The paper's 1e-4 suits its long GPU runs; at
+  // CPU budgets 1e-3 learns faster (docs/fidelity.md).
+  double lr = 1e-3;
   double min_lr = 1e-6;           // end of the cosine schedule
   int64_t warmup_steps = 100;
   double weight_decay = 1e-4;
@@ -46,11 +48,14 @@ struct TrainOptions {
   double input_time_fraction_min = 0.1;
   // Share of steps whose encoder sees the whole window all the same (0..1):
   // Table 1 encodes whole windows, in-betweening sparse ones.
-  double input_whole_window_share = 0.0;
+  // 0.5 measured: Table 1 between always-whole and never-whole, Table 7
+  // far ahead of always-whole (docs/fidelity.md).
+  double input_whole_window_share = 0.5;
   // Decode at times drawn uniformly between the window's first and last
   // frame, against interpolated truth (train/query_targets.h), instead of
-  // at a subset of its frames.
-  bool continuous_query_times = false;
+  // at a subset of its frames. On by default: what decoding at other rates
+  // needs, at a small cost on the frames (docs/fidelity.md).
+  bool continuous_query_times = true;
   int64_t val_every = 100;        // steps between validations (0: only at the end)
   int64_t val_windows = 64;       // validation windows, spread evenly over the val split
   int64_t checkpoint_every = 200; // steps between checkpoints (and always at the end)
