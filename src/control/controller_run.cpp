@@ -1,10 +1,7 @@
 #include "funphase/control/controller_run.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <deque>
-#include <fstream>
 #include <random>
 
 #include <nlohmann/json.hpp>
@@ -12,9 +9,9 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
-#include "funphase/core/progress.h"
 #include "funphase/train/checkpoint.h"
 #include "funphase/train/schedule.h"
+#include "funphase/train/step_driver.h"
 #include "funphase/train/training_loop.h"
 
 namespace funphase::control {
@@ -93,6 +90,17 @@ double mean_loss(ControllerNet& net, const Matrices& m, const torch::Tensor& row
   }
   net->train();
   return sum / static_cast<double>(n * m.output.size(1));
+}
+
+// The start state of each style, as load_trained_controller() reads them.
+void save_start_states(const fs::path& path, const std::map<std::string, StartState>& starts) {
+  json sj = json::object();
+  for (const auto& [name, s] : starts) {
+    sj[name] = json{{"clip", s.clip}, {"frame", s.frame}, {"pose", to_vector(s.pose)},
+                    {"trajectory", to_vector(s.trajectory)},
+                    {"phase", s.phase.defined() ? json(to_vector(s.phase)) : json(nullptr)}};
+  }
+  write_text_atomically(path, sj.dump() + "\n");
 }
 
 }  // namespace
@@ -221,33 +229,31 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   if (train_m.frames() == 0) throw Error("no training frames for the controller (no train clip of 2 frames or more)");
 
   fs::create_directories(dir);
-  const fs::path checkpoint = dir / files::kCheckpoint;
-  const fs::path log_path = dir / files::kLog;
-
   torch::manual_seed(opt.seed);
   ControllerNet net(cfg.net);
   net->set_statistics(train_m.input.mean(0), train_m.input.std(0, false), train_m.gating.mean(0),
                       train_m.gating.std(0, false), train_m.output.mean(0), train_m.output.std(0, false));
   torch::optim::AdamW optimizer(net->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
-  int64_t first_step = 0;
-  if (resume) {
-    first_step = train::load_checkpoint(checkpoint, *net, &optimizer, torch::kCPU);
-    train::truncate_log(log_path, first_step);
-  } else {
+  train::DriverOptions driver;
+  driver.label = "train-controller";
+  driver.what = "controller training";
+  driver.steps = opt.steps;
+  driver.items_per_step = opt.batch_size;
+  driver.log_every = opt.log_every;
+  driver.val_every = opt.val_every;
+  driver.checkpoint_every = opt.checkpoint_every;
+  driver.grad_clip = opt.grad_clip;
+  driver.seed = opt.seed;
+  driver.checkpoint = dir / files::kCheckpoint;
+  driver.log = dir / files::kLog;
+  const int64_t first_step = train::open_run_state(driver, *net, optimizer, torch::kCPU, resume);
+  if (!resume) {
     save_controller_run_info(dir, info);
-    json sj = json::object();
-    for (const auto& [name, s] : starts) {
-      sj[name] = json{{"clip", s.clip}, {"frame", s.frame}, {"pose", to_vector(s.pose)},
-                      {"trajectory", to_vector(s.trajectory)},
-                      {"phase", s.phase.defined() ? json(to_vector(s.phase)) : json(nullptr)}};
-    }
-    write_text_atomically(dir / files::kStarts, sj.dump() + "\n");
-    write_text_atomically(log_path, "");
+    save_start_states(dir / files::kStarts, starts);
   }
 
   ControllerTrainResult result;
-  result.first_step = first_step;
   result.parameters = net->parameter_count();
   result.train_frames = train_m.frames();
   result.val_frames = val_m.frames();
@@ -267,15 +273,11 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
                    .round().to(torch::kInt64);
   }
   const train::CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
-  std::ofstream log(log_path, std::ios::app);
-  Progress progress("train-controller", first_step, opt.steps);
-  std::deque<double> recent;
   double val_loss = std::nan("");
-  net->train();
   const int64_t N = train_m.frames(), B = opt.batch_size;
-  for (int64_t step = first_step; step < opt.steps; ++step) {
-    const auto t0 = std::chrono::steady_clock::now();
-    auto rng = train::step_rng(opt.seed, step);
+  train::DriverHooks hooks;
+  hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
+  hooks.step = [&](int64_t, std::mt19937_64& rng) {
     std::uniform_int_distribution<int64_t> pick(0, N - 1);
     std::vector<int64_t> rows(static_cast<size_t>(B));
     for (auto& r : rows) r = pick(rng);
@@ -285,41 +287,18 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
     auto x = net->normalize_input(train_m.input.index_select(0, idx));
     auto g = net->normalize_gating(train_m.gating.index_select(0, idx));
     auto y = net->normalize_output(train_m.output.index_select(0, idx));
-    auto loss = torch::mse_loss(net->forward(x, g), y);
-    const double lr = schedule.at(step);
-    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
-    optimizer.zero_grad();
-    loss.backward();
-    if (opt.grad_clip > 0) torch::nn::utils::clip_grad_norm_(net->parameters(), opt.grad_clip);
-    optimizer.step();
-    const double loss_value = loss.item<double>();
-    if (!std::isfinite(loss_value)) {
-      throw Error("controller training diverged at step " + std::to_string(step) + " (loss is not finite)");
-    }
-    recent.push_back(loss_value);
-    if (recent.size() > 50) recent.pop_front();
-    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    ++result.steps_done;
-    const int64_t done = step + 1;
-    const bool validate = val_rows.defined() && ((opt.val_every > 0 && done % opt.val_every == 0) || done == opt.steps);
-    if (validate) val_loss = mean_loss(net, val_m, val_rows);
-    if ((opt.log_every > 0 && done % opt.log_every == 0) || done == opt.steps || validate) {
-      json line{{"step", done}, {"loss", loss_value}, {"lr", lr}, {"step_time_s", dt}};
-      if (validate) line["val_loss"] = val_loss;
-      log << line.dump() << "\n";
-      log.flush();
-    }
-    if ((opt.checkpoint_every > 0 && done % opt.checkpoint_every == 0) || done == opt.steps) {
-      train::save_checkpoint(checkpoint, *net, &optimizer, done);
-    }
-    char extra[96];
-    std::snprintf(extra, sizeof extra, "loss %.4f lr %.2e", loss_value, lr);
-    progress.update(step, extra);
+    return train::StepResult{torch::mse_loss(net->forward(x, g), y)};
+  };
+  if (val_rows.defined()) {
+    hooks.validate = [&](int64_t) {
+      val_loss = mean_loss(net, val_m, val_rows);
+      return json{{"val_loss", val_loss}};
+    };
   }
-  progress.finish();
-  double sum = 0;
-  for (double l : recent) sum += l;
-  result.final_loss = recent.empty() ? std::nan("") : sum / static_cast<double>(recent.size());
+  const train::DriverResult run = train::run_steps(driver, hooks, *net, optimizer, first_step);
+  result.first_step = run.first_step;
+  result.steps_done = run.steps_done;
+  result.final_loss = run.recent_loss;
   if (val_rows.defined() && std::isnan(val_loss)) val_loss = mean_loss(net, val_m, val_rows);
   result.val_loss = val_loss;
   auto finite_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };

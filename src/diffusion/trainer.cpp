@@ -1,10 +1,7 @@
 #include "funphase/diffusion/trainer.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <deque>
-#include <fstream>
 #include <random>
 
 #include <nlohmann/json.hpp>
@@ -12,10 +9,10 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
-#include "funphase/core/progress.h"
 #include "funphase/data/batch.h"
 #include "funphase/diffusion/schedule.h"
-#include "funphase/train/checkpoint.h"
+#include "funphase/train/schedule.h"
+#include "funphase/train/step_driver.h"
 #include "funphase/train/training_loop.h"
 #include "funphase/train/trainer.h"
 #include "state.h"
@@ -87,6 +84,63 @@ const char* kind_name(ContextKind k) {
   return "";
 }
 
+// Draws this step's kind of partial-motion context (from `rng`) and cuts the
+// encoder's input down to it: a prefix of the window (at least a quarter of
+// its W frames), every k-th frame plus the last (keyframes), or 20-80 % of
+// the joints every skeleton has (partial body). Returns the kind drawn.
+ContextKind reduce_to_context(nn::MotionInput& input, std::mt19937_64& rng, int64_t W, int64_t min_joints,
+                              torch::Device device) {
+  const auto kind = static_cast<ContextKind>(std::uniform_int_distribution<int>(0, 2)(rng));
+  if (kind == ContextKind::Prefix) {
+    const int64_t L = std::uniform_int_distribution<int64_t>(std::min<int64_t>(std::max<int64_t>(2, W / 4), W - 1),
+                                                             std::max<int64_t>(1, W - 1))(rng);
+    input.rot6d = input.rot6d.slice(1, 0, L);
+    input.root = input.root.slice(1, 0, L);
+    input.times = input.times.slice(1, 0, L);
+  } else if (kind == ContextKind::Keyframes) {
+    const int64_t every = std::uniform_int_distribution<int64_t>(2, std::max<int64_t>(2, W / 3))(rng);
+    const int64_t phase = std::uniform_int_distribution<int64_t>(0, every - 1)(rng);
+    std::vector<int64_t> keep;
+    for (int64_t k = 0; k < W; ++k) {
+      if ((k + phase) % every == 0 || k == W - 1) keep.push_back(k);
+    }
+    auto idx = torch::tensor(keep, torch::kInt64).to(device);
+    input.rot6d = input.rot6d.index_select(1, idx);
+    input.root = input.root.index_select(1, idx);
+    input.times = input.times.index_select(1, idx);
+  } else {
+    const double share = 0.2 + 0.6 * std::uniform_real_distribution<double>(0.0, 1.0)(rng);
+    const int64_t kept = std::clamp<int64_t>(std::llround(share * static_cast<double>(min_joints)), 1, min_joints);
+    auto idx = train::sample_sorted(rng, min_joints, kept).to(device);
+    input.rot6d = input.rot6d.index_select(2, idx);
+    input.joint_codes = input.joint_codes.index_select(1, idx);
+    input.joint_mask = input.joint_mask.index_select(1, idx);
+  }
+  return kind;
+}
+
+// Standardised context tokens [B, C, D] (CPU): the autoencoder's encoding of
+// `input` for the rows with context, zeros for the others.
+torch::Tensor context_tokens(train::TrainedModel& ae, const nn::MotionInput& input,
+                             const std::vector<bool>& with_context, const LatentStats& stats, double f_max,
+                             bool transform, int64_t C, int64_t D) {
+  const auto B = static_cast<int64_t>(with_context.size());
+  std::vector<int64_t> rows;
+  for (int64_t b = 0; b < B; ++b) {
+    if (with_context[static_cast<size_t>(b)]) rows.push_back(b);
+  }
+  auto context = torch::zeros({B, C, D});
+  if (rows.empty()) return context;
+  torch::NoGradGuard no_grad;
+  auto sel = torch::tensor(rows, torch::kInt64).to(ae.device);
+  nn::MotionInput part{input.rot6d.index_select(0, sel), input.root.index_select(0, sel),
+                       input.times.index_select(0, sel), input.joint_codes.index_select(0, sel),
+                       input.joint_mask.index_select(0, sel)};
+  auto enc = ae.model->encode(part);
+  context.index_copy_(0, sel.cpu(), stats.standardize(encoding_tokens(enc, f_max, transform).cpu().to(torch::kFloat32)));
+  return context;
+}
+
 }  // namespace
 
 torch::Tensor encode_window_tokens(train::TrainedModel& ae, const data::MotionDataset& dataset,
@@ -130,8 +184,6 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
   mc.validate("diffusion config");
 
   fs::create_directories(dir);
-  const fs::path checkpoint = dir / diffusion_files::kCheckpoint;
-  const fs::path log_path = dir / diffusion_files::kLog;
 
   std::fprintf(stderr, "funphase train-diffusion: encoding %zu train windows with %s\n", train_refs.size(),
                ae.dir.string().c_str());
@@ -150,17 +202,23 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
   }
   torch::optim::AdamW optimizer(state->model->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
-  int64_t first_step = 0;
-  if (resume) {
-    first_step = train::load_checkpoint(checkpoint, *state, &optimizer, device);
-    train::truncate_log(log_path, first_step);
-  } else {
+  train::DriverOptions driver;
+  driver.label = "train-diffusion";
+  driver.what = "diffusion training";
+  driver.steps = opt.steps;
+  driver.items_per_step = opt.batch_size;
+  driver.log_every = opt.log_every;
+  driver.checkpoint_every = opt.checkpoint_every;
+  driver.grad_clip = opt.grad_clip;
+  driver.seed = opt.seed;
+  driver.checkpoint = dir / diffusion_files::kCheckpoint;
+  driver.log = dir / diffusion_files::kLog;
+  const int64_t first_step = train::open_run_state(driver, *state, optimizer, device, resume);
+  if (!resume) {
     save_diffusion_run_config(dir, config);
     save_latent_stats(dir, stats);
-    write_text_atomically(log_path, "");
   }
   DiffusionTrainResult result;
-  result.first_step = first_step;
   result.parameters = state->model->parameter_count();
   std::fprintf(stderr,
                "funphase train-diffusion: %s on %s latents (%s), %lld parameters, %lld tokens x %lld, %lld classes, %s\n",
@@ -171,6 +229,7 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
                first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
 
   const NoiseSchedule schedule(opt.timesteps, opt.beta_min, opt.beta_max);
+  const train::WarmupConstantSchedule lr_schedule{opt.lr, opt.warmup_steps};
   const auto codes = dataset_codes(ae, dataset);
   const double f_max = max_frequency(ae.config.model.latent_length);
   const int64_t B = opt.batch_size, C = mc.tokens, D = mc.token_dim, K = mc.classes;
@@ -178,13 +237,12 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
   int64_t min_joints = dataset.max_joints();
   for (const auto& s : dataset.skeletons()) min_joints = std::min<int64_t>(min_joints, s.num_joints());
 
-  std::ofstream log(log_path, std::ios::app);
-  Progress progress("train-diffusion", first_step, opt.steps);
-  std::deque<double> recent;
-  state->model->train();
-  for (int64_t step = first_step; step < opt.steps; ++step) {
-    const auto t0 = std::chrono::steady_clock::now();
-    auto rng = train::step_rng(opt.seed, step);
+  train::DriverHooks hooks;
+  hooks.learning_rate = [&](int64_t step) { return lr_schedule.at(step); };
+  hooks.after_update = [&](int64_t step) {
+    return json{{"ema_decay", ema_update(*state->ema, *state->model, opt.ema_decay, step)}};
+  };
+  hooks.step = [&](int64_t, std::mt19937_64& rng) {
     std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
     std::uniform_real_distribution<double> unit(0.0, 1.0);
     std::vector<int64_t> rows;
@@ -209,98 +267,28 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
       cls.push_back(y);
       with_context.push_back(unit(rng) >= opt.context_drop);
     }
-    const auto kind = static_cast<ContextKind>(std::uniform_int_distribution<int>(0, 2)(rng));
     auto input = train::model_input(batch, codes);
-    if (kind == ContextKind::Prefix) {
-      const int64_t L = std::uniform_int_distribution<int64_t>(std::min<int64_t>(std::max<int64_t>(2, W / 4), W - 1),
-                                                               std::max<int64_t>(1, W - 1))(rng);
-      input.rot6d = input.rot6d.slice(1, 0, L);
-      input.root = input.root.slice(1, 0, L);
-      input.times = input.times.slice(1, 0, L);
-    } else if (kind == ContextKind::Keyframes) {
-      const int64_t every = std::uniform_int_distribution<int64_t>(2, std::max<int64_t>(2, W / 3))(rng);
-      const int64_t phase = std::uniform_int_distribution<int64_t>(0, every - 1)(rng);
-      std::vector<int64_t> keep;
-      for (int64_t k = 0; k < W; ++k) {
-        if ((k + phase) % every == 0 || k == W - 1) keep.push_back(k);
-      }
-      auto idx = torch::tensor(keep, torch::kInt64).to(ae.device);
-      input.rot6d = input.rot6d.index_select(1, idx);
-      input.root = input.root.index_select(1, idx);
-      input.times = input.times.index_select(1, idx);
-    } else {
-      const double share = 0.2 + 0.6 * unit(rng);
-      const int64_t kept = std::clamp<int64_t>(std::llround(share * static_cast<double>(min_joints)), 1, min_joints);
-      auto idx = train::sample_sorted(rng, min_joints, kept).to(ae.device);
-      input.rot6d = input.rot6d.index_select(2, idx);
-      input.joint_codes = input.joint_codes.index_select(1, idx);
-      input.joint_mask = input.joint_mask.index_select(1, idx);
-    }
-    std::vector<int64_t> ctx_rows;
-    for (int64_t b = 0; b < B; ++b) {
-      if (with_context[static_cast<size_t>(b)]) ctx_rows.push_back(b);
-    }
-    auto context = torch::zeros({B, C, D});
-    if (!ctx_rows.empty()) {
-      torch::NoGradGuard no_grad;
-      auto sel = torch::tensor(ctx_rows, torch::kInt64).to(ae.device);
-      nn::MotionInput part{input.rot6d.index_select(0, sel), input.root.index_select(0, sel),
-                           input.times.index_select(0, sel), input.joint_codes.index_select(0, sel),
-                           input.joint_mask.index_select(0, sel)};
-      auto enc = ae.model->encode(part);
-      context.index_copy_(0, sel.cpu(), stats.standardize(encoding_tokens(enc, f_max, transform).cpu().to(torch::kFloat32)));
-    }
-    std::vector<uint8_t> mask_bytes(with_context.begin(), with_context.end());
-    auto context_mask = torch::tensor(std::vector<int64_t>(mask_bytes.begin(), mask_bytes.end()), torch::kInt64)
-                            .to(torch::kBool).to(device);
+    const ContextKind kind = reduce_to_context(input, rng, W, min_joints, ae.device);
+    auto context = context_tokens(ae, input, with_context, stats, f_max, transform, C, D);
+    std::vector<int64_t> mask_rows(with_context.begin(), with_context.end());
+    auto context_mask = torch::tensor(mask_rows, torch::kInt64).to(torch::kBool).to(device);
 
     auto t = torch::tensor(ts, torch::kInt64).to(device);
     auto ab = schedule.alpha_bar(t).view({B, 1, 1});
-    auto zt = q_sample(z0, eps, ab);
-    auto target = v_target(z0, eps, ab);
-    auto v = state->model->forward(zt, t, torch::tensor(cls, torch::kInt64).to(device), context.to(device),
-                                   context_mask);
-    auto per_sample = (v - target).pow(2).mean({1, 2});
-    auto weight = min_snr_v_weight(ab.view({B}), opt.min_snr_gamma);
-    auto loss = (weight * per_sample).mean();
-
-    const double lr = opt.warmup_steps > 0 ? opt.lr * std::min(1.0, (step + 1.0) / opt.warmup_steps) : opt.lr;
-    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
-    optimizer.zero_grad();
-    loss.backward();
-    torch::nn::utils::clip_grad_norm_(state->model->parameters(), opt.grad_clip);
-    optimizer.step();
-    const double ema_d = ema_update(*state->ema, *state->model, opt.ema_decay, step);
-    const double loss_value = loss.item<double>();
-    if (!std::isfinite(loss_value)) {
-      throw Error("diffusion training diverged at step " + std::to_string(step) + " (loss is not finite)");
-    }
-    recent.push_back(loss_value);
-    if (recent.size() > 50) recent.pop_front();
-    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    ++result.steps_done;
-    const int64_t done = step + 1;
-    if (opt.log_every > 0 && (done % opt.log_every == 0 || done == opt.steps)) {
-      json line{{"step", done},        {"loss", loss_value}, {"lr", lr},
-                {"ema_decay", ema_d},  {"context", kind_name(kind)},
-                {"step_time_s", dt},   {"windows_per_s", static_cast<double>(B) / dt}};
-      log << line.dump() << "\n";
-      log.flush();
-    }
-    if ((opt.checkpoint_every > 0 && done % opt.checkpoint_every == 0) || done == opt.steps) {
-      train::save_checkpoint(checkpoint, *state, &optimizer, done);
-    }
-    char extra[96];
-    std::snprintf(extra, sizeof extra, "loss %.4f lr %.2e", loss_value, lr);
-    progress.update(step, extra);
-  }
-  progress.finish();
-  double sum = 0;
-  for (double l : recent) sum += l;
-  result.final_loss = recent.empty() ? std::nan("") : sum / static_cast<double>(recent.size());
+    auto v = state->model->forward(q_sample(z0, eps, ab), t, torch::tensor(cls, torch::kInt64).to(device),
+                                   context.to(device), context_mask);
+    auto per_sample = (v - v_target(z0, eps, ab)).pow(2).mean({1, 2});
+    train::StepResult r{(min_snr_v_weight(ab.view({B}), opt.min_snr_gamma) * per_sample).mean()};
+    r.fields = {{"context", kind_name(kind)}};
+    return r;
+  };
+  const train::DriverResult run = train::run_steps(driver, hooks, *state, optimizer, first_step);
+  result.first_step = run.first_step;
+  result.steps_done = run.steps_done;
+  result.final_loss = run.recent_loss;
   write_text_atomically(dir / diffusion_files::kMetrics,
                         json{{"step", opt.steps},
-                             {"final_loss", recent.empty() ? json(nullptr) : json(result.final_loss)},
+                             {"final_loss", std::isfinite(result.final_loss) ? json(result.final_loss) : json(nullptr)},
                              {"parameters", result.parameters},
                              {"train_windows", train_refs.size()}}
                                 .dump(2) + "\n");

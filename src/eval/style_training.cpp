@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
@@ -14,7 +13,6 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
-#include "funphase/core/progress.h"
 #include "funphase/core/torch_compat.h"
 #include "funphase/data/canonical.h"
 #include "funphase/data/dataset.h"
@@ -22,6 +20,7 @@
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
 #include "funphase/train/checkpoint.h"
+#include "funphase/train/step_driver.h"
 
 namespace funphase::eval {
 namespace fs = std::filesystem;
@@ -215,49 +214,55 @@ StyleTrainResult train_style_classifier(const std::vector<data::Clip>& all_clips
   torch::optim::Adam optimizer(model->parameters(), torch::optim::AdamOptions(o.lr));
 
   fs::create_directories(out);
-  write_text_atomically(out / kLogFile, "");
-  std::ofstream log(out / kLogFile, std::ios::app);
   const int64_t n = train_x.size(0);
   const int64_t batch = std::min(o.batch_size, n);
   const int64_t steps_per_epoch = std::max<int64_t>(1, n / batch);
-  Progress progress("train-classifier", 0, o.epochs * steps_per_epoch, stderr, steps_per_epoch);
+  train::DriverOptions driver;
+  driver.label = "train-classifier";
+  driver.what = "style classifier training";
+  driver.steps = o.epochs * steps_per_epoch;
+  driver.items_per_step = batch;
+  driver.log_every = 0;                 // one line per epoch, from the epoch-end hook
+  driver.val_every = steps_per_epoch;   // the epoch-end hook
+  driver.seed = o.seed;
+  driver.log = out / kLogFile;
+  driver.quiet = !o.progress;
+  train::open_run_state(driver, *model, optimizer, torch::kCPU, false);
+
   auto generator = at::detail::createCPUGenerator(o.seed);
-  double final_loss = 0.0;
-  model->train();
-  for (int64_t epoch = 0; epoch < o.epochs; ++epoch) {
-    torch::Tensor order = torch::randperm(n, generator, torch::kInt64);
-    double loss_sum = 0.0;
-    int64_t right = 0, seen = 0;
-    for (int64_t s = 0; s < steps_per_epoch; ++s) {
-      // Full batches only (a batch of 1 has no batch-norm statistics);
-      // the leftover windows are in another permutation next epoch.
-      torch::Tensor idx = order.slice(0, s * batch, (s + 1) * batch);
-      torch::Tensor x = train_x.index_select(0, idx), y = train_y.index_select(0, idx);
-      torch::Tensor logits = model->forward(x);
-      torch::Tensor loss = torch::nn::functional::cross_entropy(logits, y);
-      optimizer.zero_grad();
-      loss.backward();
-      optimizer.step();
-      const double l = loss.item<double>();
-      loss_sum += l * idx.size(0);
-      right += logits.argmax(1).eq(y).sum().item<int64_t>();
-      seen += idx.size(0);
-      char extra[96];
-      std::snprintf(extra, sizeof extra, "epoch %lld loss %.4f", static_cast<long long>(epoch + 1), l);
-      if (o.progress) progress.update(epoch * steps_per_epoch + s, extra);
-    }
-    final_loss = loss_sum / seen;
+  torch::Tensor order;
+  double loss_sum = 0.0, final_loss = 0.0;
+  int64_t right = 0, seen = 0;
+  train::DriverHooks hooks;
+  hooks.learning_rate = [&](int64_t) { return o.lr; };
+  hooks.step = [&](int64_t step, std::mt19937_64&) {
+    const int64_t s = step % steps_per_epoch;
+    if (s == 0) order = torch::randperm(n, generator, torch::kInt64);
+    // Full batches only (a batch of 1 has no batch-norm statistics);
+    // the leftover windows are in another permutation next epoch.
+    torch::Tensor idx = order.slice(0, s * batch, (s + 1) * batch);
+    torch::Tensor x = train_x.index_select(0, idx), y = train_y.index_select(0, idx);
+    torch::Tensor logits = model->forward(x);
+    torch::Tensor loss = torch::nn::functional::cross_entropy(logits, y);
+    loss_sum += loss.item<double>() * static_cast<double>(idx.size(0));
+    right += logits.argmax(1).eq(y).sum().item<int64_t>();
+    seen += idx.size(0);
+    return train::StepResult{loss};
+  };
+  hooks.validate = [&](int64_t done) {  // the end of an epoch
+    final_loss = loss_sum / static_cast<double>(seen);
     Accuracy held = accuracy_of(model, held_x, held_y, held_ids, torch::kCPU);
-    nlohmann::json line{{"epoch", epoch + 1},
+    nlohmann::json line{{"epoch", done / steps_per_epoch},
                         {"loss", final_loss},
-                        {"train_accuracy", static_cast<double>(right) / seen},
+                        {"train_accuracy", static_cast<double>(right) / static_cast<double>(seen)},
                         {"heldout_accuracy", held.window},
                         {"heldout_clip_accuracy", held.clip},
-                        {"seconds", progress.elapsed_seconds()}};
-    log << line.dump() << "\n";
-    log.flush();
-  }
-  if (o.progress) progress.finish();
+                        {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count()}};
+    loss_sum = 0.0;
+    right = seen = 0;
+    return line;
+  };
+  train::run_steps(driver, hooks, *model, optimizer, 0);
   model->eval();
   Accuracy train_acc = accuracy_of(model, train_x, train_y, train_ids, torch::kCPU);
   Accuracy held = accuracy_of(model, held_x, held_y, held_ids, torch::kCPU);

@@ -1,9 +1,7 @@
-// The PAE training loop: the FunPhase loop's machinery (per-step generators,
-// AdamW, warm-up + cosine schedule, gradient clipping, log.jsonl, atomic
-// checkpoints, exact resume) around DeepPhase's MSE objective.
-#include <chrono>
+// The PAE training loop: the step driver (train/step_driver.h) with the
+// autoencoder's options, AdamW and warm-up + cosine schedule around
+// DeepPhase's MSE objective.
 #include <cmath>
-#include <fstream>
 #include <random>
 
 #include <nlohmann/json.hpp>
@@ -11,26 +9,17 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
-#include "funphase/core/progress.h"
 #include "funphase/data/batch.h"
-#include "funphase/train/checkpoint.h"
 #include "funphase/train/deepphase_run.h"
 #include "funphase/train/schedule.h"
+#include "funphase/train/step_driver.h"
+#include "funphase/train/trainer.h"
 #include "funphase/train/training_loop.h"
 
 namespace funphase::train {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-namespace {
-json metrics_json(const ReconstructionMetrics& m) {
-  return json{{"loss", m.loss},
-              {"position_error_cm", m.position_error_cm},
-              {"rotation_error_rad", m.rotation_error_rad},
-              {"root_error_cm", m.root_error_cm},
-              {"windows", m.windows}};
-}
-}  // namespace
 
 TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset& dataset, const fs::path& dir,
                             torch::Device device, bool resume) {
@@ -48,21 +37,14 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
   model->to(device);
   torch::optim::AdamW optimizer(model->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
-  const fs::path checkpoint = dir / run_files::kCheckpoint;
-  const fs::path log_path = dir / run_files::kLog;
-
-  int64_t first_step = 0;
-  if (resume) {
-    first_step = load_checkpoint(checkpoint, *model, &optimizer, device);
-    truncate_log(log_path, first_step);
-    save_deepphase_run_config(dir, config);  // keeps an extended step count
-  } else {
-    save_deepphase_run_config(dir, config);
+  const DriverOptions driver = driver_options(opt, dir, "train", "training");
+  const int64_t first_step = open_run_state(driver, *model, optimizer, device, resume);
+  save_deepphase_run_config(dir, config);  // a resumed run keeps an extended step count
+  if (!resume) {
     data::save_dataset_meta(dir, dataset.meta());
     std::vector<SkeletonCodes> skeletons;  // the PAE has no joint codes: [J, 0]
     for (const auto& s : dataset.skeletons()) skeletons.push_back({s, torch::zeros({s.num_joints(), 0})});
     save_skeletons(dir, skeletons);
-    write_text_atomically(log_path, "");
   }
   std::fprintf(stderr,
                "funphase train: %s (DeepPhase PAE, %lld channels, window %lld frames at %g fps), %lld parameters, "
@@ -74,70 +56,34 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
                first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
 
   const auto val_refs = spread(dataset.windows(data::Split::Val), opt.val_windows);
-  CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
-  std::ofstream log(log_path, std::ios::app);
-  Progress progress("train", first_step, opt.steps);
+  const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
   TrainResult result;
-  result.first_step = first_step;
-  double busy_seconds = 0;
-  double last_val = std::nan("");
-  model->train();
-  for (int64_t step = first_step; step < opt.steps; ++step) {
-    auto t0 = std::chrono::steady_clock::now();
-    auto rng = step_rng(opt.seed, step);
+  DriverHooks hooks;
+  hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
+  hooks.step = [&](int64_t, std::mt19937_64& rng) {
     std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
     std::vector<data::WindowRef> refs;
     for (int64_t b = 0; b < opt.batch_size; ++b) refs.push_back(train_refs[pick(rng)]);
     auto batch = data::make_batch(dataset, refs, device);
     auto x = deepphase_batch_features(batch);
     auto out = model->forward(x);
-    auto loss_tensor = deepphase_loss(out.reconstruction, x, batch.joint_mask);
-
-    const double lr = schedule.at(step);
-    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
-    optimizer.zero_grad();
-    loss_tensor.backward();
-    if (opt.grad_clip > 0) torch::nn::utils::clip_grad_norm_(model->parameters(), opt.grad_clip);
-    optimizer.step();
-    const double loss = loss_tensor.item<double>();
-    if (!std::isfinite(loss)) throw Error("training diverged at step " + std::to_string(step) + " (loss is not finite)");
-    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    busy_seconds += dt;
-    ++result.steps_done;
-    const int64_t done = step + 1;
-
-    json line;
-    if (opt.log_every > 0 && (done % opt.log_every == 0 || done == opt.steps)) {
-      line = {{"step", done},
-              {"loss", loss},
-              {"mean_frequency_hz", out.params.frequency.mean().item<double>()},
-              {"mean_amplitude", out.params.amplitude.mean().item<double>()},
-              {"lr", lr},
-              {"step_time_s", dt},
-              {"windows_per_s", opt.batch_size / dt}};
-    }
-    if (!val_refs.empty() && ((opt.val_every > 0 && done % opt.val_every == 0) || done == opt.steps)) {
-      auto val = evaluate_deepphase(model, dataset, val_refs, device);
-      last_val = val.loss;
-      if (line.is_null()) line = {{"step", done}};
-      line["val_loss"] = val.loss;
-      line["val_position_cm"] = val.position_error_cm;
-      line["val_rotation_rad"] = val.rotation_error_rad;
-      result.val = val;
-    }
-    if (!line.is_null()) {
-      log << line.dump() << "\n";
-      log.flush();
-    }
-    if ((opt.checkpoint_every > 0 && done % opt.checkpoint_every == 0) || done == opt.steps) {
-      save_checkpoint(checkpoint, *model, &optimizer, done);
-    }
-    char extra[128];
-    std::snprintf(extra, sizeof extra, "loss %.5f val %.5f lr %.2e", loss, last_val, lr);
-    progress.update(step, extra);
+    StepResult r{deepphase_loss(out.reconstruction, x, batch.joint_mask)};
+    r.terms = {{"mean_frequency_hz", out.params.frequency.detach().mean()},
+               {"mean_amplitude", out.params.amplitude.detach().mean()}};
+    return r;
+  };
+  if (!val_refs.empty()) {
+    hooks.validate = [&](int64_t) {
+      result.val = evaluate_deepphase(model, dataset, val_refs, device);
+      return json{{"val_loss", result.val.loss},
+                  {"val_position_cm", result.val.position_error_cm},
+                  {"val_rotation_rad", result.val.rotation_error_rad}};
+    };
   }
-  progress.finish();
-  if (result.steps_done > 0) result.windows_per_second = result.steps_done * opt.batch_size / busy_seconds;
+  const DriverResult run = run_steps(driver, hooks, *model, optimizer, first_step);
+  result.first_step = run.first_step;
+  result.steps_done = run.steps_done;
+  result.windows_per_second = run.items_per_second();
   if (val_refs.empty() || result.steps_done == 0) result.val = evaluate_deepphase(model, dataset, val_refs, device);
   const auto test_refs = spread(dataset.windows(data::Split::Test), 4 * opt.val_windows);
   auto test = evaluate_deepphase(model, dataset, test_refs, device);

@@ -14,4 +14,11 @@ double CosineSchedule::at(int64_t step) const {
   return min_lr + 0.5 * (base_lr - min_lr) * (1.0 + std::cos(M_PI * progress));
 }
 
+double WarmupConstantSchedule::at(int64_t step) const {
+  if (warmup_steps > 0 && step < warmup_steps) {
+    return base_lr * static_cast<double>(step + 1) / static_cast<double>(warmup_steps);
+  }
+  return base_lr;
+}
+
 }  // namespace funphase::train

@@ -1,9 +1,7 @@
 #include "funphase/train/trainer.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <fstream>
 #include <random>
 #include <sstream>
 
@@ -12,11 +10,10 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
-#include "funphase/core/progress.h"
 #include "funphase/motion/rotation.h"
-#include "funphase/train/checkpoint.h"
 #include "funphase/train/query_targets.h"
 #include "funphase/train/schedule.h"
+#include "funphase/train/step_driver.h"
 #include "funphase/train/training_loop.h"
 
 namespace funphase::train {
@@ -84,6 +81,40 @@ void check_window_seconds(const nn::FunPhaseConfig& model, const data::MotionDat
   }
 }
 
+// One training step's loss: a batch of windows, the encoder's input (the
+// whole window or a subset of its frames), the decoder's queries (times,
+// continuous or on the grid, and joints) and the loss against the truth there.
+StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const data::MotionDataset& dataset,
+                            const std::vector<SkeletonCodes>& skeletons, const std::vector<data::WindowRef>& train_refs,
+                            torch::Device device, std::mt19937_64& rng) {
+  std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
+  std::vector<data::WindowRef> refs;
+  for (int64_t b = 0; b < opt.batch_size; ++b) refs.push_back(train_refs[pick(rng)]);
+  auto batch = data::make_batch(dataset, refs, device);
+  const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
+  const int64_t Q = std::clamp<int64_t>(std::llround(opt.query_time_fraction * T), std::min<int64_t>(2, T), T);
+  const int64_t Jq = std::clamp<int64_t>(std::llround(opt.query_joint_fraction * J), 1, J);
+  auto queries = opt.continuous_query_times ? continuous_queries(rng, T, Q) : grid_queries(sample_sorted(rng, T, Q));
+  auto joints = sample_sorted(rng, J, Jq);
+  auto targets = query_targets(batch, queries, dataset.skeletons());
+  auto input = model_input(batch, skeletons);
+  nn::DecodeQuery query{targets.times, input.joint_codes.index_select(1, joints.to(device))};
+  if (opt.input_time_fraction_min < 1.0 && !whole_window_step(rng, opt.input_whole_window_share)) {
+    auto seen = sample_input_frames(rng, T, opt.input_time_fraction_min).to(device);
+    input.rot6d = input.rot6d.index_select(1, seen);
+    input.root = input.root.index_select(1, seen);
+    input.times = input.times.index_select(1, seen);
+  }
+  auto out = model->forward(input, query);
+  auto terms = funphase_loss(loss_inputs(batch, out, targets, joints, dataset), opt.weights);
+  StepResult r{terms.total};
+  r.terms = {{"rotation", terms.rotation}, {"root", terms.root}, {"fk", terms.fk},
+             {"foot", terms.foot},         {"velocity", terms.velocity}};
+  return r;
+}
+
+}  // namespace
+
 json metrics_json(const ReconstructionMetrics& m) {
   return json{{"loss", m.loss},
               {"position_error_cm", m.position_error_cm},
@@ -92,7 +123,21 @@ json metrics_json(const ReconstructionMetrics& m) {
               {"windows", m.windows}};
 }
 
-}  // namespace
+DriverOptions driver_options(const TrainOptions& opt, const fs::path& dir, std::string label, std::string what) {
+  DriverOptions d;
+  d.label = std::move(label);
+  d.what = std::move(what);
+  d.steps = opt.steps;
+  d.items_per_step = opt.batch_size;
+  d.log_every = opt.log_every;
+  d.val_every = opt.val_every;
+  d.checkpoint_every = opt.checkpoint_every;
+  d.grad_clip = opt.grad_clip;
+  d.seed = opt.seed;
+  d.checkpoint = dir / run_files::kCheckpoint;
+  d.log = dir / run_files::kLog;
+  return d;
+}
 
 nn::MotionInput model_input(const data::Batch& batch, const std::vector<SkeletonCodes>& skeletons) {
   const int64_t joints = batch.rot6d.size(2);
@@ -204,18 +249,12 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
   auto skeletons = compute_skeleton_codes(config.model, dataset.skeletons());
   torch::optim::AdamW optimizer(model->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
-  const fs::path checkpoint = dir / run_files::kCheckpoint;
-  const fs::path log_path = dir / run_files::kLog;
-
-  int64_t first_step = 0;
-  if (resume) {
-    first_step = load_checkpoint(checkpoint, *model, &optimizer, device);
-    truncate_log(log_path, first_step);
-  } else {
+  DriverOptions driver = driver_options(opt, dir, "train", "training");
+  const int64_t first_step = open_run_state(driver, *model, optimizer, device, resume);
+  if (!resume) {
     save_run_config(dir, config);
     data::save_dataset_meta(dir, dataset.meta());
     save_skeletons(dir, skeletons);
-    write_text_atomically(log_path, "");
   }
   std::fprintf(stderr, "funphase train: %s (%s), %lld parameters, %zu train / %zu val windows, %s\n",
                config.model.preset.c_str(), config.model.use_phase ? "FunPhase" : "Function AE",
@@ -223,82 +262,25 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
                dataset.windows(data::Split::Val).size(), first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
 
   const auto val_refs = spread(dataset.windows(data::Split::Val), opt.val_windows);
-  CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
-  std::ofstream log(log_path, std::ios::app);
-  Progress progress("train", first_step, opt.steps);
+  const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
   TrainResult result;
-  result.first_step = first_step;
-  double window_seconds = 0;
-  double last_val = std::nan("");
-  model->train();
-  for (int64_t step = first_step; step < opt.steps; ++step) {
-    auto t0 = std::chrono::steady_clock::now();
-    auto rng = step_rng(opt.seed, step);
-    std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
-    std::vector<data::WindowRef> refs;
-    for (int64_t b = 0; b < opt.batch_size; ++b) refs.push_back(train_refs[pick(rng)]);
-    auto batch = data::make_batch(dataset, refs, device);
-    const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
-    const int64_t Q = std::clamp<int64_t>(std::llround(opt.query_time_fraction * T), std::min<int64_t>(2, T), T);
-    const int64_t Jq = std::clamp<int64_t>(std::llround(opt.query_joint_fraction * J), 1, J);
-    auto queries = opt.continuous_query_times ? continuous_queries(rng, T, Q) : grid_queries(sample_sorted(rng, T, Q));
-    auto joints = sample_sorted(rng, J, Jq);
-    auto targets = query_targets(batch, queries, dataset.skeletons());
-    auto input = model_input(batch, skeletons);
-    nn::DecodeQuery query{targets.times, input.joint_codes.index_select(1, joints.to(device))};
-    if (opt.input_time_fraction_min < 1.0 && !whole_window_step(rng, opt.input_whole_window_share)) {
-      auto seen = sample_input_frames(rng, T, opt.input_time_fraction_min).to(device);
-      input.rot6d = input.rot6d.index_select(1, seen);
-      input.root = input.root.index_select(1, seen);
-      input.times = input.times.index_select(1, seen);
-    }
-    auto out = model->forward(input, query);
-    auto terms = funphase_loss(loss_inputs(batch, out, targets, joints, dataset), opt.weights);
-
-    const double lr = schedule.at(step);
-    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
-    optimizer.zero_grad();
-    terms.total.backward();
-    torch::nn::utils::clip_grad_norm_(model->parameters(), opt.grad_clip);
-    optimizer.step();
-    const double loss = terms.total.item<double>();
-    if (!std::isfinite(loss)) throw Error("training diverged at step " + std::to_string(step) + " (loss is not finite)");
-    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    window_seconds += dt;
-    ++result.steps_done;
-    const int64_t done = step + 1;
-
-    json line;
-    const bool log_now = opt.log_every > 0 && (done % opt.log_every == 0 || done == opt.steps);
-    if (log_now) {
-      line = {{"step", done},         {"loss", loss},
-              {"rotation", terms.rotation.item<double>()}, {"root", terms.root.item<double>()},
-              {"fk", terms.fk.item<double>()},             {"foot", terms.foot.item<double>()},
-              {"velocity", terms.velocity.item<double>()},
-              {"lr", lr},             {"step_time_s", dt}, {"windows_per_s", opt.batch_size / dt}};
-    }
-    if (!val_refs.empty() && ((opt.val_every > 0 && done % opt.val_every == 0) || done == opt.steps)) {
-      auto val = evaluate_reconstruction(model, dataset, skeletons, val_refs, opt.weights, device);
-      last_val = val.loss;
-      if (line.is_null()) line = {{"step", done}};
-      line["val_loss"] = val.loss;
-      line["val_position_cm"] = val.position_error_cm;
-      line["val_rotation_rad"] = val.rotation_error_rad;
-      result.val = val;
-    }
-    if (!line.is_null()) {
-      log << line.dump() << "\n";
-      log.flush();
-    }
-    if ((opt.checkpoint_every > 0 && done % opt.checkpoint_every == 0) || done == opt.steps) {
-      save_checkpoint(checkpoint, *model, &optimizer, done);
-    }
-    char extra[128];
-    std::snprintf(extra, sizeof extra, "loss %.4f val %.4f lr %.2e", loss, last_val, lr);
-    progress.update(step, extra);
+  DriverHooks hooks;
+  hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
+  hooks.step = [&](int64_t, std::mt19937_64& rng) {
+    return autoencoder_step(model, opt, dataset, skeletons, train_refs, device, rng);
+  };
+  if (!val_refs.empty()) {
+    hooks.validate = [&](int64_t) {
+      result.val = evaluate_reconstruction(model, dataset, skeletons, val_refs, opt.weights, device);
+      return json{{"val_loss", result.val.loss},
+                  {"val_position_cm", result.val.position_error_cm},
+                  {"val_rotation_rad", result.val.rotation_error_rad}};
+    };
   }
-  progress.finish();
-  if (result.steps_done > 0) result.windows_per_second = result.steps_done * opt.batch_size / window_seconds;
+  const DriverResult run = run_steps(driver, hooks, *model, optimizer, first_step);
+  result.first_step = run.first_step;
+  result.steps_done = run.steps_done;
+  result.windows_per_second = run.items_per_second();
   if (val_refs.empty() || result.steps_done == 0) {
     result.val = evaluate_reconstruction(model, dataset, skeletons, val_refs, opt.weights, device);
   }

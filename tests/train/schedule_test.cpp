@@ -20,3 +20,12 @@ TEST(CosineSchedule, NoWarmup) {
   EXPECT_DOUBLE_EQ(s.at(0), 2e-4);
   EXPECT_NEAR(s.at(100), 0.0, 1e-15);
 }
+
+TEST(WarmupConstantSchedule, RampsThenHoldsTheRate) {
+  funphase::train::WarmupConstantSchedule s{1e-3, 4};
+  EXPECT_DOUBLE_EQ(s.at(0), 2.5e-4);
+  EXPECT_DOUBLE_EQ(s.at(3), 1e-3);
+  EXPECT_DOUBLE_EQ(s.at(4), 1e-3);
+  EXPECT_DOUBLE_EQ(s.at(100000), 1e-3);
+  EXPECT_DOUBLE_EQ((funphase::train::WarmupConstantSchedule{5e-4, 0}.at(0)), 5e-4);
+}

@@ -36,8 +36,9 @@ struct DiffusionTrainOptions {
   int64_t batch_size = 64;           // paper: 64
   double lr = 1e-4;                  // AdamW (paper: 1e-4, betas 0.9 / 0.999)
   double weight_decay = 0.01;        // paper: 0.01
-  double grad_clip = 0.5;            // max global gradient norm (paper: 0.5)
-  int64_t warmup_steps = 100;        // linear warm-up to lr, then constant
+  double grad_clip = 0.5;            // max global gradient norm (paper: 0.5); <= 0: no clipping
+  int64_t warmup_steps = 100;        // linear warm-up to lr, then constant (train::WarmupConstantSchedule:
+                                     // the EMA weights are sampled, no cosine decay)
   double ema_decay = 0.999;          // EMA of the weights used for sampling (see ema.h for the warm-up)
   double class_drop = 0.1;           // share of samples trained with the null class (CFG)
   double context_drop = 0.4;         // share of samples trained without partial-motion conditioning

@@ -36,7 +36,7 @@ struct TrainOptions {
   double min_lr = 1e-6;           // end of the cosine schedule
   int64_t warmup_steps = 100;
   double weight_decay = 1e-4;
-  double grad_clip = 0.5;         // max global gradient norm (paper: 0.5)
+  double grad_clip = 0.5;         // max global gradient norm (paper: 0.5); <= 0: no clipping
   double query_time_fraction = 0.5;   // share of a window's frames decoded per step (>= 2 frames)
   double query_joint_fraction = 1.0;  // share of joints decoded per step (the rest keep the truth in FK)
   // Encoder input subsampling along time (paper supp. 7.1: windows are

@@ -1,6 +1,7 @@
-// The autoencoder training loop: AdamW with warm-up + cosine schedule,
-// gradient clipping, random subsampling of the decoded query times and
-// joints, periodic validation, log.jsonl, atomic checkpoints and exact resume.
+// The autoencoder training loop: AdamW with warm-up + cosine schedule and
+// random subsampling of the encoder's frames and the decoded query times and
+// joints, run by the step driver (train/step_driver.h: gradient clipping,
+// periodic validation, log.jsonl, atomic checkpoints and exact resume).
 //
 // Every random choice of step s (its windows, its query times and joints)
 // comes from a generator seeded with (seed, s), so a resumed run draws
@@ -10,6 +11,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include <torch/types.h>
@@ -18,6 +20,7 @@
 #include "funphase/data/dataset.h"
 #include "funphase/train/query_targets.h"
 #include "funphase/train/run.h"
+#include "funphase/train/step_driver.h"
 
 namespace funphase::train {
 
@@ -60,6 +63,15 @@ ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::M
                                               const std::vector<SkeletonCodes>& skeletons,
                                               const std::vector<data::WindowRef>& refs, const LossWeights& weights,
                                               torch::Device device, int64_t batch_size = 32);
+
+// The metrics as metrics.json writes them.
+nlohmann::json metrics_json(const ReconstructionMetrics& m);
+
+// The step driver's options for a run of `opt` in folder `dir` (its
+// checkpoint.pt and log.jsonl); `label` and `what` name it in progress and
+// errors. Shared by the autoencoder and DeepPhase trainers.
+DriverOptions driver_options(const TrainOptions& opt, const std::filesystem::path& dir, std::string label,
+                             std::string what);
 
 struct TrainResult {
   int64_t first_step = 0;     // 0, or where a resumed run continued

@@ -1,0 +1,172 @@
+#include "funphase/train/step_driver.h"
+
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <numeric>
+
+#include <torch/torch.h>
+
+#include "funphase/core/atomic_file.h"
+#include "funphase/core/error.h"
+#include "funphase/core/progress.h"
+#include "funphase/train/checkpoint.h"
+#include "funphase/train/training_loop.h"
+
+namespace funphase::train {
+namespace {
+
+using nlohmann::json;
+
+bool due(int64_t done, int64_t every, int64_t steps) { return done == steps || (every > 0 && done % every == 0); }
+
+std::vector<torch::Tensor> optimized_parameters(torch::optim::Optimizer& optimizer) {
+  std::vector<torch::Tensor> params;
+  for (auto& group : optimizer.param_groups()) {
+    for (auto& p : group.params()) params.push_back(p);
+  }
+  return params;
+}
+
+void set_learning_rate(torch::optim::Optimizer& optimizer, double lr) {
+  for (auto& group : optimizer.param_groups()) group.options().set_lr(lr);
+}
+
+// Global L2 norm of the gradients, clipped to `max_norm` when that is > 0.
+// Computed either way: it is logged, and a non-finite one stops the run.
+double gradient_norm(const std::vector<torch::Tensor>& params, double max_norm) {
+  const double limit = max_norm > 0 ? max_norm : std::numeric_limits<double>::infinity();
+  return torch::nn::utils::clip_grad_norm_(params, limit);
+}
+
+[[noreturn]] void diverged(const DriverOptions& o, int64_t step, const char* why) {
+  throw Error(o.what + " diverged at step " + std::to_string(step) + " (" + why + ")");
+}
+
+// The display: the caller's callback, or a Progress bar on stderr.
+class Reporter {
+ public:
+  Reporter(const DriverOptions& o, int64_t first_step) : o_(o) {
+    if (!o.report && !o.quiet) bar_ = std::make_unique<Progress>(o.label, first_step, o.steps);
+  }
+  void operator()(const StepReport& r) {
+    if (o_.report) {
+      o_.report(r);
+      return;
+    }
+    if (!bar_) return;
+    if (r.finished) {
+      bar_->finish();
+      return;
+    }
+    char extra[128];
+    std::snprintf(extra, sizeof extra, "loss %.4f val %.4f lr %.2e", r.loss, r.last_val_loss, r.lr);
+    bar_->update(r.step, extra);
+  }
+
+ private:
+  const DriverOptions& o_;
+  std::unique_ptr<Progress> bar_;
+};
+
+}  // namespace
+
+double DriverResult::items_per_second() const {
+  return steps_done > 0 && busy_seconds > 0 ? static_cast<double>(steps_done) * items_per_step / busy_seconds : 0.0;
+}
+
+void validate(const DriverOptions& o) {
+  auto refuse = [&](const std::string& what) { throw Error(o.what + ": " + what); };
+  if (o.steps < 1) refuse("steps must be >= 1 (got " + std::to_string(o.steps) + ")");
+  if (o.items_per_step < 1) refuse("items per step must be >= 1");
+  if (o.log_every < 0) refuse("log_every must be >= 0 (0: only the last step)");
+  if (o.val_every < 0) refuse("val_every must be >= 0 (0: only after the last step)");
+  if (o.checkpoint_every < 0) refuse("checkpoint_every must be >= 0 (0: only after the last step)");
+  if (!std::isfinite(o.grad_clip)) refuse("grad_clip must be a finite number (<= 0: no clipping)");
+}
+
+int64_t open_run_state(const DriverOptions& o, torch::nn::Module& model, torch::optim::Optimizer& optimizer,
+                       const torch::Device& device, bool resume) {
+  if (!resume) {
+    if (!o.log.empty()) write_text_atomically(o.log, "");
+    return 0;
+  }
+  const int64_t step = load_checkpoint(o.checkpoint, model, &optimizer, device);
+  if (!o.log.empty()) truncate_log(o.log, step);
+  return step;
+}
+
+DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::nn::Module& model,
+                       torch::optim::Optimizer& optimizer, int64_t first_step) {
+  validate(o);
+  if (!hooks.step || !hooks.learning_rate) throw Error(o.what + ": the driver needs a step and a learning rate");
+  DriverResult result;
+  result.first_step = first_step;
+  result.items_per_step = o.items_per_step;
+  result.recent_loss = result.last_loss = std::nan("");
+  const auto params = optimized_parameters(optimizer);
+  std::ofstream log;
+  if (!o.log.empty()) log.open(o.log, std::ios::app);
+  Reporter report(o, first_step);
+  std::deque<double> recent;
+  double last_val = std::nan("");
+  model.train();
+  for (int64_t step = first_step; step < o.steps; ++step) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto rng = step_rng(o.seed, step);
+    StepResult out = hooks.step(step, rng);
+    const double loss = out.loss.item<double>();
+    if (!std::isfinite(loss)) diverged(o, step, "loss is not finite");
+    const double lr = hooks.learning_rate(step);
+    set_learning_rate(optimizer, lr);
+    optimizer.zero_grad();
+    out.loss.backward();
+    const double grad_norm = gradient_norm(params, o.grad_clip);
+    if (!std::isfinite(grad_norm)) diverged(o, step, "gradient norm is not finite");
+    optimizer.step();
+    json extra = hooks.after_update ? hooks.after_update(step) : json::object();
+    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    result.busy_seconds += dt;
+    ++result.steps_done;
+    result.last_loss = loss;
+    recent.push_back(loss);
+    if (recent.size() > 50) recent.pop_front();
+    const int64_t done = step + 1;
+
+    const bool log_now = due(done, o.log_every, o.steps);
+    const bool val_now = hooks.validate && due(done, o.val_every, o.steps);
+    json line;
+    if (log_now || val_now) {
+      line = {{"step", done}, {"loss", loss}};
+      for (const auto& [name, value] : out.terms) line[name] = value.item<double>();
+      line.update(out.fields);
+      line.update(extra);
+      line["lr"] = lr;
+      line["grad_norm"] = grad_norm;
+      line["step_time_s"] = dt;
+      line["windows_per_s"] = static_cast<double>(o.items_per_step) / dt;
+    }
+    if (val_now) {
+      json val = hooks.validate(done);
+      model.train();
+      if (val.contains("val_loss") && val["val_loss"].is_number()) last_val = val["val_loss"].get<double>();
+      line.update(val);
+    }
+    if (log.is_open() && !line.is_null()) {
+      log << line.dump() << "\n";
+      log.flush();
+    }
+    if (!o.checkpoint.empty() && due(done, o.checkpoint_every, o.steps)) {
+      save_checkpoint(o.checkpoint, model, &optimizer, done);
+    }
+    report({step, first_step, o.steps, loss, lr, last_val, false});
+  }
+  report({o.steps - 1, first_step, o.steps, result.last_loss, 0, last_val, true});
+  if (!recent.empty()) result.recent_loss = std::accumulate(recent.begin(), recent.end(), 0.0) / recent.size();
+  return result;
+}
+
+}  // namespace funphase::train
