@@ -150,15 +150,12 @@ ControllerRunInfo load_controller_run_info(const fs::path& dir) {
   return info;
 }
 
-ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector<ControllerClip>& clips,
-                                       const fs::path& dir, bool resume) {
-  auto& cfg = info.config;
-  cfg.features.validate("controller features");
-  const auto& opt = cfg.train;
-  if (opt.steps < 1 || opt.batch_size < 1) throw Error("controller training needs steps >= 1 and batch_size >= 1");
-  if (!(info.fps > 0)) throw Error("controller training needs the frame rate of its clips");
+namespace {
 
-  // Layout from the data.
+// The feature layout (sizes of the pose, trajectory, style and phase parts)
+// of a controller for `clips`, and the network sizes that follow from it.
+void resolve_layout(ControllerRunInfo& info, const std::vector<ControllerClip>& clips) {
+  auto& cfg = info.config;
   auto& L = info.layout;
   L.joints = info.skeleton.num_joints();
   L.past = cfg.features.past_samples;
@@ -179,8 +176,17 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   cfg.net.gating_dim = L.gating_dim();
   cfg.net.output_dim = L.output_dim();
   cfg.net.validate("controller network");
+}
 
-  // Frame pairs and start states.
+// The training and validation frame pairs of `clips`, and a start state per
+// style (the first train clip of each), in the layout of `info`.
+struct ControllerData {
+  Matrices train, val;
+  std::map<std::string, StartState> starts;
+};
+
+ControllerData controller_data(const ControllerRunInfo& info, const std::vector<ControllerClip>& clips) {
+  const auto& L = info.layout;
   std::vector<FramePairs> train_parts, val_parts;
   std::map<std::string, StartState> starts;
   for (const auto& c : clips) {
@@ -225,9 +231,31 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
     }
     (c.validation ? val_parts : train_parts).push_back(std::move(pairs));
   }
-  Matrices train_m = concat(train_parts), val_m = concat(val_parts);
-  if (train_m.frames() == 0) throw Error("no training frames for the controller (no train clip of 2 frames or more)");
+  ControllerData d{concat(train_parts), concat(val_parts), std::move(starts)};
+  if (d.train.frames() == 0) throw Error("no training frames for the controller (no train clip of 2 frames or more)");
+  return d;
+}
 
+train::DriverOptions driver_options(const ControllerTrainOptions& opt, const fs::path& dir) {
+  const train::DriverOptions driver = driver_options(opt, dir);
+  return driver;
+}
+
+}  // namespace
+
+ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector<ControllerClip>& clips,
+                                       const fs::path& dir, bool resume) {
+  auto& cfg = info.config;
+  cfg.features.validate("controller features");
+  const auto& opt = cfg.train;
+  if (opt.steps < 1 || opt.batch_size < 1) throw Error("controller training needs steps >= 1 and batch_size >= 1");
+  if (!(info.fps > 0)) throw Error("controller training needs the frame rate of its clips");
+
+  resolve_layout(info, clips);
+  const auto& L = info.layout;
+  ControllerData data = controller_data(info, clips);
+  const Matrices& train_m = data.train;
+  const Matrices& val_m = data.val;
   fs::create_directories(dir);
   torch::manual_seed(opt.seed);
   ControllerNet net(cfg.net);
@@ -250,7 +278,7 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   const int64_t first_step = train::open_run_state(driver, *net, optimizer, torch::kCPU, resume);
   if (!resume) {
     save_controller_run_info(dir, info);
-    save_start_states(dir / files::kStarts, starts);
+    save_start_states(dir / files::kStarts, data.starts);
   }
 
   ControllerTrainResult result;

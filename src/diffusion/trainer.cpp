@@ -84,6 +84,21 @@ const char* kind_name(ContextKind k) {
   return "";
 }
 
+train::DriverOptions driver_options(const DiffusionTrainOptions& opt, const fs::path& dir) {
+  train::DriverOptions driver;
+  driver.label = "train-diffusion";
+  driver.what = "diffusion training";
+  driver.steps = opt.steps;
+  driver.items_per_step = opt.batch_size;
+  driver.log_every = opt.log_every;
+  driver.checkpoint_every = opt.checkpoint_every;
+  driver.grad_clip = opt.grad_clip;
+  driver.seed = opt.seed;
+  driver.checkpoint = dir / diffusion_files::kCheckpoint;
+  driver.log = dir / diffusion_files::kLog;
+  return driver;
+}
+
 // Draws this step's kind of partial-motion context (from `rng`) and cuts the
 // encoder's input down to it: a prefix of the window (at least a quarter of
 // its W frames), every k-th frame plus the last (keyframes), or 20-80 % of
@@ -140,6 +155,70 @@ torch::Tensor context_tokens(train::TrainedModel& ae, const nn::MotionInput& inp
   context.index_copy_(0, sel.cpu(), stats.standardize(encoding_tokens(enc, f_max, transform).cpu().to(torch::kFloat32)));
   return context;
 }
+
+// The loss of one denoising step and everything it reads: a batch of
+// training windows' standardised latents z0, noised at random timesteps,
+// each with its class (or the null class) and, for a share of them, a
+// partial-motion context encoded by the autoencoder.
+struct DiffusionStep {
+  train::TrainedModel& ae;
+  const data::MotionDataset& dataset;
+  const DiffusionTrainOptions& opt;
+  detail::DiffusionState state;  // shared with the caller (a module holder)
+  const torch::Tensor& z_all;  // [n, C, D] standardised latents of the train windows (CPU)
+  const LatentStats& stats;
+  const NoiseSchedule& schedule;
+  std::vector<train::SkeletonCodes> codes;  // the autoencoder's, in the dataset's skeleton order
+  double f_max = 0;
+  bool transform = false;
+  int64_t C = 0, D = 0, K = 0;  // tokens, token size, classes (K: the null class)
+  int64_t W = 0;                // window frames
+  int64_t min_joints = 0;       // joints every skeleton has
+  torch::Device device{torch::kCPU};
+
+  train::StepResult operator()(std::mt19937_64& rng) {
+    const int64_t B = opt.batch_size;
+    const auto& train_refs = dataset.windows(data::Split::Train);
+    std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    std::vector<int64_t> rows;
+    std::vector<data::WindowRef> refs;
+    for (int64_t b = 0; b < B; ++b) {
+      rows.push_back(static_cast<int64_t>(pick(rng)));
+      refs.push_back(train_refs[static_cast<size_t>(rows.back())]);
+    }
+    auto z0 = z_all.index_select(0, torch::tensor(rows, torch::kInt64)).to(device);
+    std::vector<int64_t> ts, cls;
+    std::vector<bool> with_context;
+    std::uniform_int_distribution<int64_t> pick_t(1, schedule.timesteps());
+    for (int64_t b = 0; b < B; ++b) ts.push_back(pick_t(rng));
+    auto eps = randn(rng, {B, C, D}).to(device);
+
+    // Class (null when dropped or unlabelled) and partial-motion context.
+    auto batch = data::make_batch(dataset, refs, ae.device);
+    auto label = batch.labels.count(opt.label_kind) ? batch.labels.at(opt.label_kind).cpu() : torch::Tensor();
+    for (int64_t b = 0; b < B; ++b) {
+      int64_t y = label.defined() ? label[b].item<int64_t>() : -1;
+      if (y < 0 || y >= K || unit(rng) < opt.class_drop) y = K;
+      cls.push_back(y);
+      with_context.push_back(unit(rng) >= opt.context_drop);
+    }
+    auto input = train::model_input(batch, codes);
+    const ContextKind kind = reduce_to_context(input, rng, W, min_joints, ae.device);
+    auto context = context_tokens(ae, input, with_context, stats, f_max, transform, C, D);
+    std::vector<int64_t> mask_rows(with_context.begin(), with_context.end());
+    auto context_mask = torch::tensor(mask_rows, torch::kInt64).to(torch::kBool).to(device);
+
+    auto t = torch::tensor(ts, torch::kInt64).to(device);
+    auto ab = schedule.alpha_bar(t).view({B, 1, 1});
+    auto v = state->model->forward(q_sample(z0, eps, ab), t, torch::tensor(cls, torch::kInt64).to(device),
+                                   context.to(device), context_mask);
+    auto per_sample = (v - v_target(z0, eps, ab)).pow(2).mean({1, 2});
+    train::StepResult r{(min_snr_v_weight(ab.view({B}), opt.min_snr_gamma) * per_sample).mean()};
+    r.fields = {{"context", kind_name(kind)}};
+    return r;
+  }
+};
 
 }  // namespace
 
@@ -202,17 +281,7 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
   }
   torch::optim::AdamW optimizer(state->model->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
-  train::DriverOptions driver;
-  driver.label = "train-diffusion";
-  driver.what = "diffusion training";
-  driver.steps = opt.steps;
-  driver.items_per_step = opt.batch_size;
-  driver.log_every = opt.log_every;
-  driver.checkpoint_every = opt.checkpoint_every;
-  driver.grad_clip = opt.grad_clip;
-  driver.seed = opt.seed;
-  driver.checkpoint = dir / diffusion_files::kCheckpoint;
-  driver.log = dir / diffusion_files::kLog;
+  const train::DriverOptions driver = driver_options(opt, dir);
   const int64_t first_step = train::open_run_state(driver, *state, optimizer, device, resume);
   if (!resume) {
     save_diffusion_run_config(dir, config);
@@ -229,59 +298,19 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
                first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
 
   const NoiseSchedule schedule(opt.timesteps, opt.beta_min, opt.beta_max);
-  const train::WarmupConstantSchedule lr_schedule{opt.lr, opt.warmup_steps};
-  const auto codes = dataset_codes(ae, dataset);
-  const double f_max = max_frequency(ae.config.model.latent_length);
-  const int64_t B = opt.batch_size, C = mc.tokens, D = mc.token_dim, K = mc.classes;
-  const int64_t W = dataset.options().window_frames;
   int64_t min_joints = dataset.max_joints();
   for (const auto& s : dataset.skeletons()) min_joints = std::min<int64_t>(min_joints, s.num_joints());
-
+  DiffusionStep step{ae,        dataset,        opt,       state,    z_all,     stats,    schedule,
+                           dataset_codes(ae, dataset), max_frequency(ae.config.model.latent_length),
+                           transform, mc.tokens,      mc.token_dim, mc.classes, dataset.options().window_frames,
+                           min_joints, device};
+  const train::WarmupConstantSchedule lr_schedule{opt.lr, opt.warmup_steps};
   train::DriverHooks hooks;
-  hooks.learning_rate = [&](int64_t step) { return lr_schedule.at(step); };
-  hooks.after_update = [&](int64_t step) {
-    return json{{"ema_decay", ema_update(*state->ema, *state->model, opt.ema_decay, step)}};
+  hooks.learning_rate = [&](int64_t s) { return lr_schedule.at(s); };
+  hooks.after_update = [&](int64_t s) {
+    return json{{"ema_decay", ema_update(*state->ema, *state->model, opt.ema_decay, s)}};
   };
-  hooks.step = [&](int64_t, std::mt19937_64& rng) {
-    std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
-    std::uniform_real_distribution<double> unit(0.0, 1.0);
-    std::vector<int64_t> rows;
-    std::vector<data::WindowRef> refs;
-    for (int64_t b = 0; b < B; ++b) {
-      rows.push_back(static_cast<int64_t>(pick(rng)));
-      refs.push_back(train_refs[static_cast<size_t>(rows.back())]);
-    }
-    auto z0 = z_all.index_select(0, torch::tensor(rows, torch::kInt64)).to(device);
-    std::vector<int64_t> ts, cls;
-    std::vector<bool> with_context;
-    std::uniform_int_distribution<int64_t> pick_t(1, schedule.timesteps());
-    for (int64_t b = 0; b < B; ++b) ts.push_back(pick_t(rng));
-    auto eps = randn(rng, {B, C, D}).to(device);
-
-    // Class (null when dropped or unlabelled) and partial-motion context.
-    auto batch = data::make_batch(dataset, refs, ae.device);
-    auto label = batch.labels.count(opt.label_kind) ? batch.labels.at(opt.label_kind).cpu() : torch::Tensor();
-    for (int64_t b = 0; b < B; ++b) {
-      int64_t y = label.defined() ? label[b].item<int64_t>() : -1;
-      if (y < 0 || y >= K || unit(rng) < opt.class_drop) y = K;
-      cls.push_back(y);
-      with_context.push_back(unit(rng) >= opt.context_drop);
-    }
-    auto input = train::model_input(batch, codes);
-    const ContextKind kind = reduce_to_context(input, rng, W, min_joints, ae.device);
-    auto context = context_tokens(ae, input, with_context, stats, f_max, transform, C, D);
-    std::vector<int64_t> mask_rows(with_context.begin(), with_context.end());
-    auto context_mask = torch::tensor(mask_rows, torch::kInt64).to(torch::kBool).to(device);
-
-    auto t = torch::tensor(ts, torch::kInt64).to(device);
-    auto ab = schedule.alpha_bar(t).view({B, 1, 1});
-    auto v = state->model->forward(q_sample(z0, eps, ab), t, torch::tensor(cls, torch::kInt64).to(device),
-                                   context.to(device), context_mask);
-    auto per_sample = (v - v_target(z0, eps, ab)).pow(2).mean({1, 2});
-    train::StepResult r{(min_snr_v_weight(ab.view({B}), opt.min_snr_gamma) * per_sample).mean()};
-    r.fields = {{"context", kind_name(kind)}};
-    return r;
-  };
+  hooks.step = [&](int64_t, std::mt19937_64& rng) { return step(rng); };
   const train::DriverResult run = train::run_steps(driver, hooks, *state, optimizer, first_step);
   result.first_step = run.first_step;
   result.steps_done = run.steps_done;

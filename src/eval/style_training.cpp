@@ -144,10 +144,13 @@ int64_t TrainedStyleClassifier::class_index(const std::string& label) const {
   return it == classes.end() ? -1 : static_cast<int64_t>(it - classes.begin());
 }
 
-StyleTrainResult train_style_classifier(const std::vector<data::Clip>& all_clips, const StyleTrainOptions& o,
+namespace {
+
+// The classifier's classes (sorted label values) and skeleton, from the
+// clips carrying a `o.label_kind` label (funphase::Error when none does,
+// when only one value occurs, or when their skeletons differ).
+TrainedStyleClassifier classifier_frame(const std::vector<data::Clip>& all_clips, const StyleTrainOptions& o,
                                         const fs::path& out) {
-  validate_style_train_options(o);
-  const auto start_time = std::chrono::steady_clock::now();
   std::vector<const data::Clip*> clips;
   std::set<std::string> class_set;
   for (const auto& clip : all_clips) {
@@ -172,7 +175,19 @@ StyleTrainResult train_style_classifier(const std::vector<data::Clip>& all_clips
   result.joint_names = clips.front()->skeleton.names;
   result.parents = clips.front()->skeleton.parents;
 
-  // Split by clip, seeded (the dataset module's split: same seed, same clips).
+  return result;
+}
+
+// Windows of canonical joint positions, with labels and clip ids, of the
+// training clips and of the held-out ones (split by clip, seeded: the
+// dataset module's split, so the same seed gives the same clips).
+struct StyleWindowSets {
+  torch::Tensor train_x, train_y, train_ids;  // [N, W, J, 3] float32, [N] int64, [N] int64
+  torch::Tensor held_x, held_y, held_ids;
+};
+
+StyleWindowSets style_window_sets(const std::vector<data::Clip>& all_clips, const StyleTrainOptions& o,
+                                  TrainedStyleClassifier& result) {
   const auto roles = style_clip_roles(all_clips, o);
   std::vector<torch::Tensor> win[2], lab[2], ids[2];
   int64_t clip_count[2] = {0, 0};
@@ -196,24 +211,23 @@ StyleTrainResult train_style_classifier(const std::vector<data::Clip>& all_clips
     return v.empty() ? torch::empty(empty_shape, dtype) : torch::cat(v, 0);
   };
   const int64_t J = static_cast<int64_t>(result.joint_names.size());
-  torch::Tensor train_x = torch::cat(win[0], 0), train_y = torch::cat(lab[0], 0), train_ids = torch::cat(ids[0], 0);
-  torch::Tensor held_x = cat_or_empty(win[1], {0, o.window_frames, J, 3}, torch::kFloat32);
-  torch::Tensor held_y = cat_or_empty(lab[1], {0}, torch::kInt64);
-  torch::Tensor held_ids = cat_or_empty(ids[1], {0}, torch::kInt64);
-  result.train_windows = train_x.size(0);
-  result.heldout_windows = held_x.size(0);
+  StyleWindowSets w{torch::cat(win[0], 0), torch::cat(lab[0], 0), torch::cat(ids[0], 0),
+                    cat_or_empty(win[1], {0, o.window_frames, J, 3}, torch::kFloat32),
+                    cat_or_empty(lab[1], {0}, torch::kInt64), cat_or_empty(ids[1], {0}, torch::kInt64)};
+  result.train_windows = w.train_x.size(0);
+  result.heldout_windows = w.held_x.size(0);
   result.train_clips = clip_count[0];
   result.heldout_clips = clip_count[1];
+  return w;
+}
 
-  result.config.joints = J;
-  result.config.window_frames = o.window_frames;
-  result.config.classes = static_cast<int64_t>(result.classes.size());
-  torch::manual_seed(o.seed);
-  StyleClassifier model(result.config);
-  model->set_input_statistics(train_x);
-  torch::optim::Adam optimizer(model->parameters(), torch::optim::AdamOptions(o.lr));
-
-  fs::create_directories(out);
+// Trains `model` on the windows for o.epochs epochs of full batches through
+// the step driver: one log line per epoch with the held-out accuracy.
+// Returns the last epoch's mean training loss.
+double fit_classifier(StyleClassifier& model, torch::optim::Optimizer& optimizer, const StyleWindowSets& sets,
+                      const StyleTrainOptions& o, const fs::path& out) {
+  const auto start_time = std::chrono::steady_clock::now();
+  const torch::Tensor &train_x = sets.train_x, &train_y = sets.train_y;
   const int64_t n = train_x.size(0);
   const int64_t batch = std::min(o.batch_size, n);
   const int64_t steps_per_epoch = std::max<int64_t>(1, n / batch);
@@ -251,7 +265,7 @@ StyleTrainResult train_style_classifier(const std::vector<data::Clip>& all_clips
   };
   hooks.validate = [&](int64_t done) {  // the end of an epoch
     final_loss = loss_sum / static_cast<double>(seen);
-    Accuracy held = accuracy_of(model, held_x, held_y, held_ids, torch::kCPU);
+    Accuracy held = accuracy_of(model, sets.held_x, sets.held_y, sets.held_ids, torch::kCPU);
     nlohmann::json line{{"epoch", done / steps_per_epoch},
                         {"loss", final_loss},
                         {"train_accuracy", static_cast<double>(right) / static_cast<double>(seen)},
@@ -263,9 +277,30 @@ StyleTrainResult train_style_classifier(const std::vector<data::Clip>& all_clips
     return line;
   };
   train::run_steps(driver, hooks, *model, optimizer, 0);
+  return final_loss;
+}
+
+}  // namespace
+
+StyleTrainResult train_style_classifier(const std::vector<data::Clip>& all_clips, const StyleTrainOptions& o,
+                                        const fs::path& out) {
+  validate_style_train_options(o);
+  const auto start_time = std::chrono::steady_clock::now();
+  TrainedStyleClassifier result = classifier_frame(all_clips, o, out);
+  const StyleWindowSets sets = style_window_sets(all_clips, o, result);
+  result.config.joints = static_cast<int64_t>(result.joint_names.size());
+  result.config.window_frames = o.window_frames;
+  result.config.classes = static_cast<int64_t>(result.classes.size());
+  torch::manual_seed(o.seed);
+  StyleClassifier model(result.config);
+  model->set_input_statistics(sets.train_x);
+  torch::optim::Adam optimizer(model->parameters(), torch::optim::AdamOptions(o.lr));
+
+  fs::create_directories(out);
+  const double final_loss = fit_classifier(model, optimizer, sets, o, out);
   model->eval();
-  Accuracy train_acc = accuracy_of(model, train_x, train_y, train_ids, torch::kCPU);
-  Accuracy held = accuracy_of(model, held_x, held_y, held_ids, torch::kCPU);
+  Accuracy train_acc = accuracy_of(model, sets.train_x, sets.train_y, sets.train_ids, torch::kCPU);
+  Accuracy held = accuracy_of(model, sets.held_x, sets.held_y, sets.held_ids, torch::kCPU);
   result.heldout_accuracy = held.window;
   result.heldout_clip_accuracy = held.clip;
   result.epochs_done = o.epochs;
