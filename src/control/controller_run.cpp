@@ -236,11 +236,6 @@ ControllerData controller_data(const ControllerRunInfo& info, const std::vector<
   return d;
 }
 
-train::DriverOptions driver_options(const ControllerTrainOptions& opt, const fs::path& dir) {
-  const train::DriverOptions driver = driver_options(opt, dir);
-  return driver;
-}
-
 }  // namespace
 
 ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector<ControllerClip>& clips,

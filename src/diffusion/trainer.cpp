@@ -84,21 +84,6 @@ const char* kind_name(ContextKind k) {
   return "";
 }
 
-train::DriverOptions driver_options(const DiffusionTrainOptions& opt, const fs::path& dir) {
-  train::DriverOptions driver;
-  driver.label = "train-diffusion";
-  driver.what = "diffusion training";
-  driver.steps = opt.steps;
-  driver.items_per_step = opt.batch_size;
-  driver.log_every = opt.log_every;
-  driver.checkpoint_every = opt.checkpoint_every;
-  driver.grad_clip = opt.grad_clip;
-  driver.seed = opt.seed;
-  driver.checkpoint = dir / diffusion_files::kCheckpoint;
-  driver.log = dir / diffusion_files::kLog;
-  return driver;
-}
-
 // Draws this step's kind of partial-motion context (from `rng`) and cuts the
 // encoder's input down to it: a prefix of the window (at least a quarter of
 // its W frames), every k-th frame plus the last (keyframes), or 20-80 % of
@@ -281,7 +266,10 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
   }
   torch::optim::AdamW optimizer(state->model->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
-  const train::DriverOptions driver = driver_options(opt, dir);
+  // No validation: the diffusion loss on held-out windows says little; eval-gen scores samples.
+  const train::DriverOptions driver =
+      train::driver_options_for(opt, 0, "train-diffusion", "diffusion training", dir / diffusion_files::kCheckpoint,
+                                dir / diffusion_files::kLog);
   const int64_t first_step = train::open_run_state(driver, *state, optimizer, device, resume);
   if (!resume) {
     save_diffusion_run_config(dir, config);

@@ -55,9 +55,7 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
                dataset.windows(data::Split::Val).size(),
                first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
 
-  const auto val_refs = spread(dataset.windows(data::Split::Val), opt.val_windows);
   const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
-  TrainResult result;
   DriverHooks hooks;
   hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
   hooks.step = [&](int64_t, std::mt19937_64& rng) {
@@ -72,29 +70,10 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
                {"mean_amplitude", out.params.amplitude.detach().mean()}};
     return r;
   };
-  if (!val_refs.empty()) {
-    hooks.validate = [&](int64_t) {
-      result.val = evaluate_deepphase(model, dataset, val_refs, device);
-      return json{{"val_loss", result.val.loss},
-                  {"val_position_cm", result.val.position_error_cm},
-                  {"val_rotation_rad", result.val.rotation_error_rad}};
-    };
-  }
-  const DriverResult run = run_steps(driver, hooks, *model, optimizer, first_step);
-  result.first_step = run.first_step;
-  result.steps_done = run.steps_done;
-  result.windows_per_second = run.items_per_second();
-  if (val_refs.empty() || result.steps_done == 0) result.val = evaluate_deepphase(model, dataset, val_refs, device);
-  const auto test_refs = spread(dataset.windows(data::Split::Test), 4 * opt.val_windows);
-  auto test = evaluate_deepphase(model, dataset, test_refs, device);
-  write_text_atomically(dir / run_files::kMetrics,
-                        json{{"model_kind", kDeepPhaseKind},
-                             {"step", opt.steps},
-                             {"val", metrics_json(result.val)},
-                             {"test", metrics_json(test)},
-                             {"train_windows_per_second", result.windows_per_second}}
-                                .dump(2) + "\n");
-  return result;
+  return run_autoencoder_steps(
+      driver, hooks, *model, optimizer, first_step, opt, dataset, dir,
+      [&](const std::vector<data::WindowRef>& refs) { return evaluate_deepphase(model, dataset, refs, device); },
+      json{{"model_kind", kDeepPhaseKind}});
 }
 
 }  // namespace funphase::train

@@ -124,19 +124,8 @@ json metrics_json(const ReconstructionMetrics& m) {
 }
 
 DriverOptions driver_options(const TrainOptions& opt, const fs::path& dir, std::string label, std::string what) {
-  DriverOptions d;
-  d.label = std::move(label);
-  d.what = std::move(what);
-  d.steps = opt.steps;
-  d.items_per_step = opt.batch_size;
-  d.log_every = opt.log_every;
-  d.val_every = opt.val_every;
-  d.checkpoint_every = opt.checkpoint_every;
-  d.grad_clip = opt.grad_clip;
-  d.seed = opt.seed;
-  d.checkpoint = dir / run_files::kCheckpoint;
-  d.log = dir / run_files::kLog;
-  return d;
+  return driver_options_for(opt, opt.val_every, std::move(label), std::move(what), dir / run_files::kCheckpoint,
+                            dir / run_files::kLog);
 }
 
 nn::MotionInput model_input(const data::Batch& batch, const std::vector<SkeletonCodes>& skeletons) {
@@ -261,39 +250,45 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
                static_cast<long long>(model->parameter_count()), train_refs.size(),
                dataset.windows(data::Split::Val).size(), first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
 
-  const auto val_refs = spread(dataset.windows(data::Split::Val), opt.val_windows);
   const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
-  TrainResult result;
   DriverHooks hooks;
   hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
   hooks.step = [&](int64_t, std::mt19937_64& rng) {
     return autoencoder_step(model, opt, dataset, skeletons, train_refs, device, rng);
   };
+  return run_autoencoder_steps(driver, hooks, *model, optimizer, first_step, opt, dataset, dir,
+                               [&](const std::vector<data::WindowRef>& refs) {
+                                 return evaluate_reconstruction(model, dataset, skeletons, refs, opt.weights, device);
+                               });
+}
+
+TrainResult run_autoencoder_steps(const DriverOptions& driver, DriverHooks hooks, torch::nn::Module& model,
+                                  torch::optim::Optimizer& optimizer, int64_t first_step, const TrainOptions& opt,
+                                  const data::MotionDataset& dataset, const fs::path& dir,
+                                  const WindowEvaluator& evaluate, json extra) {
+  const auto val_refs = spread(dataset.windows(data::Split::Val), opt.val_windows);
+  TrainResult result;
   if (!val_refs.empty()) {
     hooks.validate = [&](int64_t) {
-      result.val = evaluate_reconstruction(model, dataset, skeletons, val_refs, opt.weights, device);
+      result.val = evaluate(val_refs);
       return json{{"val_loss", result.val.loss},
                   {"val_position_cm", result.val.position_error_cm},
                   {"val_rotation_rad", result.val.rotation_error_rad}};
     };
   }
-  const DriverResult run = run_steps(driver, hooks, *model, optimizer, first_step);
+  const DriverResult run = run_steps(driver, hooks, model, optimizer, first_step);
   result.first_step = run.first_step;
   result.steps_done = run.steps_done;
   result.windows_per_second = run.items_per_second();
-  if (val_refs.empty() || result.steps_done == 0) {
-    result.val = evaluate_reconstruction(model, dataset, skeletons, val_refs, opt.weights, device);
-  }
+  if (val_refs.empty() || result.steps_done == 0) result.val = evaluate(val_refs);
   // Held-out quality of the final model, beside the run (more windows than
   // the periodic validation, spread over the whole test split).
-  const auto test_refs = spread(dataset.windows(data::Split::Test), 4 * opt.val_windows);
-  auto test = evaluate_reconstruction(model, dataset, skeletons, test_refs, opt.weights, device);
-  write_text_atomically(dir / run_files::kMetrics,
-                        json{{"step", opt.steps},
-                             {"val", metrics_json(result.val)},
-                             {"test", metrics_json(test)},
-                             {"train_windows_per_second", result.windows_per_second}}
-                                .dump(2) + "\n");
+  const auto test = evaluate(spread(dataset.windows(data::Split::Test), 4 * opt.val_windows));
+  extra["step"] = opt.steps;
+  extra["val"] = metrics_json(result.val);
+  extra["test"] = metrics_json(test);
+  extra["train_windows_per_second"] = result.windows_per_second;
+  write_text_atomically(dir / run_files::kMetrics, extra.dump(2) + "\n");
   return result;
 }
 

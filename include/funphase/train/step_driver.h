@@ -105,6 +105,27 @@ struct DriverResult {
   double items_per_second() const;  // items_per_step · steps_done / busy_seconds (0 when none ran)
 };
 
+// The driver's options from a trainer's options struct (any with steps,
+// batch_size, log_every, checkpoint_every, grad_clip and seed members), its
+// validation cadence (0: only after the last step) and its run folder's files.
+template <class TrainerOptions>
+DriverOptions driver_options_for(const TrainerOptions& opt, int64_t val_every, std::string label, std::string what,
+                                 std::filesystem::path checkpoint, std::filesystem::path log) {
+  DriverOptions d;
+  d.label = std::move(label);
+  d.what = std::move(what);
+  d.steps = opt.steps;
+  d.items_per_step = opt.batch_size;
+  d.log_every = opt.log_every;
+  d.val_every = val_every;
+  d.checkpoint_every = opt.checkpoint_every;
+  d.grad_clip = opt.grad_clip;
+  d.seed = opt.seed;
+  d.checkpoint = std::move(checkpoint);
+  d.log = std::move(log);
+  return d;
+}
+
 // Throws funphase::Error naming the option when `o` cannot drive a run
 // (steps < 1, negative cadences, items_per_step < 1).
 void validate(const DriverOptions& o);

@@ -80,6 +80,19 @@ struct TrainResult {
   ReconstructionMetrics val;  // at the end
 };
 
+// Reconstruction metrics of a model on a set of windows.
+using WindowEvaluator = std::function<ReconstructionMetrics(const std::vector<data::WindowRef>&)>;
+
+// The tail every autoencoder trainer shares: runs `hooks` (step and
+// schedule set) through the driver, validating with `evaluate` on
+// opt.val_windows windows spread over the val split, then scores the final
+// model on 4·val_windows test windows and writes metrics.json (with
+// `extra` keys beside "step", "val", "test", "train_windows_per_second").
+TrainResult run_autoencoder_steps(const DriverOptions& driver, DriverHooks hooks, torch::nn::Module& model,
+                                  torch::optim::Optimizer& optimizer, int64_t first_step, const TrainOptions& opt,
+                                  const data::MotionDataset& dataset, const std::filesystem::path& dir,
+                                  const WindowEvaluator& evaluate, nlohmann::json extra = nlohmann::json::object());
+
 // Trains `config` on `dataset` into run folder `dir`. With `resume`, the
 // run's checkpoint is loaded and training continues at the next step (the
 // config must be the run's own). Writes config, dataset meta, skeletons,
