@@ -24,12 +24,12 @@ using nlohmann::json;
 TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset& dataset, const fs::path& dir,
                             torch::Device device, bool resume) {
   const TrainOptions& opt = config.train;
+  validate(opt);
   const auto& train_refs = dataset.windows(data::Split::Train);
   if (train_refs.empty()) {
     throw Error("no training windows: every train clip is shorter than " +
                 std::to_string(dataset.options().window_frames) + " frames");
   }
-  if (opt.batch_size < 1) throw Error("batch size must be >= 1");
   resolve_deepphase_config(config.model, dataset);
   fs::create_directories(dir);
   torch::manual_seed(static_cast<uint64_t>(opt.seed));

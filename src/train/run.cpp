@@ -1,5 +1,7 @@
 #include "funphase/train/run.h"
 
+#include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
@@ -32,6 +34,42 @@ void to_json(json& j, const TrainOptions& o) {
            {"loss_weights",
             {{"rotation", o.weights.rotation}, {"root", o.weights.root}, {"fk", o.weights.fk}, {"foot", o.weights.foot},
              {"velocity", o.weights.velocity}}}};
+}
+
+void validate(const TrainOptions& o) {
+  auto refuse = [](const std::string& what, double value) {
+    char text[192];
+    std::snprintf(text, sizeof text, "training options: %s (got %g)", what.c_str(), value);
+    throw Error(text);
+  };
+  if (o.steps < 1) refuse("steps must be >= 1", static_cast<double>(o.steps));
+  if (o.batch_size < 1) refuse("batch_size must be >= 1", static_cast<double>(o.batch_size));
+  if (!(o.lr > 0) || !std::isfinite(o.lr)) refuse("lr must be a positive number", o.lr);
+  if (!(o.min_lr >= 0) || o.min_lr > o.lr) refuse("min_lr must be in [0, lr]", o.min_lr);
+  if (o.warmup_steps < 0) refuse("warmup_steps must be >= 0", static_cast<double>(o.warmup_steps));
+  if (!(o.weight_decay >= 0)) refuse("weight_decay must be >= 0", o.weight_decay);
+  const std::pair<const char*, double> shares[] = {{"query_time_fraction", o.query_time_fraction},
+                                                   {"query_joint_fraction", o.query_joint_fraction},
+                                                   {"input_time_fraction_min", o.input_time_fraction_min},
+                                                   {"input_whole_window_share", o.input_whole_window_share}};
+  for (const auto& [name, v] : shares) {
+    if (!(v >= 0 && v <= 1)) refuse(std::string(name) + " must be in [0, 1]", v);
+  }
+  if (o.query_time_fraction == 0 || o.query_joint_fraction == 0) {
+    refuse("query_time_fraction and query_joint_fraction must be > 0", 0);
+  }
+  const std::pair<const char*, int64_t> cadences[] = {
+      {"val_every", o.val_every}, {"checkpoint_every", o.checkpoint_every}, {"log_every", o.log_every}};
+  for (const auto& [name, v] : cadences) {
+    if (v < 0) refuse(std::string(name) + " must be >= 0", static_cast<double>(v));
+  }
+  if (o.val_windows < 0) refuse("val_windows must be >= 0", static_cast<double>(o.val_windows));
+  const auto& w = o.weights;
+  const std::pair<const char*, double> weights[] = {
+      {"rotation", w.rotation}, {"root", w.root}, {"fk", w.fk}, {"foot", w.foot}, {"velocity", w.velocity}};
+  for (const auto& [name, v] : weights) {
+    if (!(v >= 0) || !std::isfinite(v)) refuse(std::string("loss weight ") + name + " must be >= 0", v);
+  }
 }
 
 void from_json(const json& j, TrainOptions& o) {

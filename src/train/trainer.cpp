@@ -224,6 +224,7 @@ ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::M
 TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset& dataset, const fs::path& dir,
                               torch::Device device, bool resume) {
   const TrainOptions& opt = config.train;
+  validate(opt);
   const auto& train_refs = dataset.windows(data::Split::Train);
   if (train_refs.empty()) {
     throw Error("no training windows: every train clip is shorter than " +

@@ -280,3 +280,28 @@ TEST_F(TrainedTinyModel, InbetweenEvaluationMatchesSlerpAtDistanceOne) {
   EXPECT_GT(rows[0].model_position_cm, 0.0);
   EXPECT_TRUE(std::isfinite(rows[1].model_position_cm));
 }
+
+TEST(TrainOptionsValidation, RefusesOptionsThatCannotTrainAndNamesThem) {
+  using funphase::train::TrainOptions;
+  EXPECT_NO_THROW(funphase::train::validate(TrainOptions{}));
+  auto message = [](TrainOptions o) {
+    try {
+      funphase::train::validate(o);
+    } catch (const funphase::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  TrainOptions o;
+  o.batch_size = 0;
+  EXPECT_NE(message(o).find("batch_size"), std::string::npos);
+  o = TrainOptions{};
+  o.input_whole_window_share = 1.5;
+  EXPECT_NE(message(o).find("input_whole_window_share must be in [0, 1] (got 1.5)"), std::string::npos) << message(o);
+  o = TrainOptions{};
+  o.weights.fk = -1;
+  EXPECT_NE(message(o).find("loss weight fk"), std::string::npos);
+  o = TrainOptions{};
+  o.lr = 0;
+  EXPECT_NE(message(o).find("lr must be"), std::string::npos);
+}

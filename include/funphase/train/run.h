@@ -66,6 +66,10 @@ struct TrainOptions {
 
 void to_json(nlohmann::json& j, const TrainOptions& o);
 void from_json(const nlohmann::json& j, TrainOptions& o);
+// Throws funphase::Error naming the option and its value when `o` cannot
+// train (steps or batch < 1, a learning rate <= 0, a share outside [0, 1],
+// a negative cadence or loss weight, min_lr above lr).
+void validate(const TrainOptions& o);
 
 struct RunConfig {
   nn::FunPhaseConfig model;
