@@ -54,8 +54,11 @@ int run(const EvalInbetweenArgs& a) {
       std::printf("\n");
       slerp_printed = true;
     }
-    std::printf("| %s (%s) |", run_dir.c_str(), trained.config.model.use_phase ? "FunPhase" : "Function AE");
+    const char* kind = trained.config.model.use_phase ? "FunPhase" : "Function AE";
+    std::printf("| %s (%s) |", run_dir.c_str(), kind);
     for (const auto& r : rows) std::printf(" %.2f |", r.model_position_cm);
+    std::printf("\n| %s (%s), keyframes enforced |", run_dir.c_str(), kind);
+    for (const auto& r : rows) std::printf(" %.2f |", r.enforced_position_cm);
     std::printf("\n");
     for (const auto& r : rows) {
       results.push_back({{"run", run_dir},
@@ -65,6 +68,8 @@ int run(const EvalInbetweenArgs& a) {
                          {"slerp_position_cm", r.slerp_position_cm},
                          {"model_rotation_rad", r.model_rotation_rad},
                          {"slerp_rotation_rad", r.slerp_rotation_rad},
+                         {"enforced_position_cm", r.enforced_position_cm},
+                         {"enforced_rotation_rad", r.enforced_rotation_rad},
                          {"windows", r.windows}});
     }
   }

@@ -304,13 +304,17 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
       rows.push_back(one.front());
     }
     if (progress) progress(what, steps, steps);
-    InbetweenRowOut model, slerp;
+    InbetweenRowOut model, enforced, slerp;
     model.label = row_label(methods, index);
-    model.run = method->run_dir().string();
+    model.run = enforced.run = method->run_dir().string();
+    enforced.label = model.label + ", keyframes enforced";
     slerp.label = "SLERP";
     for (const auto& r : rows) {
       model.position_cm.push_back(r.model_position_cm);
       model.rotation_rad.push_back(r.model_rotation_rad);
+      enforced.position_cm.push_back(r.enforced_position_cm);
+      enforced.rotation_rad.push_back(r.enforced_rotation_rad);
+      enforced.windows = r.windows;
       slerp.position_cm.push_back(r.slerp_position_cm);
       slerp.rotation_rad.push_back(r.slerp_rotation_rad);
       model.windows = slerp.windows = r.windows;
@@ -322,7 +326,9 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
       if (!slerps.empty()) slerp.label = "SLERP (" + format_value(train::model_fps(*trained, refs.front()), 0) + " fps)";
       slerps.push_back(slerp);
     }
-    (trained->config.model.use_phase ? funphase : function_ae).push_back(std::move(model));
+    auto& group = trained->config.model.use_phase ? funphase : function_ae;
+    group.push_back(std::move(model));
+    group.push_back(std::move(enforced));
   }
   for (auto* group : {&slerps, &function_ae, &funphase}) {
     for (auto& r : *group) out.inbetween.push_back(std::move(r));

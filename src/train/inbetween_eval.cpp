@@ -43,6 +43,36 @@ std::pair<torch::Tensor, torch::Tensor> slerp_inbetween(const torch::Tensor& rot
   return {motion::matrix_to_6d(motion::quat_to_matrix(q)), r};
 }
 
+std::pair<torch::Tensor, torch::Tensor> enforce_keyframes(const torch::Tensor& pred_rot6d, const torch::Tensor& pred_root,
+                                                          const torch::Tensor& truth_rot6d, const torch::Tensor& truth_root,
+                                                          const std::vector<int64_t>& keys) {
+  auto predicted = motion::sixd_to_matrix(pred_rot6d);
+  auto error = motion::sixd_to_matrix(truth_rot6d).matmul(predicted.transpose(-1, -2));  // truth = error · predicted
+  auto [error_between, offset_between] = slerp_inbetween(motion::matrix_to_6d(error), truth_root - pred_root, keys);
+  return {motion::matrix_to_6d(motion::sixd_to_matrix(error_between).matmul(predicted)), pred_root + offset_between};
+}
+
+data::Clip enforce_clip_keyframes(const data::Clip& decoded, const data::Clip& source, int64_t every) {
+  if (every < 1) throw Error("keyframe distance must be >= 1, got " + std::to_string(every));
+  if (decoded.num_frames() != source.num_frames() || decoded.rotations.size(1) != source.rotations.size(1)) {
+    throw Error("enforcing keyframes: the decoded clip has " + std::to_string(decoded.num_frames()) + " frames of " +
+                std::to_string(decoded.rotations.size(1)) + " joints, the keyframes' clip " +
+                std::to_string(source.num_frames()) + " of " + std::to_string(source.rotations.size(1)));
+  }
+  const int64_t T = decoded.num_frames();
+  std::vector<int64_t> keys;
+  for (int64_t t = 0; t < T; t += every) keys.push_back(t);
+  if (keys.back() != T - 1) keys.push_back(T - 1);
+  if (keys.size() < 2) return decoded;  // one frame: nothing between keyframes
+  auto sixd = [](const torch::Tensor& q) { return motion::matrix_to_6d(motion::quat_to_matrix(q)).unsqueeze(0); };
+  auto [rot6d, root] = enforce_keyframes(sixd(decoded.rotations), decoded.root_positions.unsqueeze(0),
+                                         sixd(source.rotations), source.root_positions.unsqueeze(0), keys);
+  data::Clip out = decoded;
+  out.rotations = motion::matrix_to_quat(motion::sixd_to_matrix(rot6d[0])).contiguous();
+  out.root_positions = root[0].contiguous();
+  return out;
+}
+
 std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<data::Clip> clips, data::Split split,
                                              const std::vector<int64_t>& distances, int64_t window_frames,
                                              int64_t max_windows, bool clips_carry_split) {
@@ -70,7 +100,7 @@ std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<
   for (int64_t distance : distances) {
     InbetweenRow row;
     row.keyframe_distance = distance;
-    JointErrorSums model_errors, slerp_errors;
+    JointErrorSums model_errors, slerp_errors, enforced_errors;
     for (size_t first = 0; first < refs.size(); first += 32) {
       std::vector<data::WindowRef> chunk(refs.begin() + static_cast<std::ptrdiff_t>(first),
                                          refs.begin() + static_cast<std::ptrdiff_t>(std::min(refs.size(), first + 32)));
@@ -93,12 +123,17 @@ std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<
       };
       score(model_out, model_errors);
       score(slerp_out, slerp_errors);
+      auto [enforced_rot, enforced_root_cm] =
+          enforce_keyframes(model_out.rot6d, model_out.root * root.std + root.mean, batch.rot6d, batch.root, keys);
+      score(nn::DecodeOutput{enforced_rot, (enforced_root_cm - root.mean) / root.std}, enforced_errors);
       row.windows += static_cast<int64_t>(chunk.size());
     }
     row.model_position_cm = model_errors.mean_position_cm();
     row.slerp_position_cm = slerp_errors.mean_position_cm();
     row.model_rotation_rad = model_errors.mean_rotation_rad();
     row.slerp_rotation_rad = slerp_errors.mean_rotation_rad();
+    row.enforced_position_cm = enforced_errors.mean_position_cm();
+    row.enforced_rotation_rad = enforced_errors.mean_rotation_rad();
     rows.push_back(row);
   }
   return rows;

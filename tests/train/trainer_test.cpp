@@ -279,6 +279,79 @@ TEST_F(TrainedTinyModel, InbetweenEvaluationMatchesSlerpAtDistanceOne) {
   EXPECT_GT(rows[1].slerp_position_cm, 0.1);           // gaits are not linear between frames 10 apart
   EXPECT_GT(rows[0].model_position_cm, 0.0);
   EXPECT_TRUE(std::isfinite(rows[1].model_position_cm));
+  // Every frame a keyframe: the enforced model is the truth.
+  EXPECT_NEAR(rows[0].enforced_position_cm, 0.0, 1e-3);
+  EXPECT_NEAR(rows[0].enforced_rotation_rad, 0.0, 2e-3);
+}
+
+namespace {
+torch::Tensor random_6d(std::vector<int64_t> shape) {
+  shape.push_back(4);
+  auto q = torch::randn(shape);
+  return motion::matrix_to_6d(motion::quat_to_matrix(q / q.norm(2, -1, true)));
+}
+}  // namespace
+
+TEST(InbetweenEval, EnforcedKeyframesHitTheTruthAndUndoAConstantError) {
+  const int64_t T = 11, J = 3;
+  torch::manual_seed(3);
+  auto truth = random_6d({1, T, J});
+  auto truth_root = torch::randn({1, T, 3}) * 50.0;
+  const auto keys = keyframes(T, 5);
+  // Off by one constant rotation (left) and one root offset: exact everywhere.
+  auto turn = motion::rotation_about_y(torch::tensor(0.7f));
+  auto shifted = motion::matrix_to_6d(turn.matmul(motion::sixd_to_matrix(truth)));
+  auto [r6, rr] = enforce_keyframes(shifted, truth_root + torch::tensor({3.0f, -2.0f, 5.0f}), truth, truth_root, keys);
+  EXPECT_TRUE(torch::allclose(r6, truth, 1e-4, 1e-4));
+  EXPECT_TRUE(torch::allclose(rr, truth_root, 1e-4, 1e-3));
+  // Any prediction passes through the keyframes and reads only them from the truth.
+  auto pred = random_6d({1, T, J});
+  auto pred_root = torch::randn({1, T, 3}) * 50.0;
+  auto blind = truth.clone(), blind_root = truth_root.clone();
+  for (int64_t t = 0; t < T; ++t) {
+    if (std::find(keys.begin(), keys.end(), t) == keys.end()) {
+      blind.select(1, t).fill_(std::nan(""));
+      blind_root.select(1, t).fill_(std::nan(""));
+    }
+  }
+  auto [p6, pr] = enforce_keyframes(pred, pred_root, blind, blind_root, keys);
+  for (int64_t k : keys) {
+    EXPECT_TRUE(torch::allclose(motion::sixd_to_matrix(p6.select(1, k)), motion::sixd_to_matrix(truth.select(1, k)),
+                                1e-4, 1e-4))
+        << "keyframe " << k;
+    EXPECT_TRUE(torch::allclose(pr.select(1, k), truth_root.select(1, k), 1e-4, 1e-3));
+  }
+  EXPECT_FALSE(torch::isnan(p6).any().item<bool>());
+  // Between keyframes the model's own motion is kept, not replaced by SLERP.
+  auto [s6, sr] = slerp_inbetween(truth, truth_root, keys);
+  EXPECT_FALSE(torch::allclose(p6.select(1, 2), s6.select(1, 2), 1e-2, 1e-2));
+}
+
+TEST(InbetweenEval, EnforcedClipKeyframesAreTheSourceFrames) {
+  data::SyntheticOptions o;
+  o.clips_per_style = 1;
+  o.seconds = 1.0;
+  o.fps = 30.0;
+  const data::Clip source = data::synthetic_dataset(o).front();
+  data::Clip decoded = source;
+  torch::manual_seed(5);
+  auto q = source.rotations + 0.2 * torch::randn(source.rotations.sizes());
+  decoded.rotations = q / q.norm(2, -1, true);
+  decoded.root_positions = source.root_positions + 4.0 * torch::randn(source.root_positions.sizes());
+  const auto out = enforce_clip_keyframes(decoded, source, 7);
+  const int64_t T = source.num_frames();
+  for (int64_t t : {int64_t{0}, int64_t{7}, int64_t{14}, int64_t{21}, int64_t{28}, T - 1}) {
+    // q and -q are one rotation: compare |<q_out, q_source>| with 1.
+    auto dot = (out.rotations[t] * source.rotations[t]).sum(-1).abs();
+    EXPECT_TRUE(torch::allclose(dot, torch::ones_like(dot), 1e-4, 1e-4)) << "frame " << t;
+    EXPECT_TRUE(torch::allclose(out.root_positions[t], source.root_positions[t], 1e-4, 1e-3)) << "frame " << t;
+  }
+  auto dot = (out.rotations[3] * decoded.rotations[3]).sum(-1).abs();
+  EXPECT_FALSE(torch::allclose(dot, torch::ones_like(dot), 1e-3, 1e-3));  // between keyframes: corrected, not copied
+  data::Clip shorter = decoded;
+  shorter.rotations = decoded.rotations.slice(0, 0, T - 1);
+  shorter.root_positions = decoded.root_positions.slice(0, 0, T - 1);
+  EXPECT_THROW(enforce_clip_keyframes(shorter, source, 7), Error);
 }
 
 TEST(TrainOptionsValidation, RefusesOptionsThatCannotTrainAndNamesThem) {

@@ -21,6 +21,9 @@ struct InbetweenRow {
   double slerp_position_cm = 0;
   double model_rotation_rad = 0; // mean geodesic error of local rotations
   double slerp_rotation_rad = 0;
+  // The model with its keyframes enforced (enforce_keyframes below).
+  double enforced_position_cm = 0;
+  double enforced_rotation_rad = 0;
   int64_t windows = 0;
 };
 
@@ -28,6 +31,26 @@ struct InbetweenRow {
 // `keys` (ascending window indices, first 0, last T-1): returns 6D and root.
 std::pair<torch::Tensor, torch::Tensor> slerp_inbetween(const torch::Tensor& rot6d, const torch::Tensor& root,
                                                         const std::vector<int64_t>& keys);
+
+// The model's in-betweening made to pass through its keyframes: the error
+// at each keyframe (the rotation taking the prediction to the truth, left
+// multiplied, per joint; the root offset) is interpolated between the
+// keyframes as slerp_inbetween interpolates poses, and taken off every
+// frame. At a keyframe the result is the truth; a prediction off by one
+// constant rotation or root offset comes back exact everywhere; between
+// keyframes it keeps the model's motion. `pred_*` / `truth_*` as in
+// slerp_inbetween ([B,T,J,6], root [B,T,3] in one unit); only the keyframes
+// of the truth are read. Returns 6D and root.
+std::pair<torch::Tensor, torch::Tensor> enforce_keyframes(const torch::Tensor& pred_rot6d, const torch::Tensor& pred_root,
+                                                          const torch::Tensor& truth_rot6d, const torch::Tensor& truth_root,
+                                                          const std::vector<int64_t>& keys);
+
+// enforce_keyframes on whole clips of the same rate, skeleton and length:
+// `decoded` (the in-betweened clip) made to pass through the frames of
+// `source` whose index is a multiple of `every`, and its last frame (the
+// keyframes `funphase inbetween` encodes). Throws funphase::Error when the
+// two clips differ in frames or joints.
+data::Clip enforce_clip_keyframes(const data::Clip& decoded, const data::Clip& source, int64_t every);
 
 // Window-local keyframes for distance K in a window of T frames.
 std::vector<int64_t> keyframes(int64_t frames, int64_t distance);
