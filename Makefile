@@ -12,9 +12,14 @@ all: build
 setup:
 	@scripts/setup.sh
 
+# Ninja when present (setup.sh installs it): it schedules the compilations
+# better than make and starts faster; a build folder keeps the generator it
+# was configured with.
+GENERATOR ?= $(shell command -v ninja >/dev/null 2>&1 && echo Ninja || echo "Unix Makefiles")
+
 $(BUILD)/CMakeCache.txt:
 	@scripts/setup.sh
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+	cmake -S . -B $(BUILD) -G "$(GENERATOR)" -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
 
 configure: $(BUILD)/CMakeCache.txt
 

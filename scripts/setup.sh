@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  cmake g++ make pkg-config
+  cmake g++ make ninja-build pkg-config
   libtorch-dev            # LibTorch 1.13 (C++ API)
   libopenblas0-pthread    # without it libtorch falls back to the reference BLAS (~25x slower matmul)
   libjemalloc-dev         # allocator that keeps freed tensor pages: 2-3x faster training steps here
