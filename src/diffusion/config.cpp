@@ -2,39 +2,18 @@
 
 #include <filesystem>
 #include <fstream>
-#include <set>
 
 #include <nlohmann/json.hpp>
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/json_reader.h"
 #include "funphase/core/preset_path.h"
 
 namespace funphase::diffusion {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-namespace {
-
-void reject_unknown(const json& j, const std::set<std::string>& keys, const std::string& where) {
-  if (!j.is_object()) throw Error(where + ": expected an object");
-  for (const auto& [key, value] : j.items()) {
-    if (!keys.count(key)) throw Error(where + "." + key + ": unknown key");
-  }
-}
-
-template <typename T>
-void read(const json& j, const char* key, T& out) {
-  if (j.contains(key)) {
-    try {
-      out = j.at(key).get<T>();
-    } catch (const json::exception& e) {
-      throw Error(std::string(key) + ": " + e.what());
-    }
-  }
-}
-
-}  // namespace
 
 void DiffusionModelConfig::validate(const std::string& source) const {
   auto need = [&](bool ok, const char* key, const char* problem) {
@@ -61,21 +40,20 @@ void to_json(json& j, const DiffusionModelConfig& c) {
 }
 
 void from_json(const json& j, DiffusionModelConfig& c) {
-  reject_unknown(j, {"preset", "dim", "blocks", "heads", "mlp_ratio", "time_dim", "class_dim", "context_dim",
-                     "cond_dim", "tokens", "token_dim", "classes"},
-                 "model");
-  read(j, "preset", c.preset);
-  read(j, "dim", c.dim);
-  read(j, "blocks", c.blocks);
-  read(j, "heads", c.heads);
-  read(j, "mlp_ratio", c.mlp_ratio);
-  read(j, "time_dim", c.time_dim);
-  read(j, "class_dim", c.class_dim);
-  read(j, "context_dim", c.context_dim);
-  read(j, "cond_dim", c.cond_dim);
-  read(j, "tokens", c.tokens);
-  read(j, "token_dim", c.token_dim);
-  read(j, "classes", c.classes);
+  JsonObjectReader r(j, "model");
+  r.optional("preset", c.preset);
+  r.optional("dim", c.dim);
+  r.optional("blocks", c.blocks);
+  r.optional("heads", c.heads);
+  r.optional("mlp_ratio", c.mlp_ratio);
+  r.optional("time_dim", c.time_dim);
+  r.optional("class_dim", c.class_dim);
+  r.optional("context_dim", c.context_dim);
+  r.optional("cond_dim", c.cond_dim);
+  r.optional("tokens", c.tokens);
+  r.optional("token_dim", c.token_dim);
+  r.optional("classes", c.classes);
+  r.finish();
 }
 
 void to_json(json& j, const DiffusionTrainOptions& o) {
@@ -100,36 +78,35 @@ void to_json(json& j, const DiffusionTrainOptions& o) {
 }
 
 void from_json(const json& j, DiffusionTrainOptions& o) {
-  reject_unknown(j, {"steps", "batch_size", "lr", "weight_decay", "grad_clip", "warmup_steps", "ema_decay",
-                     "class_drop", "context_drop", "min_snr_gamma", "timesteps", "beta_min", "beta_max",
-                     "phase_transform", "label_kind", "checkpoint_every", "log_every", "seed"},
-                 "train");
-  read(j, "steps", o.steps);
-  read(j, "batch_size", o.batch_size);
-  read(j, "lr", o.lr);
-  read(j, "weight_decay", o.weight_decay);
-  read(j, "grad_clip", o.grad_clip);
-  read(j, "warmup_steps", o.warmup_steps);
-  read(j, "ema_decay", o.ema_decay);
-  read(j, "class_drop", o.class_drop);
-  read(j, "context_drop", o.context_drop);
-  read(j, "min_snr_gamma", o.min_snr_gamma);
-  read(j, "timesteps", o.timesteps);
-  read(j, "beta_min", o.beta_min);
-  read(j, "beta_max", o.beta_max);
-  read(j, "phase_transform", o.phase_transform);
-  read(j, "label_kind", o.label_kind);
-  read(j, "checkpoint_every", o.checkpoint_every);
-  read(j, "log_every", o.log_every);
-  read(j, "seed", o.seed);
+  JsonObjectReader r(j, "train");
+  r.optional("steps", o.steps);
+  r.optional("batch_size", o.batch_size);
+  r.optional("lr", o.lr);
+  r.optional("weight_decay", o.weight_decay);
+  r.optional("grad_clip", o.grad_clip);
+  r.optional("warmup_steps", o.warmup_steps);
+  r.optional("ema_decay", o.ema_decay);
+  r.optional("class_drop", o.class_drop);
+  r.optional("context_drop", o.context_drop);
+  r.optional("min_snr_gamma", o.min_snr_gamma);
+  r.optional("timesteps", o.timesteps);
+  r.optional("beta_min", o.beta_min);
+  r.optional("beta_max", o.beta_max);
+  r.optional("phase_transform", o.phase_transform);
+  r.optional("label_kind", o.label_kind);
+  r.optional("checkpoint_every", o.checkpoint_every);
+  r.optional("log_every", o.log_every);
+  r.optional("seed", o.seed);
+  r.finish();
 }
 
 void to_json(json& j, const DiffusionConfig& c) { j = json{{"model", c.model}, {"train", c.train}}; }
 
 void from_json(const json& j, DiffusionConfig& c) {
-  reject_unknown(j, {"model", "train"}, "diffusion config");
-  if (j.contains("model")) c.model = j.at("model").get<DiffusionModelConfig>();
-  if (j.contains("train")) c.train = j.at("train").get<DiffusionTrainOptions>();
+  JsonObjectReader r(j, "diffusion config");
+  r.optional("model", c.model);
+  r.optional("train", c.train);
+  r.finish();
 }
 
 DiffusionConfig load_diffusion_preset(const std::string& name_or_path) {

@@ -2,12 +2,12 @@
 
 #include <cmath>
 #include <filesystem>
-#include <set>
 
 #include <nlohmann/json.hpp>
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/json_reader.h"
 #include "funphase/core/preset_path.h"
 #include "funphase/nn/graph_encoding.h"
 
@@ -15,32 +15,6 @@ namespace funphase::nn {
 namespace {
 
 namespace fs = std::filesystem;
-
-template <typename T>
-void read_required(const nlohmann::json& json, const char* key, T& out) {
-  auto it = json.find(key);
-  if (it == json.end()) throw Error(std::string(key) + ": missing key");
-  try {
-    out = it->get<T>();
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(std::string(key) + ": wrong type (" + it->type_name() + ")");
-  }
-}
-
-template <typename T>
-void read_optional(const nlohmann::json& json, const char* key, T& out) {
-  if (json.contains(key)) read_required(json, key, out);
-}
-
-const std::set<std::string>& known_keys() {
-  static const std::set<std::string> keys = {
-      "preset", "use_phase", "channels", "latent_length", "joint_latents", "joint_dim",
-      "joint_encoder_blocks", "joint_decoder_blocks", "root_latents", "root_dim", "root_encoder_blocks",
-      "root_decoder_blocks", "encoder_depth", "heads", "mlp_ratio", "bottleneck_kernel", "time_frequencies",
-      "time_min_freq", "time_max_freq", "joint_code_dim", "joint_code", "heat_times", "heat_probes",
-      "heat_seed", "window_seconds", "latent_at_query_time"};
-  return keys;
-}
 
 void require(bool ok, const std::string& source, const std::string& key, const std::string& problem) {
   if (!ok) throw InputError(source, 0, key + ": " + problem);
@@ -121,37 +95,35 @@ void to_json(nlohmann::json& json, const FunPhaseConfig& c) {
 }
 
 void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
-  if (!json.is_object()) throw Error("config must be a JSON object");
-  for (const auto& item : json.items()) {
-    if (!known_keys().count(item.key())) throw Error(item.key() + ": unknown key");
-  }
   FunPhaseConfig out;
-  read_optional(json, "preset", out.preset);
-  read_optional(json, "use_phase", out.use_phase);
-  read_required(json, "channels", out.channels);
-  read_required(json, "latent_length", out.latent_length);
-  read_required(json, "joint_latents", out.joint_latents);
-  read_required(json, "joint_dim", out.joint_dim);
-  read_required(json, "joint_encoder_blocks", out.joint_encoder_blocks);
-  read_required(json, "joint_decoder_blocks", out.joint_decoder_blocks);
-  read_required(json, "root_latents", out.root_latents);
-  read_required(json, "root_dim", out.root_dim);
-  read_required(json, "root_encoder_blocks", out.root_encoder_blocks);
-  read_required(json, "root_decoder_blocks", out.root_decoder_blocks);
-  read_optional(json, "encoder_depth", out.encoder_depth);
-  read_required(json, "heads", out.heads);
-  read_required(json, "mlp_ratio", out.mlp_ratio);
-  read_required(json, "bottleneck_kernel", out.bottleneck_kernel);
-  read_required(json, "time_frequencies", out.time_frequencies);
-  read_required(json, "time_min_freq", out.time_min_freq);
-  read_required(json, "time_max_freq", out.time_max_freq);
-  read_required(json, "joint_code_dim", out.joint_code_dim);
-  read_optional(json, "joint_code", out.joint_code);
-  read_optional(json, "heat_times", out.heat_times);
-  read_optional(json, "heat_probes", out.heat_probes);
-  read_optional(json, "heat_seed", out.heat_seed);
-  read_optional(json, "window_seconds", out.window_seconds);
-  read_optional(json, "latent_at_query_time", out.latent_at_query_time);
+  JsonObjectReader r(json, "model");
+  r.optional("preset", out.preset);
+  r.optional("use_phase", out.use_phase);
+  r.required("channels", out.channels);
+  r.required("latent_length", out.latent_length);
+  r.required("joint_latents", out.joint_latents);
+  r.required("joint_dim", out.joint_dim);
+  r.required("joint_encoder_blocks", out.joint_encoder_blocks);
+  r.required("joint_decoder_blocks", out.joint_decoder_blocks);
+  r.required("root_latents", out.root_latents);
+  r.required("root_dim", out.root_dim);
+  r.required("root_encoder_blocks", out.root_encoder_blocks);
+  r.required("root_decoder_blocks", out.root_decoder_blocks);
+  r.optional("encoder_depth", out.encoder_depth);
+  r.required("heads", out.heads);
+  r.required("mlp_ratio", out.mlp_ratio);
+  r.required("bottleneck_kernel", out.bottleneck_kernel);
+  r.required("time_frequencies", out.time_frequencies);
+  r.required("time_min_freq", out.time_min_freq);
+  r.required("time_max_freq", out.time_max_freq);
+  r.required("joint_code_dim", out.joint_code_dim);
+  r.optional("joint_code", out.joint_code);
+  r.optional("heat_times", out.heat_times);
+  r.optional("heat_probes", out.heat_probes);
+  r.optional("heat_seed", out.heat_seed);
+  r.optional("window_seconds", out.window_seconds);
+  r.optional("latent_at_query_time", out.latent_at_query_time);
+  r.finish();
   c = out;
 }
 
