@@ -2,6 +2,8 @@
 // and no silent conversions (a fraction is no integer, a number no boolean).
 #include "funphase/core/json_reader.h"
 
+#include "support/test_support.h"
+
 #include <gtest/gtest.h>
 
 #include <functional>
@@ -12,16 +14,7 @@ using funphase::Error;
 using funphase::JsonObjectReader;
 using nlohmann::json;
 
-namespace {
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
-}  // namespace
+using funphase::testing::error_message;
 
 TEST(JsonObjectReader, ReadsRequiredAndOptionalKeysAndKeepsDefaults) {
   const json j = json::parse(R"({"steps": 10, "lr": 0.5, "name": "a", "on": true, "big": 2.0, "list": [1, 2]})");
@@ -50,7 +43,7 @@ TEST(JsonObjectReader, ReadsRequiredAndOptionalKeysAndKeepsDefaults) {
 
 TEST(JsonObjectReader, RefusesWhatWouldBeSilentlyConverted) {
   auto read_int = [](const char* text) {
-    return error_of([&] {
+    return error_message([&] {
       int64_t v = 0;
       JsonObjectReader(json::parse(text), "model").required("channels", v);
     });
@@ -59,17 +52,17 @@ TEST(JsonObjectReader, RefusesWhatWouldBeSilentlyConverted) {
   EXPECT_EQ(read_int(R"({"channels": "32"})"), "model.channels: expected an integer, got \"32\"");
   EXPECT_EQ(read_int(R"({})"), "model.channels: missing key");
   EXPECT_EQ(read_int(R"([1])"), "model: expected a JSON object, got array");
-  EXPECT_NE(error_of([] {
+  EXPECT_NE(error_message([] {
               bool b = false;
               JsonObjectReader(json::parse(R"({"flag": 1})"), "m").optional("flag", b);
             }).find("expected true or false"),
             std::string::npos);
-  EXPECT_NE(error_of([] {
+  EXPECT_NE(error_message([] {
               uint64_t seed = 0;
               JsonObjectReader(json::parse(R"({"seed": -1})"), "m").optional("seed", seed);
             }).find("expected a non-negative integer"),
             std::string::npos);
-  EXPECT_NE(error_of([] {
+  EXPECT_NE(error_message([] {
               double x = 0;
               JsonObjectReader(json::parse(R"({"x": null})"), "m").optional("x", x);
             }).find("expected a number"),
@@ -81,5 +74,5 @@ TEST(JsonObjectReader, FinishNamesTheFirstUnknownKey) {
   int64_t steps = 0;
   JsonObjectReader r(j, "train");
   r.optional("steps", steps);
-  EXPECT_EQ(error_of([&] { r.finish(" (a typo?)"); }), "train.stpes: unknown key (a typo?)");
+  EXPECT_EQ(error_message([&] { r.finish(" (a typo?)"); }), "train.stpes: unknown key (a typo?)");
 }

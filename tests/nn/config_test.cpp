@@ -15,14 +15,7 @@ using namespace funphase::nn;
 namespace {
 void write(const std::filesystem::path& path, const std::string& text) { std::ofstream(path) << text; }
 
-std::string message_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+std::string message_of(const std::function<void()>& f) { return funphase::testing::error_message(f); }
 }  // namespace
 
 TEST(Config, BadFilesNameFileAndKey) {

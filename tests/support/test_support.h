@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "funphase/core/error.h"
+
 namespace funphase::testing {
 
 // ../shared/data (or FUNPHASE_SHARED_DATA from the environment).
@@ -55,6 +57,16 @@ inline double expect_gradient_matches(const std::function<torch::Tensor(const to
   double worst = (analytic.reshape({-1}) - numeric).abs().max().item<double>();
   EXPECT_LT(worst, tolerance) << "analytic and finite-difference gradients differ";
   return worst;
+}
+
+// The message of the funphase::Error `f` throws ("" when it throws none).
+inline std::string error_message(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const funphase::Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 }  // namespace funphase::testing
