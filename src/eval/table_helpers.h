@@ -1,4 +1,5 @@
-// Pieces the evaluation tables share (evaluation.cpp, superres.cpp); private
+// Pieces the evaluation tables share (evaluation.cpp, superres.cpp,
+// inbetween_table.cpp); private
 // to the eval module.
 #pragma once
 
@@ -19,6 +20,8 @@ data::Clip first_frames(const data::Clip& clip, int64_t frames);
 std::string row_label(const std::vector<Method*>& methods, size_t m);
 // "30 fps", "29.97 fps"; "each clip's own rate" for 0.
 std::string fps_text(double fps);
+// `v` with `decimals` decimals; "n/a" when not finite.
+std::string format_value(double v, int decimals);
 
 // The super-resolution table: every selected clip whose own rate is an
 // integer multiple m >= 2 of the runs' `rate`, reconstructed by every method
@@ -28,5 +31,14 @@ SuperResResults superres_table(const std::vector<Method*>& methods, const std::v
                                const std::vector<int64_t>& selected, double rate,
                                const std::vector<std::string>& patterns, const MetricOptions& metric_options,
                                const ProgressFn& progress);
+
+// Table 7: every method with a FunPhase model (FunPhase and Function AE runs)
+// in-betweens non-overlapping windows of `refs` (all scored, whatever split
+// they came from) at each of options.keyframe_distances, free and with its
+// keyframes enforced, beside one SLERP row per frame rate; rows go to
+// out.inbetween (SLERP, Function AE, FunPhase), a reason for a missing row
+// to out.inbetween_note.
+void inbetween_table(const std::vector<Method*>& methods, const std::vector<data::Clip>& refs,
+                     const EvalOptions& options, const ProgressFn& progress, EvalResults& out);
 
 }  // namespace funphase::eval::detail

@@ -59,6 +59,14 @@ inline double expect_gradient_matches(const std::function<torch::Tensor(const to
   return worst;
 }
 
+// Expects `a` and `b` (modules of one architecture) to hold the same
+// parameters, within float32 round-off.
+inline void expect_same_parameters(torch::nn::Module& a, torch::nn::Module& b) {
+  auto pa = a.parameters(), pb = b.parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::allclose(pa[i], pb[i], 1e-6, 1e-7)) << "parameter " << i;
+}
+
 // The message of the funphase::Error `f` throws ("" when it throws none).
 inline std::string error_message(const std::function<void()>& f) {
   try {

@@ -116,9 +116,7 @@ TEST(Trainer, WritesTheRunFolderAndResumesExactly) {
     nn::FunPhase a(config_of(10).model), b(config_of(10).model);
     EXPECT_EQ(load_checkpoint(straight / run_files::kCheckpoint, *a, nullptr, torch::kCPU), 10);
     EXPECT_EQ(load_checkpoint(resumed / run_files::kCheckpoint, *b, nullptr, torch::kCPU), 10);
-    auto pa = a->parameters(), pb = b->parameters();
-    ASSERT_EQ(pa.size(), pb.size());
-    for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::allclose(pa[i], pb[i], 1e-6, 1e-7)) << i;
+    funphase::testing::expect_same_parameters(*a, *b);
     auto la = read_log(straight / run_files::kLog), lb = read_log(resumed / run_files::kLog);
     ASSERT_EQ(la.size(), 10u);
     ASSERT_EQ(lb.size(), 10u);
