@@ -4,8 +4,7 @@
 
 #include "command.h"
 #include "funphase/core/error.h"
-#include "funphase/data/clip.h"
-#include "funphase/data/resample.h"
+#include "funphase/data/bvh_edit.h"
 #include "funphase/io/bvh.h"
 
 namespace funphase::cli {
@@ -31,22 +30,19 @@ std::function<int()> setup(CLI::App& app) {
   app.add_option("--end-frame", o->end_frame, "input frame to stop before (exclusive); -1 = the end")
       ->capture_default_str();
   app.footer(
-      "The cut uses the input's frame numbers, then the result is resampled. The output has a 6-channel root and\n"
-      "3 rotation channels per joint; a static single-child ROOT (Bandai Namco's joint_Root) is folded into its child.");
+      "The cut uses the input's frame numbers, then the result is resampled (SLERP for each joint's Euler\n"
+      "rotation, linear for positions). The output keeps the input's hierarchy: joint names and order, OFFSETs,\n"
+      "channel layouts and End Sites; with no options it rewrites the same values.");
   return [o] {
     if (!fs::is_regular_file(o->input)) throw Error(o->input + ": no such file");
     if (o->fps < 0 || !std::isfinite(o->fps)) throw Error("--fps must be positive (or 0 to keep the input's)");
     io::Bvh bvh = io::read_bvh(o->input);
-    data::Clip clip = data::clip_from_bvh(bvh, fs::path(o->input).stem().string(), o->input);
-    const int64_t end = o->end_frame < 0 ? clip.num_frames() : o->end_frame;
-    if (o->start_frame < 0 || end > clip.num_frames() || o->start_frame >= end)
-      throw Error(o->input + ": frame range [" + std::to_string(o->start_frame) + ", " + std::to_string(end) +
-                  ") is not inside its " + std::to_string(clip.num_frames()) + " frames");
-    clip = data::cut(clip, o->start_frame, end);
-    if (o->fps > 0 && o->fps != clip.fps) clip = data::resample(clip, o->fps);
-    io::write_bvh(o->output, data::clip_to_bvh(clip));
-    std::cout << "wrote " << o->output << ": " << clip.num_frames() << " frames at " << clip.fps << " fps, "
-              << clip.num_joints() << " joints\n";
+    const int64_t end = o->end_frame < 0 ? bvh.num_frames : o->end_frame;
+    bvh = data::cut_bvh(bvh, o->start_frame, end, o->input);
+    if (o->fps > 0 && o->fps != data::bvh_fps(bvh)) bvh = data::resample_bvh(bvh, o->fps, o->input);
+    io::write_bvh(o->output, bvh);
+    std::cout << "wrote " << o->output << ": " << bvh.num_frames << " frames at " << data::bvh_fps(bvh) << " fps, "
+              << bvh.joints.size() << " joints\n";
     return 0;
   };
 }

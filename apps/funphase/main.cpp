@@ -7,6 +7,7 @@
 #include "funphase/core/error.h"
 #include "funphase/core/runtime.h"
 #include "funphase/core/torch_compat.h"
+#include "funphase/io/bvh.h"
 
 int main(int argc, char** argv) {
   using namespace funphase;
@@ -15,6 +16,25 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("funphase 0.1.0 (LibTorch ") + compat::torch_version() + ")");
   int threads = 0;
   app.add_option("--threads", threads, "CPU threads for torch (0 = one per core)")->capture_default_str();
+  // Caps on what one BVH file may ask for (io::BvhLimits); real motion capture
+  // is far below them, a corrupt or hostile header is not.
+  io::BvhLimits bvh_limits = io::default_bvh_limits();
+  app.add_option("--bvh-max-frames", bvh_limits.max_frames, "largest frame count a BVH file may declare")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--bvh-max-joints", bvh_limits.max_joints, "most joints a BVH file may declare")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--bvh-max-joint-frames", bvh_limits.max_joint_frames,
+                 "largest frames x joints of a BVH file (what its clip costs in memory)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--bvh-max-values", bvh_limits.max_values, "largest frames x channels of a BVH file")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--bvh-max-frame-time", bvh_limits.max_frame_time, "longest Frame Time of a BVH file (seconds)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
 
   std::function<int()> action;
   for (const auto& command : cli::registered_commands()) {
@@ -33,6 +53,7 @@ int main(int argc, char** argv) {
   }
   try {
     configure_threads(threads);
+    io::set_default_bvh_limits(bvh_limits);
     return action ? action() : 0;
   } catch (const funphase::Error& e) {
     std::cerr << "funphase: error: " << e.what() << "\n";

@@ -7,6 +7,7 @@
 #include <torch/torch.h>
 
 #include "funphase/core/error.h"
+#include "funphase/data/bvh_edit.h"
 #include "funphase/motion/rotation.h"
 
 namespace funphase::data {
@@ -116,9 +117,7 @@ Clip clip_from_bvh(const io::Bvh& bvh, const std::string& name, const std::strin
   Clip clip;
   clip.name = name;
   clip.source = source_name;
-  // Files round Frame Time to 6-7 digits (0.0333333): snap so 30 fps data is exactly 30.
-  clip.fps = 1.0 / bvh.frame_time;
-  if (std::abs(clip.fps - std::round(clip.fps)) < 1e-4 * clip.fps) clip.fps = std::round(clip.fps);
+  clip.fps = bvh_fps(bvh);
   for (int64_t j = first_kept; j < static_cast<int64_t>(bvh.joints.size()); ++j) {
     clip.skeleton.names.push_back(full.names[j]);
     clip.skeleton.parents.push_back(j == first_kept ? -1 : full.parents[j] - first_kept);

@@ -10,28 +10,48 @@
 
 namespace funphase::data {
 
-Clip resample(const Clip& clip, double fps) {
-  if (!(fps > 0) || !std::isfinite(fps))
-    throw Error("clip '" + clip.name + "': target fps must be positive and finite, got " + std::to_string(fps));
-  validate_clip(clip);
-  const int64_t frames = clip.num_frames();
-  const double ratio = clip.fps / fps;  // original frames per result frame
+ResampleGrid resample_grid(int64_t frames, double from_fps, double to_fps, const std::string& what,
+                           int64_t max_frames) {
+  if (!(to_fps > 0) || !std::isfinite(to_fps))
+    throw Error(what + ": target fps must be positive and finite, got " + std::to_string(to_fps));
+  if (!(from_fps > 0) || !std::isfinite(from_fps))
+    throw Error(what + ": source fps must be positive and finite, got " + std::to_string(from_fps));
+  if (frames < 1) throw Error(what + ": nothing to resample (no frames)");
+  const double ratio = from_fps / to_fps;  // original frames per result frame
+  // Checked in double first: a huge ratio's quotient does not fit an int64.
   // The tolerance keeps 29.97-style ratios from losing the last frame to rounding.
-  const int64_t count = static_cast<int64_t>(std::floor((frames - 1) / ratio + 1e-9)) + 1;
+  const double span = std::floor((frames - 1) / ratio + 1e-9);
+  if (!(span < static_cast<double>(max_frames)))
+    throw Error(what + ": resampling " + std::to_string(frames) + " frames from " + std::to_string(from_fps) +
+                " to " + std::to_string(to_fps) + " fps gives " + std::to_string(span + 1) +
+                " frames, over the limit of " + std::to_string(max_frames));
+  const int64_t count = static_cast<int64_t>(span) + 1;
 
   // Source frame index and blend weight of every result frame, computed in
   // double so that result frames on original times snap to them exactly.
-  std::vector<int64_t> lower(count), upper(count);
-  std::vector<double> weight(count);
+  ResampleGrid grid;
+  grid.lower.resize(count);
+  grid.upper.resize(count);
+  grid.weight.resize(count);
   for (int64_t k = 0; k < count; ++k) {
     double u = k * ratio;
     double nearest = std::round(u);
     if (std::abs(u - nearest) < 1e-9) u = nearest;
     int64_t i = std::min<int64_t>(static_cast<int64_t>(std::floor(u)), frames - 1);
-    lower[k] = i;
-    upper[k] = std::min<int64_t>(i + 1, frames - 1);
-    weight[k] = u - static_cast<double>(i);
+    grid.lower[k] = i;
+    grid.upper[k] = std::min<int64_t>(i + 1, frames - 1);
+    grid.weight[k] = std::max(0.0, u - static_cast<double>(i));
   }
+  return grid;
+}
+
+Clip resample(const Clip& clip, double fps) {
+  validate_clip(clip);
+  const ResampleGrid grid = resample_grid(clip.num_frames(), clip.fps, fps, "clip '" + clip.name + "'");
+  const int64_t count = grid.size();
+  const auto& lower = grid.lower;
+  const auto& upper = grid.upper;
+  const auto& weight = grid.weight;
   torch::Tensor lo = torch::tensor(lower, torch::kLong), hi = torch::tensor(upper, torch::kLong);
   torch::Tensor w = torch::tensor(weight, torch::kFloat64);
 

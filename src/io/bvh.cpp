@@ -1,6 +1,7 @@
 #include "funphase/io/bvh.h"
 
-#include <c10/util/Exception.h>
+#include <stdexcept>
+#include <string>
 
 namespace funphase::io {
 
@@ -27,8 +28,9 @@ int64_t Bvh::num_channels() const {
 }
 
 int64_t Bvh::channel_offset(int64_t joint) const {
-  TORCH_CHECK(joint >= 0 && joint < static_cast<int64_t>(joints.size()), "Bvh::channel_offset: joint ", joint,
-              " out of range [0, ", joints.size(), ")");
+  if (joint < 0 || joint >= static_cast<int64_t>(joints.size()))  // a programming error, not bad input
+    throw std::out_of_range("Bvh::channel_offset: joint " + std::to_string(joint) + " out of range [0, " +
+                            std::to_string(joints.size()) + ")");
   int64_t offset = 0;
   for (int64_t j = 0; j < joint; ++j) offset += static_cast<int64_t>(joints[j].channels.size());
   return offset;

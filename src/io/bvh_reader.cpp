@@ -157,7 +157,7 @@ class BvhParser {
     if (name.empty()) lex_.fail(keyword.line, std::string(keyword.text) + " without a name");
     if (!names_.insert(name).second) lex_.fail(keyword.line, "duplicate joint name '" + name + "'");
     if (static_cast<int64_t>(bvh_.joints.size()) >= limits_.max_joints) {
-      lex_.fail(keyword.line, "more than " + std::to_string(limits_.max_joints) + " joints");
+      lex_.fail(keyword.line, "more than " + std::to_string(limits_.max_joints) + " joints (limit max_joints)");
     }
     expect_open_brace(std::string(keyword.text) + " " + name);
     BvhJoint joint;
@@ -252,7 +252,7 @@ class BvhParser {
       double as_double;
       if (detail::parse_double(frames_text, as_double) && std::fabs(as_double) > 9e18) {
         lex_.fail(frames_line, "frame count " + quoted(frames_text) + " exceeds the limit of " +
-                                   std::to_string(limits_.max_frames));
+                                   std::to_string(limits_.max_frames) + " (limit max_frames)");
       }
       lex_.fail(frames_line, "frame count " + quoted(frames_text) + " is not a whole number");
     }
@@ -260,11 +260,18 @@ class BvhParser {
     if (frames == 0) lex_.fail(frames_line, "zero frames: the file holds no motion");
     if (frames > limits_.max_frames) {
       lex_.fail(frames_line, "frame count " + std::to_string(frames) + " exceeds the limit of " +
-                                 std::to_string(limits_.max_frames));
+                                 std::to_string(limits_.max_frames) + " (limit max_frames)");
     }
     if (num_channels_ > 0 && frames > limits_.max_values / num_channels_) {
       lex_.fail(frames_line, std::to_string(frames) + " frames x " + std::to_string(num_channels_) +
-                                 " channels exceeds the limit of " + std::to_string(limits_.max_values) + " values");
+                                 " channels exceeds the limit of " + std::to_string(limits_.max_values) +
+                                 " values (limit max_values)");
+    }
+    const auto joints = static_cast<int64_t>(bvh_.joints.size());
+    if (joints > 0 && frames > limits_.max_joint_frames / joints) {
+      lex_.fail(frames_line, std::to_string(frames) + " frames x " + std::to_string(joints) +
+                                 " joints exceeds the limit of " + std::to_string(limits_.max_joint_frames) +
+                                 " joint-frames (limit max_joint_frames)");
     }
     bvh_.num_frames = frames;
 
@@ -283,6 +290,10 @@ class BvhParser {
     }
     if (!(frame_time > 0) || !std::isfinite(frame_time)) {
       lex_.fail(frame.line, "Frame Time must be a positive number of seconds, found " + quoted(time_text));
+    }
+    if (frame_time > limits_.max_frame_time) {
+      lex_.fail(frame.line, "Frame Time " + quoted(time_text) + " s exceeds the limit of " +
+                                std::to_string(limits_.max_frame_time) + " s per frame (limit max_frame_time)");
     }
     bvh_.frame_time = frame_time;
     values_line_ = frame.line;
@@ -371,6 +382,16 @@ class BvhParser {
 };
 
 }  // namespace
+
+namespace {
+BvhLimits& mutable_default_limits() {
+  static BvhLimits limits;
+  return limits;
+}
+}  // namespace
+
+const BvhLimits& default_bvh_limits() { return mutable_default_limits(); }
+void set_default_bvh_limits(const BvhLimits& limits) { mutable_default_limits() = limits; }
 
 Bvh parse_bvh(std::string_view text, const std::string& source_name, const BvhLimits& limits) {
   if (text.size() >= 3 && std::memcmp(text.data(), "\xEF\xBB\xBF", 3) == 0) text.remove_prefix(3);  // UTF-8 BOM

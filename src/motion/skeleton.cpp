@@ -24,6 +24,9 @@ std::vector<int64_t> Skeleton::children(int64_t joint) const {
   return result;
 }
 
+torch::Tensor Skeleton::offset_tensor() const { return offset_tensor(torch::kFloat32); }
+torch::Tensor Skeleton::adjacency() const { return adjacency(torch::kFloat32); }
+
 torch::Tensor Skeleton::offset_tensor(const torch::TensorOptions& options) const {
   const int64_t count = static_cast<int64_t>(offsets.size());
   // Fill in double first so float64 callers get the exact BVH values.

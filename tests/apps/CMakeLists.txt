@@ -58,8 +58,12 @@ if(EXISTS ${DOG} AND EXISTS ${BANDAI})
     COMMAND convert ${DOG} ${WORK}/dog_30fps.bvh --fps 30 --start-frame 10 --end-frame 70)
   funphase_app_test(info_converted 0 "fps: 30\nframes: 30\n" FIXTURE_REQUIRED dog_30fps
     COMMAND info ${WORK}/dog_30fps.bvh)
-  funphase_app_test(convert_bandai 0 "wrote .*: 128 frames at 30 fps, 21 joints"
+  # convert keeps the input's hierarchy: Bandai Namco's static joint_Root stays
+  # (22 joints; training folds it into Hips, a file tool must not).
+  funphase_app_test(convert_bandai 0 "wrote .*: 128 frames at 30 fps, 22 joints"
     COMMAND convert ${BANDAI} ${WORK}/bandai_copy.bvh)
+  funphase_app_test(bvh_limit_flag 1 "exceeds the limit of 100 \\(limit max_frames\\)" LINES 1
+    COMMAND --bvh-max-frames 100 info ${BANDAI})
   funphase_app_test(convert_bad_range 1 "frame range \\[100, 50\\)" LINES 1
     COMMAND convert ${DOG} ${WORK}/never.bvh --start-frame 100 --end-frame 50)
   funphase_app_test(convert_range_past_end 1 "155 frames" LINES 1

@@ -112,7 +112,7 @@ TEST(BvhErrors, NegativeFrames) {
 
 TEST(BvhErrors, AbsurdFramesOverLimit) {
   std::string text = with_motion("Frames: 99999999999999\nFrame Time: 0.1\n1 2 3\n");
-  expect_input_error(text, line_of(text, "Frames:"), "exceeds the limit of 10000000");
+  expect_input_error(text, line_of(text, "Frames:"), "exceeds the limit of 1000000 (limit max_frames)");
   std::string huge = with_motion("Frames: 99999999999999999999999\nFrame Time: 0.1\n1 2 3\n");
   expect_input_error(huge, line_of(huge, "Frames:"), "exceeds the limit");
 }
@@ -122,6 +122,32 @@ TEST(BvhErrors, FramesTimesChannelsOverValueLimit) {
   limits.max_values = 23;  // 2 frames x 12 channels = 24
   expect_input_error(kThreeJointBvh, line_of(kThreeJointBvh, "Frames:"), "2 frames x 12 channels exceeds the limit of 23",
                      limits);
+}
+
+TEST(BvhErrors, ChannelLessJointsCountAgainstTheJointFrameLimit) {
+  // The case that escaped the values limit: thousands of joints without
+  // channels and a huge frame count (a 250 KB file that asked for terabytes).
+  std::string text = "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0 0\n\tCHANNELS 3 Xposition Yposition Zposition\n";
+  for (int j = 0; j < 1000; ++j) text += "\tJOINT J" + std::to_string(j) + "\n\t{\n\t\tOFFSET 0 1 0\n\t}\n";
+  text += "}\nMOTION\nFrames: 100000\nFrame Time: 0.1\n0 0 0\n";
+  expect_input_error(text, line_of(text, "Frames:"),
+                     "100000 frames x 1001 joints exceeds the limit of 20000000 joint-frames (limit max_joint_frames)");
+}
+
+TEST(BvhErrors, FrameTimeOverLimit) {
+  std::string text = with_motion("Frames: 1\nFrame Time: 1000\n1 2 3\n");
+  expect_input_error(text, line_of(text, "Frame Time"), "Frame Time '1000' s exceeds the limit of 10.000000 s");
+}
+
+TEST(BvhErrors, DefaultLimitsCanBeRaised) {
+  std::string text = with_motion("Frames: 1\nFrame Time: 1000\n1 2 3 4 5 6 7 8 9 10 11 12\n");
+  const BvhLimits saved = default_bvh_limits();
+  BvhLimits raised = saved;
+  raised.max_frame_time = 2000;
+  set_default_bvh_limits(raised);
+  EXPECT_NO_THROW(parse_bvh(text, kSource));
+  set_default_bvh_limits(saved);
+  EXPECT_THROW(parse_bvh(text, kSource), InputError);
 }
 
 TEST(BvhErrors, ZeroFrames) {

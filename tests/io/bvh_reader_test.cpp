@@ -156,7 +156,9 @@ TEST(BvhReader, DeepHierarchy) {
   for (int j = 0; j < depth; ++j) text += "}\n";
   text += "MOTION\nFrames: 1\nFrame Time: 1\n";
   for (int j = 0; j < depth; ++j) text += std::to_string(j) + " ";
-  Bvh bvh = parse_bvh(text, "deep.bvh");
+  BvhLimits limits;
+  limits.max_joints = depth;  // above the default cap of real motion capture
+  Bvh bvh = parse_bvh(text, "deep.bvh", limits);
   ASSERT_EQ(bvh.joints.size(), static_cast<size_t>(depth));
   EXPECT_EQ(bvh.joints[depth - 1].parent, depth - 2);
   EXPECT_EQ(bvh.value(0, depth - 1), depth - 1);

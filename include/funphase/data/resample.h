@@ -2,10 +2,31 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
+#include <vector>
 
 #include "funphase/data/clip.h"
 
 namespace funphase::data {
+
+// Longest result a resampling may produce (frames): 10 hours at 240 fps. A
+// corrupt Frame Time or target rate would otherwise ask for terabytes.
+inline constexpr int64_t kMaxResampledFrames = 8'640'000;
+
+// Where each frame of a resampled sequence falls in the original: result frame
+// k lies between original frames lower[k] and upper[k] (= lower[k] + 1, or the
+// last frame) at fraction weight[k] in [0, 1); weight 0 exactly when it falls on
+// an original frame (within 1e-9 frames). `frames` >= 1 at `from_fps` become
+// floor((frames - 1) * to_fps / from_fps) + 1 frames at `to_fps`. Throws
+// funphase::Error naming `what` for a rate that is not positive and finite, or a
+// result longer than `max_frames`, before allocating anything.
+struct ResampleGrid {
+  std::vector<int64_t> lower, upper;
+  std::vector<double> weight;
+  int64_t size() const { return static_cast<int64_t>(weight.size()); }
+};
+ResampleGrid resample_grid(int64_t frames, double from_fps, double to_fps, const std::string& what,
+                           int64_t max_frames = kMaxResampledFrames);
 
 // The clip sampled at `fps` (> 0, finite) over the same time span: frame k of
 // the result is at time k / fps, for every k with k / fps <= (T - 1) / clip.fps
@@ -13,7 +34,8 @@ namespace funphase::data {
 // quaternion SLERP (shortest arc), the root position linearly; a result frame
 // that falls on an original frame time (within 1e-9 frames) copies that frame
 // exactly, so resampling to the clip's own fps returns it unchanged and
-// 30 -> 60 -> 30 returns the original. Throws funphase::Error for a bad fps.
+// 30 -> 60 -> 30 returns the original. Throws funphase::Error for a bad fps or
+// a result over kMaxResampledFrames.
 Clip resample(const Clip& clip, double fps);
 
 // Frames [first, last) of the clip (last exclusive), 0 <= first < last <= T.

@@ -43,12 +43,25 @@ struct Bvh {
   motion::Skeleton skeleton() const;
 };
 
-// Limits that keep a corrupt header from asking for absurd memory.
+// Limits that keep a corrupt header from asking for absurd memory, sized
+// for real motion capture with room to spare (the largest file of
+// ../shared/data has 31 joints and 34,800 frames). Each error names the limit
+// it hit; the funphase CLI raises each with its flag: --bvh-max-frames,
+// --bvh-max-joints, --bvh-max-joint-frames, --bvh-max-values, --bvh-max-frame-time.
 struct BvhLimits {
-  int64_t max_joints = 4096;
-  int64_t max_frames = 10'000'000;
-  int64_t max_values = 500'000'000;  // frames * channels
+  int64_t max_joints = 1024;                // ROOT and JOINT blocks
+  int64_t max_frames = 1'000'000;           // Frames: (over 4 hours at 60 fps)
+  int64_t max_joint_frames = 20'000'000;    // frames x joints, channel-less joints included: what a
+                                            // clip of the file costs (72 bytes each as matrices)
+  int64_t max_values = 100'000'000;         // frames x channels: the values held (8 bytes each)
+  double max_frame_time = 10.0;             // seconds per frame
 };
+
+// The limits parse_bvh and read_bvh use when none are passed: BvhLimits{}
+// until set_default_bvh_limits replaces them. Set once at start-up (the CLI
+// does it from its flags), before any thread reads files.
+const BvhLimits& default_bvh_limits();
+void set_default_bvh_limits(const BvhLimits& limits);
 
 // Parses BVH text. `source_name` names the input in errors. Throws
 // funphase::InputError ("<source>:<line>: <problem>") for any malformed input:
@@ -56,8 +69,9 @@ struct BvhLimits {
 // non-finite values, duplicate joint names, zero frames, counts over limits,
 // binary content. Accepts CRLF, tabs, trailing whitespace, any Euler order,
 // 0-6 channels per joint, End Sites, several ROOTs.
-Bvh parse_bvh(std::string_view text, const std::string& source_name, const BvhLimits& limits = {});
-Bvh read_bvh(const std::filesystem::path& path, const BvhLimits& limits = {});
+Bvh parse_bvh(std::string_view text, const std::string& source_name,
+              const BvhLimits& limits = default_bvh_limits());
+Bvh read_bvh(const std::filesystem::path& path, const BvhLimits& limits = default_bvh_limits());
 
 // Text form: tab-indented hierarchy, LF endings, values with enough digits
 // that parse_bvh(format_bvh(b)) reproduces every value to 1e-4.

@@ -8,7 +8,15 @@
 #include <string>
 #include <vector>
 
-#include <torch/types.h>
+// Declared, not included: the struct is plain data, and the BVH reader (which
+// builds one) must compile without LibTorch's headers. Callers of the two
+// tensor functions include torch themselves.
+namespace at {
+class Tensor;
+}
+namespace c10 {
+struct TensorOptions;
+}
 
 namespace funphase::motion {
 
@@ -28,10 +36,13 @@ struct Skeleton {
   // Index of the joint called `name`, or -1.
   int64_t index_of(const std::string& name) const;
   std::vector<int64_t> children(int64_t joint) const;
-  // Offsets as a [J, 3] tensor.
-  torch::Tensor offset_tensor(const torch::TensorOptions& options = torch::kFloat32) const;
-  // Symmetric 0/1 adjacency of the bone graph, [J, J] float (no self loops).
-  torch::Tensor adjacency(const torch::TensorOptions& options = torch::kFloat32) const;
+  // Offsets as a [J, 3] tensor (float32 unless `options` say otherwise).
+  at::Tensor offset_tensor() const;
+  at::Tensor offset_tensor(const c10::TensorOptions& options) const;
+  // Symmetric 0/1 adjacency of the bone graph, [J, J] (no self loops;
+  // float32 unless `options` say otherwise).
+  at::Tensor adjacency() const;
+  at::Tensor adjacency(const c10::TensorOptions& options) const;
   // Throws funphase::Error describing the first inconsistency (sizes differ,
   // a parent out of order, duplicate or empty names, bad euler order).
   void validate() const;
