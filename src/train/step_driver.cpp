@@ -42,8 +42,40 @@ double gradient_norm(const std::vector<torch::Tensor>& params, double max_norm) 
   return torch::nn::utils::clip_grad_norm_(params, limit);
 }
 
-[[noreturn]] void diverged(const DriverOptions& o, int64_t step, const char* why) {
+[[noreturn]] void diverged(const DriverOptions& o, int64_t step, const std::string& why) {
   throw Error(o.what + " diverged at step " + std::to_string(step) + " (" + why + ")");
+}
+
+// The first parameter or floating-point buffer of the model that holds a NaN
+// or an infinity ("" when all are finite): such weights must never reach a
+// checkpoint. (The optimizer's moments follow from finite gradients, and a
+// moment that overflowed shows in the weights it updates.)
+std::string first_non_finite(torch::nn::Module& model) {
+  for (const auto& item : model.named_parameters())
+    if (!torch::isfinite(item.value()).all().item<bool>()) return "parameter " + item.key();
+  for (const auto& item : model.named_buffers())
+    if (item.value().is_floating_point() && !torch::isfinite(item.value()).all().item<bool>())
+      return "buffer " + item.key();
+  return "";
+}
+
+// zero_grad, then backward and the gradient norm (clipped when grad_clip > 0)
+// unless the loss is already non-finite. Returns why the step must be skipped
+// ("" when it may be taken); the gradients are zeroed again in that case.
+std::string backward_unless_non_finite(const torch::Tensor& total, double loss, const std::vector<torch::Tensor>& params,
+                                       double grad_clip, torch::optim::Optimizer& optimizer, double& grad_norm) {
+  optimizer.zero_grad();
+  if (!std::isfinite(loss)) return "loss is not finite";
+  total.backward();
+  grad_norm = gradient_norm(params, grad_clip);
+  if (std::isfinite(grad_norm)) return "";
+  optimizer.zero_grad();
+  return "gradient norm is not finite";
+}
+
+void warn(const DriverOptions& o, const std::string& message) {
+  if (o.warn) o.warn(message);
+  else std::fprintf(stderr, "\nfunphase: warning: %s\n", message.c_str());
 }
 
 // The display: the caller's callback, or a Progress bar on stderr.
@@ -113,41 +145,66 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
   Reporter report(o, first_step);
   std::deque<double> recent;
   double last_val = std::nan("");
+  int64_t skipped_in_a_row = 0;
+  auto checkpoint_if_due = [&](int64_t done) {
+    if (o.checkpoint.empty() || !due(done, o.checkpoint_every, o.steps)) return;
+    const std::string bad = first_non_finite(model);
+    if (!bad.empty())
+      diverged(o, done - 1, bad + " is not finite; " + o.checkpoint.string() + " keeps the last finite weights");
+    // The log up to here goes to disk with the checkpoint it will be cut back to.
+    if (log.is_open()) sync_file(o.log);
+    save_checkpoint(o.checkpoint, model, &optimizer, done);
+  };
   model.train();
   for (int64_t step = first_step; step < o.steps; ++step) {
     const auto t0 = std::chrono::steady_clock::now();
     auto rng = step_rng(o.seed, step);
     StepResult out = hooks.step(step, rng);
     const double loss = out.loss.item<double>();
-    if (!std::isfinite(loss)) diverged(o, step, "loss is not finite");
     const double lr = hooks.learning_rate(step);
     set_learning_rate(optimizer, lr);
-    optimizer.zero_grad();
-    out.loss.backward();
-    const double grad_norm = gradient_norm(params, o.grad_clip);
-    if (!std::isfinite(grad_norm)) diverged(o, step, "gradient norm is not finite");
-    optimizer.step();
-    json extra = hooks.after_update ? hooks.after_update(step) : json::object();
-    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    result.busy_seconds += dt;
-    ++result.steps_done;
-    result.last_loss = loss;
-    recent.push_back(loss);
-    if (recent.size() > 50) recent.pop_front();
+    double grad_norm = std::nan("");
+    const std::string bad = backward_unless_non_finite(out.loss, loss, params, o.grad_clip, optimizer, grad_norm);
+    json extra = json::object();
+    double dt = 0;
+    if (!bad.empty()) {
+      // Skipped: the weights and the optimizer state stay as they were.
+      ++result.steps_skipped;
+      if (++skipped_in_a_row > o.max_skipped_steps) {
+        diverged(o, step, bad + (skipped_in_a_row > 1 ? " on " + std::to_string(skipped_in_a_row) + " steps in a row" : ""));
+      }
+      warn(o, o.what + ": step " + std::to_string(step) + " skipped (" + bad + ")");
+    } else {
+      skipped_in_a_row = 0;
+      optimizer.step();
+      if (hooks.after_update) extra = hooks.after_update(step);
+      dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      result.busy_seconds += dt;
+      ++result.steps_done;
+      result.last_loss = loss;
+      recent.push_back(loss);
+      if (recent.size() > 50) recent.pop_front();
+    }
     const int64_t done = step + 1;
 
-    const bool log_now = due(done, o.log_every, o.steps);
+    // A skipped step always gets its line; validation and checkpoints keep
+    // their cadence either way (the last step's included).
+    const bool log_now = !bad.empty() || due(done, o.log_every, o.steps);
     const bool val_now = hooks.validate && due(done, o.val_every, o.steps);
     json line;
     if (log_now || val_now) {
-      line = {{"step", done}, {"loss", loss}};
-      for (const auto& [name, value] : out.terms) line[name] = value.item<double>();
-      line.update(out.fields);
-      line.update(extra);
-      line["lr"] = lr;
-      line["grad_norm"] = grad_norm;
-      line["step_time_s"] = dt;
-      line["windows_per_s"] = static_cast<double>(o.items_per_step) / dt;
+      line = {{"step", done}, {"lr", lr}};
+      if (!bad.empty()) {
+        line["skipped"] = bad;
+      } else {
+        line["loss"] = loss;
+        for (const auto& [name, value] : out.terms) line[name] = value.item<double>();
+        line.update(out.fields);
+        line.update(extra);
+        line["grad_norm"] = grad_norm;
+        line["step_time_s"] = dt;
+        line["windows_per_s"] = static_cast<double>(o.items_per_step) / dt;
+      }
     }
     if (val_now) {
       json val = hooks.validate(done);
@@ -159,9 +216,7 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
       log << line.dump() << "\n";
       log.flush();
     }
-    if (!o.checkpoint.empty() && due(done, o.checkpoint_every, o.steps)) {
-      save_checkpoint(o.checkpoint, model, &optimizer, done);
-    }
+    checkpoint_if_due(done);
     report({step, first_step, o.steps, loss, lr, last_val, false});
   }
   report({o.steps - 1, first_step, o.steps, result.last_loss, 0, last_val, true});

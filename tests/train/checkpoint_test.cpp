@@ -59,3 +59,42 @@ TEST(Checkpoint, MissingAndTruncatedFilesAreClearErrors) {
   }
   std::filesystem::remove_all(dir);
 }
+
+namespace {
+// The same module names as Net with other sizes, or one tensor more.
+struct WiderNet : torch::nn::Module {
+  WiderNet() { fc = register_module("fc", torch::nn::Linear(4, 5)); }
+  torch::nn::Linear fc{nullptr};
+};
+struct NetWithExtra : torch::nn::Module {
+  NetWithExtra() {
+    fc = register_module("fc", torch::nn::Linear(4, 3));
+    scale = register_parameter("scale", torch::ones({1}));
+  }
+  torch::nn::Linear fc{nullptr};
+  torch::Tensor scale;
+};
+
+std::string load_error(const std::filesystem::path& file, torch::nn::Module& m) {
+  return funphase::testing::error_message([&] { train::load_checkpoint(file, m, nullptr, torch::kCPU); });
+}
+}  // namespace
+
+TEST(Checkpoint, ShapesAndNamesAreCheckedBeforeAnythingLoads) {
+  auto dir = funphase::testing::temp_dir("checkpoint_shapes");
+  Net small;
+  train::save_checkpoint(dir / "ckpt.pt", small, nullptr, 3);
+  WiderNet wide;
+  const torch::Tensor before = wide.fc->weight.clone();
+  EXPECT_EQ(load_error(dir / "ckpt.pt", wide),
+            (dir / "ckpt.pt").string() + ": tensor 'fc.weight' has shape [3, 4] in the checkpoint, the model built "
+                                         "from the run's config expects [5, 4]");
+  EXPECT_TRUE(torch::equal(wide.fc->weight, before));  // nothing was overwritten
+  NetWithExtra extra;
+  EXPECT_NE(load_error(dir / "ckpt.pt", extra).find("the checkpoint has no tensor 'scale'"), std::string::npos);
+  train::save_checkpoint(dir / "extra.pt", extra, nullptr, 3);
+  EXPECT_NE(load_error(dir / "extra.pt", small).find("the checkpoint holds 'scale', which the model"),
+            std::string::npos)
+      << load_error(dir / "extra.pt", small);
+  std::filesystem::remove_all(dir);
+}

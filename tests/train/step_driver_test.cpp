@@ -121,35 +121,99 @@ TEST(StepDriver, ValidationRunsOnItsCadenceAndAfterTheLastStep) {
   EXPECT_EQ(at, (std::vector<int64_t>{10, 20, 25}));
 }
 
-TEST(StepDriver, ANonFiniteLossStopsBeforeAnyUpdateOrCheckpoint) {
+TEST(StepDriver, ANonFiniteStepIsSkippedWithoutTouchingTheWeights) {
+  // Step 3's loss is NaN, step 6's gradient (d/dw of sqrt(w - w) at 0) is:
+  // both are skipped, logged, and the run finishes with 8 updates out of 10.
+  const auto dir = funphase::testing::temp_dir("step_driver_skip");
+  Line m;
+  torch::optim::SGD sgd(m.parameters(), torch::optim::SGDOptions(1.0));
+  DriverHooks h;
+  h.learning_rate = [](int64_t) { return 0.1; };
+  std::vector<double> w_at_step(10, std::nan(""));
+  h.step = [&](int64_t step, std::mt19937_64& rng) {
+    w_at_step[step] = m.w.item<double>();
+    if (step == 3) return StepResult{m.w.sum() * std::nan("")};
+    if (step == 6) return StepResult{(m.w - m.w).sqrt().sum()};
+    return line_step(m, rng);
+  };
+  std::vector<std::string> warnings;
+  auto o = quiet_options(10);
+  o.what = "toy training";
+  o.log = dir / "log.jsonl";
+  o.warn = [&](const std::string& w) { warnings.push_back(w); };
+  const DriverResult r = run_steps(o, h, m, sgd, 0);
+  EXPECT_EQ(r.steps_done, 8);
+  EXPECT_EQ(r.steps_skipped, 2);
+  EXPECT_EQ(w_at_step[4], w_at_step[3]);  // nothing was stepped with the NaN
+  EXPECT_EQ(w_at_step[7], w_at_step[6]);
+  ASSERT_EQ(warnings.size(), 2u);
+  EXPECT_EQ(warnings[0], "toy training: step 3 skipped (loss is not finite)");
+  EXPECT_EQ(warnings[1], "toy training: step 6 skipped (gradient norm is not finite)");
+  const auto lines = lines_of(o.log);
+  ASSERT_EQ(lines.size(), 10u);
+  EXPECT_NE(lines[3].find("\"skipped\":\"loss is not finite\""), std::string::npos) << lines[3];
+}
+
+TEST(StepDriver, NonFiniteStepsInARowStopTheRunAndKeepTheLastCheckpoint) {
   const auto dir = funphase::testing::temp_dir("step_driver");
   Line m;
   torch::optim::SGD sgd(m.parameters(), torch::optim::SGDOptions(1.0));
   DriverHooks h;
   h.learning_rate = [](int64_t) { return 0.1; };
   h.step = [&](int64_t step, std::mt19937_64& rng) {
-    if (step == 3) return StepResult{m.w.sum() * std::nan("")};
+    if (step >= 3) return StepResult{m.w.sum() * std::nan("")};
     return line_step(m, rng);
+  };
+  auto o = quiet_options(20);
+  o.what = "toy training";
+  o.checkpoint = dir / "checkpoint.pt";
+  o.checkpoint_every = 2;
+  o.max_skipped_steps = 4;
+  o.warn = [](const std::string&) {};
+  try {
+    run_steps(o, h, m, sgd, 0);
+    FAIL() << "a NaN loss on every step must stop the run";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("toy training diverged at step 7 (loss is not finite on 5 steps in a row)"),
+              std::string::npos)
+        << e.what();
+  }
+  // Checkpoints after the skipped steps hold the last good weights.
+  Line back;
+  torch::optim::SGD sgd2(back.parameters(), torch::optim::SGDOptions(1.0));
+  EXPECT_EQ(open_run_state(o, back, sgd2, torch::kCPU, true), 6);
+  funphase::testing::expect_same_parameters(back, m);
+}
+
+TEST(StepDriver, WeightsThatOverflowNeverReachACheckpoint) {
+  // A finite loss with a huge finite gradient and a huge rate: the step
+  // itself is finite, the weight it produces is not (float32 overflow).
+  const auto dir = funphase::testing::temp_dir("step_driver_overflow");
+  Line m;
+  torch::optim::SGD sgd(m.parameters(), torch::optim::SGDOptions(1.0));
+  DriverHooks h;
+  h.learning_rate = [](int64_t step) { return step < 2 ? 0.1 : 1e30; };
+  h.step = [&](int64_t step, std::mt19937_64& rng) {
+    if (step < 2) return line_step(m, rng);
+    return StepResult{(m.w * -1e10f).sum()};
   };
   auto o = quiet_options(10);
   o.what = "toy training";
   o.checkpoint = dir / "checkpoint.pt";
   o.checkpoint_every = 2;
-  double w_before = 0;
-  h.after_update = [&](int64_t) {
-    w_before = m.w.item<double>();
-    return nlohmann::json::object();
-  };
   try {
     run_steps(o, h, m, sgd, 0);
-    FAIL() << "a NaN loss must stop the run";
+    FAIL() << "an infinite weight must stop the run at its checkpoint";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("toy training diverged at step 3"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("toy training diverged at step 3 (parameter w is not finite; "),
+              std::string::npos)
+        << e.what();
   }
-  EXPECT_DOUBLE_EQ(m.w.item<double>(), w_before);  // nothing was stepped with the NaN
+  EXPECT_FALSE(std::isfinite(m.w.item<double>()));
   Line back;
   torch::optim::SGD sgd2(back.parameters(), torch::optim::SGDOptions(1.0));
-  EXPECT_EQ(open_run_state(o, back, sgd2, torch::kCPU, true), 2);  // the last good checkpoint
+  EXPECT_EQ(open_run_state(o, back, sgd2, torch::kCPU, true), 2);
+  EXPECT_TRUE(std::isfinite(back.w.item<double>()));
 }
 
 TEST(StepDriver, AResumedRunEqualsTheUninterruptedOne) {

@@ -5,13 +5,19 @@
 //
 //   per step   a generator drawn from (seed, step) for exact resume, the
 //              learning rate from the trainer's schedule, zero_grad,
-//              backward, the non-finite check (loss, then gradient norm:
-//              nothing is stepped once either is NaN or infinite), gradient
+//              backward, the non-finite check (loss, then gradient norm: a
+//              step where either is NaN or infinite is skipped with a
+//              warning and a "skipped" log line, weights and optimizer state
+//              untouched; more than max_skipped_steps in a row stop the
+//              run), gradient
 //              clipping (grad_clip <= 0: off), optimizer step, the
 //              after-update hook (EMA)
 //   cadence    a log.jsonl line every log_every steps, validation every
 //              val_every steps, a checkpoint every checkpoint_every steps;
-//              all three also after the last step
+//              all three also after the last step; a checkpoint is written
+//              only when every weight and optimizer tensor is finite (else
+//              the run stops and the previous checkpoint stays), and is read
+//              back before it replaces the previous one
 //   resume     open_run_state() loads the checkpoint and cuts log.jsonl back
 //              to it, so a killed run resumed reproduces the uninterrupted
 //              one bit for bit
@@ -80,6 +86,10 @@ struct DriverOptions {
   std::filesystem::path log;         // empty: no log.jsonl
   std::function<void(const StepReport&)> report;  // empty: a Progress bar on stderr
   bool quiet = false;           // no progress at all (with report empty)
+  // Non-finite steps that may be skipped in a row; one more stops the run
+  // (0: stop at the first).
+  int64_t max_skipped_steps = 5;
+  std::function<void(const std::string&)> warn;  // empty: "funphase: warning: ..." on stderr
 };
 
 struct DriverHooks {
@@ -98,6 +108,7 @@ struct DriverHooks {
 struct DriverResult {
   int64_t first_step = 0;      // the step this invocation started at
   int64_t steps_done = 0;      // optimizer steps taken by this invocation
+  int64_t steps_skipped = 0;   // steps skipped for a non-finite loss or gradient
   double busy_seconds = 0;     // wall time inside steps (validation and checkpoints excluded)
   double recent_loss = 0;      // mean loss of the last (up to) 50 steps; NaN when none ran
   double last_loss = 0;        // the last step's loss; NaN when none ran
