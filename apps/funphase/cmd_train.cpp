@@ -80,12 +80,24 @@ void refuse_existing(const TrainArgs& a) {
   if (a.data.empty()) throw Error("--data is required (a folder of BVH files, or 'synthetic')");
 }
 
+// --steps on --resume: the new total is recorded in config.json by the
+// trainer; the cosine schedule is stretched to it, so say so.
+void extend_steps(const TrainArgs& a, train::TrainOptions& saved) {
+  if (a.train.steps == saved.steps) return;
+  std::fprintf(stderr,
+               "funphase train: --steps %lld on resume: the schedule now ends at step %lld instead of %lld, so the "
+               "learning rates from the checkpoint on differ from the original run's (recorded in config.json)\n",
+               static_cast<long long>(a.train.steps), static_cast<long long>(a.train.steps),
+               static_cast<long long>(saved.steps));
+  saved.steps = a.train.steps;
+}
+
 // The DeepPhase PAE baseline (train/deepphase_run.h).
 int run_deepphase(const TrainArgs& a, const CLI::App& sub) {
   train::DeepPhaseRunConfig config;
   if (a.resume) {
     config = train::load_deepphase_run_config(a.out);
-    if (sub.count("--steps")) config.train.steps = a.train.steps;
+    if (sub.count("--steps")) extend_steps(a, config.train);
   } else {
     refuse_existing(a);
     // "small" / "tiny" pick configs/deepphase_small.json / deepphase_tiny.json.
@@ -114,7 +126,7 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
   train::RunConfig config;
   if (a.resume) {
     config = train::load_run_config(a.out);
-    if (sub.count("--steps")) config.train.steps = a.train.steps;  // a resumed run may be extended
+    if (sub.count("--steps")) extend_steps(a, config.train);  // a resumed run may be extended
   } else {
     refuse_existing(a);
     config.model = nn::load_preset(a.config);

@@ -45,6 +45,7 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
     if (sub.count("--seed")) t.seed = a.seed;
     if (sub.count("--checkpoint-every")) t.checkpoint_every = a.checkpoint_every;
     info.ae_run = fs::absolute(a.ae).lexically_normal().string();
+    info.ae_fingerprint = train::run_fingerprint(info.ae_run);
   }
   const auto device = parse_device(a.device);
   const bool deep = train::is_deepphase_run(info.ae_run);

@@ -39,6 +39,7 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
     if (sub.count("--checkpoint-every")) t.checkpoint_every = a.checkpoint_every;
     if (a.no_phase_transform) t.phase_transform = false;
     config.ae_run = fs::absolute(a.ae).lexically_normal().string();
+    config.ae_fingerprint = train::run_fingerprint(config.ae_run);
   }
   auto device = parse_device(a.device);
   auto ae = train::load_trained_model(config.ae_run, device);

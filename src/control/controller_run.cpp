@@ -9,6 +9,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/train/run.h"
 #include "funphase/train/checkpoint.h"
 #include "funphase/train/schedule.h"
 #include "funphase/train/step_driver.h"
@@ -111,6 +112,7 @@ void save_controller_run_info(const fs::path& dir, const ControllerRunInfo& info
          {"layout", info.layout},
          {"phase", phase_source_name(info.phase)},
          {"ae_run", info.ae_run},
+         {"ae_fingerprint", info.ae_fingerprint},
          {"data_path", info.data_path},
          {"data_format", info.data_format},
          {"label_pattern", info.label_pattern},
@@ -134,6 +136,7 @@ ControllerRunInfo load_controller_run_info(const fs::path& dir) {
     info.layout = j.at("layout").get<FeatureLayout>();
     info.phase = parse_phase_source(j.at("phase").get<std::string>());
     info.ae_run = j.value("ae_run", "");
+    info.ae_fingerprint = j.value("ae_fingerprint", "");
     info.data_path = j.value("data_path", "");
     info.data_format = j.value("data_format", "auto");
     info.label_pattern = j.value("label_pattern", "");
@@ -147,6 +150,7 @@ ControllerRunInfo load_controller_run_info(const fs::path& dir) {
   } catch (const Error& e) {
     throw InputError(path.string(), 0, e.what());
   }
+  if (!info.ae_run.empty()) train::check_parent_run(path, info.ae_run, info.ae_fingerprint);
   return info;
 }
 

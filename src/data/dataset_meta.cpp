@@ -1,3 +1,6 @@
+#include <algorithm>
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 
 #include "funphase/core/atomic_file.h"
@@ -59,7 +62,8 @@ DatasetOptions dataset_options_from_json(const json& j) {
   return o;
 }
 
-void save_dataset_meta(const fs::path& dir, const DatasetMeta& meta) {
+namespace {
+json meta_json(const DatasetMeta& meta) {
   json j;
   j["format"] = "funphase-dataset-meta";
   j["version"] = kMetaVersion;
@@ -74,8 +78,50 @@ void save_dataset_meta(const fs::path& dir, const DatasetMeta& meta) {
                           {"rot6d_mean", tensor_rows(t.rot6d_mean)},
                           {"rot6d_std", tensor_rows(t.rot6d_std)}});
   j["stats"]["topologies"] = topologies;
+  return j;
+}
+}  // namespace
+
+void save_dataset_meta(const fs::path& dir, const DatasetMeta& meta) {
   // 17 significant digits: the statistics read back bit for bit.
-  write_text_atomically(dir / kMetaFile, j.dump(1) + "\n");
+  write_text_atomically(dir / kMetaFile, meta_json(meta).dump(1) + "\n");
+}
+
+namespace {
+// Equal structure and strings, numbers within a relative 1e-6: statistics
+// recomputed from the same clips on another CPU (other vector instructions in
+// sin, cos, sqrt) differ in the last bits, not more.
+bool nearly_equal(const json& a, const json& b) {
+  if (a.is_number() && b.is_number()) {
+    const double x = a.get<double>(), y = b.get<double>();
+    return std::abs(x - y) <= 1e-6 * std::max({1.0, std::abs(x), std::abs(y)});
+  }
+  if (a.type() != b.type() || a.size() != b.size()) return false;
+  if (a.is_object()) {
+    for (auto it = a.begin(); it != a.end(); ++it)
+      if (!b.contains(it.key()) || !nearly_equal(it.value(), b.at(it.key()))) return false;
+    return true;
+  }
+  if (a.is_array()) {
+    for (size_t i = 0; i < a.size(); ++i)
+      if (!nearly_equal(a[i], b[i])) return false;
+    return true;
+  }
+  return a == b;
+}
+}  // namespace
+
+void check_same_dataset(const fs::path& dir, const DatasetMeta& current, const std::string& data_path) {
+  const json saved = meta_json(load_dataset_meta(dir)), now = meta_json(current);
+  if (nearly_equal(saved, now)) return;
+  // Name the first part that differs, so the user knows what changed.
+  std::string what;
+  if (!nearly_equal(saved.at("options"), now.at("options"))) what = "the dataset options";
+  else if (saved.at("label_values") != now.at("label_values")) what = "the label values";
+  else if (saved.at("stats").at("topologies").size() != now.at("stats").at("topologies").size()) what = "the skeletons";
+  else what = "the normalisation statistics (clips added, removed or changed)";
+  throw Error((dir / kMetaFile).string() + ": " + data_path + " is not the data this run was trained on: " + what +
+              " differ from those saved when it started; resume with the same data, or start a new run");
 }
 
 DatasetMeta load_dataset_meta(const fs::path& dir) {

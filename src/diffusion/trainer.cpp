@@ -25,6 +25,7 @@ void save_diffusion_run_config(const fs::path& dir, const DiffusionRunConfig& c)
   json j{{"format", "funphase-diffusion-run"},
          {"diffusion", c.diffusion},
          {"ae_run", c.ae_run},
+         {"ae_fingerprint", c.ae_fingerprint},
          {"data_path", c.data_path},
          {"data_format", c.data_format},
          {"label_pattern", c.label_pattern},
@@ -44,6 +45,7 @@ DiffusionRunConfig load_diffusion_run_config(const fs::path& dir) {
     }
     c.diffusion = j.at("diffusion").get<DiffusionConfig>();
     c.ae_run = j.at("ae_run").get<std::string>();
+    c.ae_fingerprint = j.value("ae_fingerprint", "");
     c.data_path = j.value("data_path", "");
     c.data_format = j.value("data_format", "auto");
     c.label_pattern = j.value("label_pattern", "");
@@ -55,6 +57,7 @@ DiffusionRunConfig load_diffusion_run_config(const fs::path& dir) {
   } catch (const Error& e) {
     throw InputError(path.string(), 0, e.what());
   }
+  train::check_parent_run(path, c.ae_run, c.ae_fingerprint);
   return c;
 }
 

@@ -171,7 +171,7 @@ DeepPhaseRunConfig load_deepphase_run_config(const fs::path& dir) {
   } catch (const InputError&) {
     throw;
   } catch (const Error& e) {
-    throw InputError(path.string(), 0, std::string("model: ") + e.what());
+    throw InputError(path.string(), 0, e.what());  // the readers name the key
   }
   c.model.validate(path.string(), false);
   return c;

@@ -7,6 +7,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/json_reader.h"
 #include "funphase/train/checkpoint.h"
 
 namespace funphase::train {
@@ -72,34 +73,43 @@ void validate(const TrainOptions& o) {
   }
 }
 
+// Strict: a key of the wrong type (8.9 for an integer) or unknown is an
+// error naming it; a key left out keeps its default.
 void from_json(const json& j, TrainOptions& o) {
   TrainOptions d;
-  o.steps = j.value("steps", d.steps);
-  o.batch_size = j.value("batch_size", d.batch_size);
-  o.lr = j.value("lr", d.lr);
-  o.min_lr = j.value("min_lr", d.min_lr);
-  o.warmup_steps = j.value("warmup_steps", d.warmup_steps);
-  o.weight_decay = j.value("weight_decay", d.weight_decay);
-  o.grad_clip = j.value("grad_clip", d.grad_clip);
-  o.query_time_fraction = j.value("query_time_fraction", d.query_time_fraction);
-  o.query_joint_fraction = j.value("query_joint_fraction", d.query_joint_fraction);
-  o.input_time_fraction_min = j.value("input_time_fraction_min", d.input_time_fraction_min);
+  o = d;
   // Runs written before these options existed trained without them.
-  o.input_whole_window_share = j.value("input_whole_window_share", 0.0);
-  o.continuous_query_times = j.value("continuous_query_times", false);
-  o.val_every = j.value("val_every", d.val_every);
-  o.val_windows = j.value("val_windows", d.val_windows);
-  o.checkpoint_every = j.value("checkpoint_every", d.checkpoint_every);
-  o.log_every = j.value("log_every", d.log_every);
-  o.seed = j.value("seed", d.seed);
-  if (j.contains("loss_weights")) {
-    const auto& w = j.at("loss_weights");
-    o.weights.rotation = w.value("rotation", d.weights.rotation);
-    o.weights.root = w.value("root", d.weights.root);
-    o.weights.fk = w.value("fk", d.weights.fk);
-    o.weights.foot = w.value("foot", d.weights.foot);
-    o.weights.velocity = w.value("velocity", 0.0);
-  }
+  o.input_whole_window_share = 0.0;
+  o.continuous_query_times = false;
+  o.weights.velocity = 0.0;
+  JsonObjectReader r(j, "train");
+  r.optional("steps", o.steps);
+  r.optional("batch_size", o.batch_size);
+  r.optional("lr", o.lr);
+  r.optional("min_lr", o.min_lr);
+  r.optional("warmup_steps", o.warmup_steps);
+  r.optional("weight_decay", o.weight_decay);
+  r.optional("grad_clip", o.grad_clip);
+  r.optional("query_time_fraction", o.query_time_fraction);
+  r.optional("query_joint_fraction", o.query_joint_fraction);
+  r.optional("input_time_fraction_min", o.input_time_fraction_min);
+  r.optional("input_whole_window_share", o.input_whole_window_share);
+  r.optional("continuous_query_times", o.continuous_query_times);
+  r.optional("val_every", o.val_every);
+  r.optional("val_windows", o.val_windows);
+  r.optional("checkpoint_every", o.checkpoint_every);
+  r.optional("log_every", o.log_every);
+  r.optional("seed", o.seed);
+  json weights = json::object();
+  r.optional("loss_weights", weights);
+  r.finish();
+  JsonObjectReader w(weights, "train.loss_weights");
+  w.optional("rotation", o.weights.rotation);
+  w.optional("root", o.weights.root);
+  w.optional("fk", o.weights.fk);
+  w.optional("foot", o.weights.foot);
+  w.optional("velocity", o.weights.velocity);
+  w.finish();
 }
 
 namespace {
@@ -125,6 +135,26 @@ json parse_json_file(const fs::path& path) {
   }
 }
 }  // namespace
+
+std::string run_fingerprint(const fs::path& run_dir) {
+  if (!fs::is_regular_file(run_dir / run_files::kCheckpoint))
+    throw Error(run_dir.string() + ": not a run folder (no " + run_files::kCheckpoint + ")");
+  const std::string bytes = read_file(run_dir / run_files::kCheckpoint);
+  uint64_t h = 1469598103934665603ull;
+  for (unsigned char b : bytes) h = (h ^ b) * 1099511628211ull;
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return hex;
+}
+
+void check_parent_run(const fs::path& child_config, const fs::path& parent_run, const std::string& recorded) {
+  if (recorded.empty()) return;  // written before fingerprints were recorded
+  const std::string now = run_fingerprint(parent_run);
+  if (now != recorded)
+    throw Error(child_config.string() + ": the autoencoder run " + parent_run.string() +
+                " has changed since this run was built on it (checkpoint fingerprint " + now + ", recorded " +
+                recorded + "); its latents mean something else now: retrain this run on it");
+}
 
 void save_run_config(const fs::path& dir, const RunConfig& c) {
   json model;
@@ -155,6 +185,10 @@ RunConfig load_run_config(const fs::path& dir) {
     c.dataset = data::dataset_options_from_json(d.at("options"));
   } catch (const json::exception& e) {
     throw InputError(path.string(), 0, std::string("bad run config: ") + e.what());
+  } catch (const InputError&) {
+    throw;
+  } catch (const Error& e) {  // the strict readers name the key; this names the file
+    throw InputError(path.string(), 0, e.what());
   }
   return c;
 }

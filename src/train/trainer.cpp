@@ -231,6 +231,7 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
                 std::to_string(dataset.options().window_frames) + " frames");
   }
   if (!resume) check_time_frequencies(config.model, dataset);
+  if (resume) data::check_same_dataset(dir, dataset.meta(), config.data_path);
   check_window_seconds(config.model, dataset);
   fs::create_directories(dir);
   torch::manual_seed(static_cast<uint64_t>(opt.seed));
@@ -241,8 +242,8 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
   DriverOptions driver = driver_options(opt, dir, "train", "training");
   const int64_t first_step = open_run_state(driver, *model, optimizer, device, resume);
+  save_run_config(dir, config);  // a resumed run records an extended step count
   if (!resume) {
-    save_run_config(dir, config);
     data::save_dataset_meta(dir, dataset.meta());
     save_skeletons(dir, skeletons);
   }

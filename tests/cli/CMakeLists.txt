@@ -36,7 +36,9 @@ cli_test(train 0 "trained 20 steps" SETUP cli_run REQUIRES cli_clean
 cli_test(train_refuses_to_overwrite 1 "already holds a trained run" SETUP cli_refused REQUIRES cli_run
   COMMAND train --config tiny --data synthetic --out ${OUT}/run)
 cli_test(train_unknown_preset 1 "huge" COMMAND train --config huge --data synthetic --out ${OUT}/never)
-cli_test(train_resume 0 "trained 5 steps" REQUIRES "cli_run;cli_refused"
+# The diffusion and controller runs are built on the run as resumed here: they
+# record its checkpoint's fingerprint and refuse it once it changes.
+cli_test(train_resume 0 "trained 5 steps" SETUP cli_run_resumed REQUIRES "cli_run;cli_refused"
   COMMAND train --out ${OUT}/run --resume --steps 25)
 cli_test(encode 0 "windows of 30 frames, 8 channels, per-frame manifold" SETUP cli_phases REQUIRES "cli_run;cli_input"
   COMMAND encode ${OUT}/run ${OUT}/jog.bvh --out ${OUT}/jog_phases.json)

@@ -1,6 +1,6 @@
 # The diffusion commands on the tiny autoencoder run of the cli_run fixture
 # (synthetic gaits at 30 fps, window 30; styles jog, march, shuffle, sneak, walk).
-cli_test(train_diffusion 0 "trained 20 diffusion steps" SETUP cli_diff REQUIRES cli_run
+cli_test(train_diffusion 0 "trained 20 diffusion steps" SETUP cli_diff REQUIRES cli_run_resumed
   COMMAND train-diffusion --ae ${OUT}/run --data synthetic --out ${OUT}/diff --config tiny --steps 20
           --checkpoint-every 10)
 cli_test(train_diffusion_refuses_to_overwrite 1 "already holds a trained diffusion run" SETUP cli_diff_refused
@@ -8,7 +8,7 @@ cli_test(train_diffusion_refuses_to_overwrite 1 "already holds a trained diffusi
   COMMAND train-diffusion --ae ${OUT}/run --out ${OUT}/diff --config tiny)
 cli_test(train_diffusion_resume 0 "trained 5 diffusion steps" SETUP cli_diff_resumed REQUIRES "cli_diff;cli_diff_refused"
   COMMAND train-diffusion --out ${OUT}/diff --resume --steps 25)
-cli_test(train_diffusion_unknown_preset 1 "diffusion preset 'huge' not found" REQUIRES cli_run
+cli_test(train_diffusion_unknown_preset 1 "diffusion preset 'huge' not found" REQUIRES cli_run_resumed
   COMMAND train-diffusion --ae ${OUT}/run --out ${OUT}/never_diff --config huge)
 cli_test(train_diffusion_on_a_missing_run 1 "no_such_run: not a run folder"
   COMMAND train-diffusion --ae ${OUT}/no_such_run --out ${OUT}/never_diff --config tiny)
@@ -26,7 +26,7 @@ cli_test(generate_unknown_style 1 "unknown style 'moonwalk' \\(known: jog, march
 cli_test(generate_skeleton_mismatch 1 "matches none of the run's training skeletons" REQUIRES cli_diff_resumed
   COMMAND generate ${OUT}/diff --style jog --keyframes ${FUNPHASE_SHARED_DATA}/mann_dog/bvh/D1_001_KAN01_001.bvh
           --out ${OUT}/never_gen)
-cli_test(generate_from_an_autoencoder_run 1 "not a diffusion run" REQUIRES cli_run
+cli_test(generate_from_an_autoencoder_run 1 "not a diffusion run" REQUIRES cli_run_resumed
   COMMAND generate ${OUT}/run --style jog --out ${OUT}/never_gen)
 cli_test(generate_missing_run 1 "no_such_diffusion: not a diffusion run folder"
   COMMAND generate ${OUT}/no_such_diffusion --style jog --out ${OUT}/never_gen)

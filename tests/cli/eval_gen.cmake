@@ -17,7 +17,7 @@ cli_test(eval_gen_missing_classifier 1 "no_classifier: not a style classifier fo
 cli_test(eval_gen_count_too_small 1 "--count must be at least 2" REQUIRES "cli_classifier;cli_diff"
   COMMAND eval-gen --data synthetic --classifier ${OUT}/classifier --diffusion ${OUT}/diff --count 1 --out ${OUT}/never)
 # Table 6: a second tiny diffusion run that differs only in the phase transform.
-cli_test(train_diffusion_no_phase_transform 0 "diffusion run folder" SETUP cli_diff_nopt REQUIRES cli_run
+cli_test(train_diffusion_no_phase_transform 0 "diffusion run folder" SETUP cli_diff_nopt REQUIRES cli_run_resumed
   COMMAND train-diffusion --ae ${OUT}/run --data synthetic --out ${OUT}/diff_nopt --config tiny --steps 20
           --checkpoint-every 10 --no-phase-transform)
 # The global --threads holds (eval-gen's own --threads 0 once reset it to one per core).

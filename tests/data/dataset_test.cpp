@@ -282,3 +282,29 @@ TEST(DatasetMeta, MalformedFileNamesIt) {
   EXPECT_THROW(data::load_dataset_meta(dir), InputError);
   std::filesystem::remove_all(dir);
 }
+
+TEST(DatasetMeta, AResumeOnOtherDataIsRefusedWithWhatChanged) {
+  auto dir = temp_dir("dataset_meta_same");
+  data::MotionDataset ds(many_clips(10), small_options());
+  data::save_dataset_meta(dir, ds.meta());
+  EXPECT_NO_THROW(data::check_same_dataset(dir, data::MotionDataset(many_clips(10), small_options()).meta(), "d"));
+  auto message = [&](const data::MotionDataset& other) {
+    return error_message([&] { data::check_same_dataset(dir, other.meta(), "my_data"); });
+  };
+  auto changed = many_clips(10);
+  changed[3] = walking_clip("clip3", 40, 5, 0.9, 7.0);  // one clip re-recorded: other statistics
+  changed[3].labels["style"] = "odd";
+  const std::string stats = message(data::MotionDataset(changed, small_options()));
+  EXPECT_NE(stats.find("dataset_meta.json: my_data is not the data this run was trained on: the normalisation "
+                       "statistics"),
+            std::string::npos)
+      << stats;
+  auto other_options = small_options();
+  other_options.stride = 3;
+  EXPECT_NE(message(data::MotionDataset(many_clips(10), other_options)).find("the dataset options differ"),
+            std::string::npos);
+  auto relabelled = many_clips(10);
+  for (auto& c : relabelled) c.labels["style"] = c.labels["style"] == "even" ? "pair" : "impair";
+  EXPECT_NE(message(data::MotionDataset(relabelled, small_options())).find("the label values differ"),
+            std::string::npos);
+}

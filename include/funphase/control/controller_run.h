@@ -4,7 +4,7 @@
 // A controller run folder (CRUN):
 //   config.json        {"format": "funphase-controller-run", "controller": ControllerConfig,
 //                       "layout": FeatureLayout, "phase": "funphase"|"deepphase"|"none",
-//                       "ae_run", "data_path", "data_format", "label_pattern", "fps",
+//                       "ae_run", "ae_fingerprint", "data_path", "data_format", "label_pattern", "fps",
 //                       "styles", "skeleton"}
 //   start_states.json  per style (or "" without styles), one training frame to start from:
 //                      its pose, trajectory and phase vectors
@@ -77,6 +77,7 @@ struct ControllerRunInfo {
   FeatureLayout layout;
   PhaseSource phase = PhaseSource::None;
   std::string ae_run, data_path, data_format = "auto", label_pattern;
+  std::string ae_fingerprint;  // train::run_fingerprint(ae_run) at creation ("" without one); checked on load
   double fps = 0;
   std::vector<std::string> styles;
   motion::Skeleton skeleton;

@@ -114,6 +114,11 @@ struct DatasetMeta {
 void save_dataset_meta(const std::filesystem::path& dir, const DatasetMeta& meta);
 // Reads it back; throws funphase::InputError naming the file when missing or malformed.
 DatasetMeta load_dataset_meta(const std::filesystem::path& dir);
+// For a resume: throws funphase::Error naming `dir`/dataset_meta.json, the
+// data path and what differs (options, labels, skeletons, statistics) unless
+// `current` (the dataset loaded now from `data_path`) equals the saved one
+// (statistics within a relative 1e-6). A run resumed on other data would normalise it differently.
+void check_same_dataset(const std::filesystem::path& dir, const DatasetMeta& current, const std::string& data_path);
 
 class MotionDataset {
  public:

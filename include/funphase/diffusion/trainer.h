@@ -47,6 +47,7 @@ namespace funphase::diffusion {
 struct DiffusionRunConfig {
   DiffusionConfig diffusion;
   std::string ae_run;          // the autoencoder run folder (absolute path)
+  std::string ae_fingerprint;  // train::run_fingerprint(ae_run) when this run was created; checked on load
   std::string data_path;       // --data ("synthetic" for the embedded set)
   std::string data_format = "auto";
   std::string label_pattern;
@@ -61,6 +62,8 @@ inline constexpr const char* kCheckpoint = "checkpoint.pt";
 inline constexpr const char* kMetrics = "metrics.json";
 }  // namespace diffusion_files
 
+// (load_diffusion_run_config also checks that the autoencoder run is the one
+// it was trained on: train::check_parent_run.)
 void save_diffusion_run_config(const std::filesystem::path& dir, const DiffusionRunConfig& config);
 // Throws funphase::InputError naming the file when missing or malformed, or
 // when the folder is not a diffusion run.

@@ -88,6 +88,16 @@ inline constexpr const char* kCheckpoint = "checkpoint.pt";
 inline constexpr const char* kMetrics = "metrics.json";
 }  // namespace run_files
 
+// A fingerprint of a trained run's weights: FNV-1a over its checkpoint.pt, as
+// 16 hex digits. A diffusion or controller run records its autoencoder's when
+// it is created, and checks it whenever it is opened again.
+std::string run_fingerprint(const std::filesystem::path& run_dir);
+// Throws funphase::Error naming `child_config`, `parent_run` and what changed
+// when `recorded` is not empty and differs from the parent's fingerprint now
+// (the autoencoder was retrained or replaced under the run built on it).
+void check_parent_run(const std::filesystem::path& child_config, const std::filesystem::path& parent_run,
+                      const std::string& recorded);
+
 void save_run_config(const std::filesystem::path& dir, const RunConfig& config);
 // Throws funphase::InputError naming the file when missing or malformed.
 RunConfig load_run_config(const std::filesystem::path& dir);
