@@ -17,6 +17,23 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr std::uintmax_t kMaxResultsBytes = 1 << 20;
+constexpr std::uintmax_t kMaxServedBytes = std::uintmax_t{1} << 30;  // one BVH file
+
+// The results funphase writes (eval, eval-gen: results.json; train,
+// train-controller: metrics.json). Only these are picked up beside the BVH
+// files: `view ~/Downloads/x.bvh` must not serve every JSON in Downloads.
+bool is_funphase_results_name(const fs::path& p) {
+  const std::string name = p.filename().string();
+  return name == "results.json" || name == "metrics.json";
+}
+
+// The index in a /bvh/<id> or /results/<id> route, or -1 when it names no file
+// of `count` (too many digits to be one included).
+int64_t file_index(const std::string& digits, size_t count) {
+  if (digits.empty() || digits.size() > 9) return -1;
+  const int64_t id = std::stoll(digits);
+  return id < static_cast<int64_t>(count) ? id : -1;
+}
 
 std::string lower_extension(const fs::path& p) {
   std::string e = p.extension().string();
@@ -100,7 +117,7 @@ ViewerFiles collect_viewer_files(const std::vector<std::string>& paths) {
   for (const auto& dir : folders) {
     std::vector<fs::path> found;
     for (const auto& e : fs::directory_iterator(dir)) {
-      if (e.is_regular_file() && lower_extension(e.path()) == ".json" && e.file_size() <= kMaxResultsBytes) {
+      if (e.is_regular_file() && is_funphase_results_name(e.path()) && e.file_size() <= kMaxResultsBytes) {
         found.push_back(e.path());
       }
     }
@@ -122,36 +139,49 @@ ViewerServer::ViewerServer(fs::path web_dir, ViewerFiles files) : impl_(std::mak
   impl_->files = std::move(files);
   auto* impl = impl_.get();
   auto& svr = impl->server;
+  // DNS rebinding: a page of another site that makes its name resolve to
+  // 127.0.0.1 reaches this port with its own name in Host. Only requests
+  // addressed to this server by its loopback address or name are answered.
+  svr.set_pre_routing_handler([impl](const httplib::Request& req, httplib::Response& res) {
+    const std::string host = req.get_header_value("Host");
+    const std::string port = ":" + std::to_string(impl->port);
+    if (host == "127.0.0.1" + port || host == "localhost" + port) return httplib::Server::HandlerResponse::Unhandled;
+    res.status = 403;
+    res.set_content("funphase view answers only requests for 127.0.0.1" + port + "\n", "text/plain");
+    return httplib::Server::HandlerResponse::Handled;
+  });
   svr.Get("/api/files", [impl](const httplib::Request&, httplib::Response& res) {
     nlohmann::json bvh = nlohmann::json::array(), results = nlohmann::json::array();
     for (size_t i = 0; i < impl->files.bvh.size(); ++i) {
       const auto& p = impl->files.bvh[i];
       std::error_code ec;
       auto bytes = fs::file_size(p, ec);
-      bvh.push_back({{"id", i}, {"name", p.filename().string()}, {"path", p.string()}, {"bytes", ec ? 0 : bytes}});
+      // Names only: the page has no use for where the user's files are.
+      bvh.push_back({{"id", i}, {"name", p.filename().string()}, {"bytes", ec ? 0 : bytes}});
     }
     for (size_t i = 0; i < impl->files.results.size(); ++i) {
       const auto& p = impl->files.results[i];
-      results.push_back({{"id", i}, {"name", p.filename().string()}, {"path", p.string()}});
+      results.push_back({{"id", i}, {"name", p.filename().string()}});
     }
     res.set_header("Cache-Control", "no-store");
     res.set_content(nlohmann::json{{"bvh", bvh}, {"results", results}}.dump(), "application/json");
   });
   auto serve_file = [](const std::vector<fs::path>& list, const char* type) {
     return [&list, type](const httplib::Request& req, httplib::Response& res) {
-      const size_t id = std::stoul(req.matches[1]);
-      if (id >= list.size()) {
+      const int64_t id = file_index(req.matches[1], list.size());
+      std::string body;
+      try {
+        if (id >= 0) body = read_file(list[id], kMaxServedBytes);
+      } catch (const Error&) {
+        body.clear();  // gone or grown since start-up: as absent as a wrong id
+      }
+      if (id < 0 || body.empty()) {
         res.status = 404;
         res.set_content("no such file", "text/plain");
         return;
       }
-      try {
-        res.set_content(read_file(list[id]), type);
-        res.set_header("Cache-Control", "no-store");
-      } catch (const std::exception& e) {
-        res.status = 500;
-        res.set_content(e.what(), "text/plain");
-      }
+      res.set_content(body, type);
+      res.set_header("Cache-Control", "no-store");
     };
   };
   svr.Get(R"(/bvh/(\d+))", serve_file(impl->files.bvh, "text/plain; charset=utf-8"));

@@ -264,12 +264,16 @@ TEST(Viewer, CollectsFilesAndResults) {
   write_text_atomically(dir / "b.bvh", "x");
   write_text_atomically(dir / "a.bvh", "x");
   write_text_atomically(dir / "metrics.json", "{}");
-  write_text_atomically(dir / "big.json", std::string((1 << 20) + 1, ' '));
+  write_text_atomically(dir / "private.json", "{\"token\": 1}");  // not funphase's: never served
   auto files = viz::collect_viewer_files({dir.string()});
   ASSERT_EQ(files.bvh.size(), 2u);
   EXPECT_EQ(files.bvh[0].filename(), "a.bvh");
-  ASSERT_EQ(files.results.size(), 1u);  // big.json skipped
+  ASSERT_EQ(files.results.size(), 1u);
   EXPECT_EQ(files.results[0].filename(), "metrics.json");
+  write_text_atomically(dir / "results.json", std::string((1 << 20) + 1, ' '));  // over 1 MiB: skipped
+  EXPECT_EQ(viz::collect_viewer_files({dir.string()}).results.size(), 1u);
+  auto named = viz::collect_viewer_files({(dir / "a.bvh").string(), (dir / "private.json").string()});
+  EXPECT_EQ(named.results.size(), 2u);  // named on the command line: shown
   auto single = viz::collect_viewer_files({(dir / "b.bvh").string(), (dir / "b.bvh").string()});
   EXPECT_EQ(single.bvh.size(), 1u);
   EXPECT_THROW(viz::collect_viewer_files({(dir / "missing.bvh").string()}), Error);
@@ -307,7 +311,18 @@ TEST(Viewer, ServesPageFilesAndResults) {
   ASSERT_TRUE(bvh);
   EXPECT_EQ(bvh->body, "HIERARCHY\n");
   EXPECT_EQ(client.Get("/bvh/7")->status, 404);
+  EXPECT_EQ(client.Get("/bvh/99999999999999999999999")->status, 404);  // a huge id: 404, not 500
   EXPECT_EQ(client.Get("/results/0")->body, "{\"a\": 1}");
+  EXPECT_EQ(body.find(dir.string()), std::string::npos) << "no absolute paths in the API: " << body;
+  EXPECT_EQ(client.Get("/../metrics.json")->status, 404);  // nothing outside the page's folder
+  // DNS rebinding: a request for another host name is refused, and the
+  // server still answers afterwards.
+  auto rebound = client.Get("/api/files", httplib::Headers{{"Host", "evil.example:" + std::to_string(port)}});
+  ASSERT_TRUE(rebound);
+  EXPECT_EQ(rebound->status, 403);
+  EXPECT_EQ(client.Get("/api/files")->status, 200);
+  httplib::Client by_name("localhost", port);
+  if (auto r = by_name.Get("/api/files")) EXPECT_EQ(r->status, 200);
   auto page = client.Get("/");
   ASSERT_TRUE(page);
   EXPECT_NE(page->body.find("viewer.js"), std::string::npos);

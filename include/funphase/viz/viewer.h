@@ -3,10 +3,12 @@
 // at run time), the BVH files to show and the results JSON beside them.
 //
 // Routes: /            the page (web/index.html) and its assets (web/*)
-//         /api/files   {"bvh": [{"id", "name", "path", "bytes"}], "results": [{"id", "name", "path"}]}
+//         /api/files   {"bvh": [{"id", "name", "bytes"}], "results": [{"id", "name"}]} (names, no paths)
 //         /bvh/<id>    one BVH file as given (the page handles its quirks)
 //         /results/<id> one results JSON
-// Only 127.0.0.1 is bound: the files are the user's, never exposed.
+// Only 127.0.0.1 is bound: the files are the user's, never exposed. Requests
+// whose Host is not 127.0.0.1:<port> or localhost:<port> get 403 (a DNS
+// rebinding page sends its own name); an id that names no file gets 404.
 #pragma once
 
 #include <filesystem>
@@ -26,13 +28,14 @@ std::filesystem::path find_web_dir(const std::string& override_dir = "");
 
 struct ViewerFiles {
   std::vector<std::filesystem::path> bvh;      // in the order given
-  std::vector<std::filesystem::path> results;  // *.json beside them (or given), at most 1 MiB each
+  std::vector<std::filesystem::path> results;  // results.json / metrics.json beside them, at most 1 MiB
+                                               // each, and any .json named on the command line
 };
 
 // Expands `paths`: a BVH file is taken as is, a folder gives its *.bvh files
 // (sorted, not recursive), a .json is a results file; every folder holding a
-// BVH also contributes its *.json files (skipping ones over 1 MiB, e.g.
-// phases with a per-frame manifold). Throws funphase::Error naming a path that
+// BVH also contributes the results funphase writes there (results.json,
+// metrics.json; not over 1 MiB), never other JSON of the folder. Throws funphase::Error naming a path that
 // does not exist, is of another type, or when no BVH is found.
 ViewerFiles collect_viewer_files(const std::vector<std::string>& paths);
 
