@@ -51,6 +51,7 @@ class ByteReader {
     return at;
   }
   bool done() const { return pos_ == size_; }
+  uint64_t remaining() const { return size_ - pos_; }
 
  private:
   const char* data_;

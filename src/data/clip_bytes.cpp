@@ -25,13 +25,21 @@ void put_floats(ByteWriter& w, const torch::Tensor& t) {
   w.put<uint64_t>(c.numel());
   w.put_raw(c.data_ptr<float>(), c.numel() * sizeof(float));
 }
+// The bytes are taken (and so bounds-checked) before anything is allocated:
+// a corrupt count must fail as "ends early", not as a huge allocation.
 torch::Tensor get_floats(ByteReader& r, std::vector<int64_t> shape) {
-  uint64_t n = r.get<uint64_t>();
-  int64_t expected = 1;
-  for (int64_t s : shape) expected *= s;
-  if (static_cast<int64_t>(n) != expected) throw Error("tensor size does not match the clip's shape");
+  const uint64_t n = r.get<uint64_t>();
+  uint64_t expected = 1;
+  for (int64_t s : shape) {
+    if (s <= 0 || expected > r.remaining() / static_cast<uint64_t>(s))
+      throw Error("tensor of shape larger than the payload (corrupt cache)");
+    expected *= static_cast<uint64_t>(s);
+  }
+  if (n != expected) throw Error("tensor size does not match the clip's shape");
+  if (n > r.remaining() / sizeof(float)) throw Error("payload ends early (a tensor of " + std::to_string(n) + " floats)");
+  const char* bytes = r.take(n * sizeof(float));
   torch::Tensor t = torch::empty(shape, torch::kFloat32);
-  std::memcpy(t.data_ptr<float>(), r.take(n * sizeof(float)), n * sizeof(float));
+  std::memcpy(t.data_ptr<float>(), bytes, n * sizeof(float));
   return t;
 }
 
@@ -74,8 +82,7 @@ std::vector<Clip> decode_clips(const char* data, size_t size) {
   const uint64_t count = r.get<uint64_t>();
   // Each clip takes well over 8 bytes: a bigger count is corruption.
   if (count > size / 8) throw Error("clip count is implausible");
-  std::vector<Clip> clips;
-  clips.reserve(count);
+  std::vector<Clip> clips;  // grown as clips decode: a count is only a claim until then
   for (uint64_t i = 0; i < count; ++i) {
     Clip c;
     c.name = r.get_string();

@@ -185,12 +185,30 @@ std::vector<fs::path> list_bvh_files(const fs::path& path) {
   auto is_bvh = [](const fs::path& p) { return lower(p.extension().string()) == ".bvh"; };
   std::vector<fs::path> files;
   if (fs::is_directory(path)) {
-    for (fs::recursive_directory_iterator it(path, fs::directory_options::follow_directory_symlink), end; it != end;
-         ++it)
-      if (it->is_regular_file() && is_bvh(it->path())) files.push_back(it->path());
+    // Symlinked folders are followed (datasets are often linked in), but each
+    // real folder once: a link back up (a loop) or a second link to the same
+    // folder would otherwise fail the load or count its clips twice.
+    std::set<fs::path> seen_dirs{fs::canonical(path)};
+    try {
+      for (fs::recursive_directory_iterator it(path, fs::directory_options::follow_directory_symlink), end; it != end;
+           ++it) {
+        if (it->is_directory() && !seen_dirs.insert(fs::canonical(it->path())).second) {
+          it.disable_recursion_pending();
+          continue;
+        }
+        if (it->is_regular_file() && is_bvh(it->path())) files.push_back(it->path());
+      }
+    } catch (const fs::filesystem_error& e) {
+      throw Error(path.string() + ": cannot list the folder: " + e.what());
+    }
     std::sort(files.begin(), files.end(), [&](const fs::path& a, const fs::path& b) {
       return a.lexically_relative(path).generic_string() < b.lexically_relative(path).generic_string();
     });
+    // A file reached twice (a symlinked copy) is one clip: the first path wins.
+    std::set<fs::path> seen_files;
+    files.erase(std::remove_if(files.begin(), files.end(),
+                               [&](const fs::path& f) { return !seen_files.insert(fs::canonical(f)).second; }),
+                files.end());
   } else {
     files.push_back(path);
   }

@@ -68,6 +68,18 @@ TEST(ListBvhFiles, MissingEmptyAndSorted) {
   fs::remove_all(dir);
 }
 
+TEST(ListBvhFiles, SymlinkLoopsAndLinkedCopiesCountOnce) {
+  auto dir = temp_dir("list_bvh_links");
+  write_text_atomically(dir / "real" / "walk.bvh", "x");
+  fs::create_directory_symlink(dir, dir / "real" / "loop");        // a loop back to the top
+  fs::create_directory_symlink(dir / "real", dir / "again");       // the same folder twice
+  fs::create_symlink(dir / "real" / "walk.bvh", dir / "copy.bvh");  // a linked copy of a file
+  const auto files = data::list_bvh_files(dir);
+  ASSERT_EQ(files.size(), 1u);
+  EXPECT_EQ(fs::canonical(files[0]), fs::canonical(dir / "real" / "walk.bvh"));
+  fs::remove_all(dir);
+}
+
 TEST(LoadClips, BandaiNamcoLabelsFromJsonAndEachSubsetsCfg) {
   auto clip = data::load_clips(bandai1_file("dataset-1_bow_active_001")).at(0);
   EXPECT_EQ(clip.labels.at("content"), "bow");
