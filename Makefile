@@ -5,7 +5,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all setup configure build test test-fast bench demo clean
+.PHONY: all setup configure build test test-fast bench fuzz demo clean
 
 all: build
 
@@ -37,6 +37,11 @@ test-fast: build
 # scripts/bench.sh builds them in the same build folder, then runs them.
 bench: build
 	JOBS=$(JOBS) scripts/bench.sh $(BUILD)
+
+# libFuzzer targets (fuzz/, built with clang into build-fuzz/): the BVH
+# reader, the cache decoder and the config reader, FUZZ_SECONDS each.
+fuzz: build
+	JOBS=$(JOBS) scripts/fuzz.sh $(BUILD)
 
 demo: build
 	scripts/demo.sh $(BUILD)
