@@ -19,22 +19,15 @@ int main(int argc, char** argv) {
   // Caps on what one BVH file may ask for (io::BvhLimits); real motion capture
   // is far below them, a corrupt or hostile header is not.
   io::BvhLimits bvh_limits = io::default_bvh_limits();
-  app.add_option("--bvh-max-frames", bvh_limits.max_frames, "largest frame count a BVH file may declare")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  app.add_option("--bvh-max-joints", bvh_limits.max_joints, "most joints a BVH file may declare")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  app.add_option("--bvh-max-joint-frames", bvh_limits.max_joint_frames,
-                 "largest frames x joints of a BVH file (what its clip costs in memory)")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  app.add_option("--bvh-max-values", bvh_limits.max_values, "largest frames x channels of a BVH file")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  app.add_option("--bvh-max-frame-time", bvh_limits.max_frame_time, "longest Frame Time of a BVH file (seconds)")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
+  auto add_limit = [&app](const char* flag, auto& value, const char* help) {
+    app.add_option(flag, value, help)->check(CLI::PositiveNumber)->capture_default_str();
+  };
+  add_limit("--bvh-max-frames", bvh_limits.max_frames, "largest frame count a BVH file may declare");
+  add_limit("--bvh-max-joints", bvh_limits.max_joints, "most joints a BVH file may declare");
+  add_limit("--bvh-max-joint-frames", bvh_limits.max_joint_frames,
+            "largest frames x joints of a BVH file (what its clip costs in memory)");
+  add_limit("--bvh-max-values", bvh_limits.max_values, "largest frames x channels of a BVH file");
+  add_limit("--bvh-max-frame-time", bvh_limits.max_frame_time, "longest Frame Time of a BVH file (seconds)");
 
   std::function<int()> action;
   for (const auto& command : cli::registered_commands()) {

@@ -8,6 +8,7 @@
 #include <string>
 #include <type_traits>
 
+#include "funphase/core/checksum.h"
 #include "funphase/core/error.h"
 
 namespace funphase::data::codec {
@@ -59,19 +60,7 @@ class ByteReader {
   size_t pos_ = 0;
 };
 
-// FNV-1a over 64-bit words (then the tail bytes): fast enough for tens of
-// megabytes and catches flipped or shifted bytes.
-inline uint64_t checksum(const char* data, size_t size) {
-  uint64_t h = 1469598103934665603ull;
-  const uint64_t prime = 1099511628211ull;
-  size_t i = 0;
-  for (; i + 8 <= size; i += 8) {
-    uint64_t word;
-    std::memcpy(&word, data + i, 8);
-    h = (h ^ word) * prime;
-  }
-  for (; i < size; ++i) h = (h ^ static_cast<unsigned char>(data[i])) * prime;
-  return h;
-}
+// The payload checksum (core/checksum.h).
+using funphase::checksum;
 
 }  // namespace funphase::data::codec

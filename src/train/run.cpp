@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include "funphase/core/atomic_file.h"
+#include "funphase/core/checksum.h"
 #include "funphase/core/error.h"
 #include "funphase/core/json_reader.h"
 #include "funphase/train/checkpoint.h"
@@ -140,8 +141,7 @@ std::string run_fingerprint(const fs::path& run_dir) {
   if (!fs::is_regular_file(run_dir / run_files::kCheckpoint))
     throw Error(run_dir.string() + ": not a run folder (no " + run_files::kCheckpoint + ")");
   const std::string bytes = read_file(run_dir / run_files::kCheckpoint);
-  uint64_t h = 1469598103934665603ull;
-  for (unsigned char b : bytes) h = (h ^ b) * 1099511628211ull;
+  const uint64_t h = checksum(bytes.data(), bytes.size());
   char hex[17];
   std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
   return hex;

@@ -170,12 +170,13 @@ ViewerServer::ViewerServer(fs::path web_dir, ViewerFiles files) : impl_(std::mak
     return [&list, type](const httplib::Request& req, httplib::Response& res) {
       const int64_t id = file_index(req.matches[1], list.size());
       std::string body;
+      bool found = id >= 0;
       try {
-        if (id >= 0) body = read_file(list[id], kMaxServedBytes);
+        if (found) body = read_file(list[id], kMaxServedBytes);
       } catch (const Error&) {
-        body.clear();  // gone or grown since start-up: as absent as a wrong id
+        found = false;  // gone or grown since start-up: as absent as a wrong id
       }
-      if (id < 0 || body.empty()) {
+      if (!found) {
         res.status = 404;
         res.set_content("no such file", "text/plain");
         return;

@@ -6,6 +6,7 @@ set(WORK ${CMAKE_CURRENT_BINARY_DIR}/work)
 set(KILL ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume.sh)
 add_executable(checkpoint_digest checkpoint_digest.cpp)
 target_link_libraries(checkpoint_digest PRIVATE ${TORCH_LIBRARIES})
+target_include_directories(checkpoint_digest PRIVATE ${PROJECT_SOURCE_DIR}/include)
 funphase_target_settings(checkpoint_digest)
 set(DIGEST $<TARGET_FILE:checkpoint_digest>)
 

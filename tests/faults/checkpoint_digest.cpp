@@ -13,32 +13,32 @@
 #include <torch/serialize.h>
 #include <torch/torch.h>
 
+#include "funphase/core/checksum.h"
+
 namespace {
 
-struct Fnv {
-  uint64_t h = 1469598103934665603ull;
-  void add(const void* data, size_t size) {
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (size_t i = 0; i < size; ++i) h = (h ^ p[i]) * 1099511628211ull;
-  }
+// Chained checksum (core/checksum.h) over names, shapes and bytes.
+struct Digest {
+  uint64_t h = funphase::checksum(nullptr, 0);
+  void add(const void* data, size_t size) { h = funphase::checksum(static_cast<const char*>(data), size, h); }
   void add(const std::string& s) { add(s.data(), s.size()); }
 };
 
-void digest(torch::serialize::InputArchive& archive, const std::string& prefix, Fnv& fnv, int64_t& tensors) {
+void digest(torch::serialize::InputArchive& archive, const std::string& prefix, Digest& d, int64_t& tensors) {
   std::vector<std::string> keys = archive.keys();
   std::sort(keys.begin(), keys.end());
   for (const auto& key : keys) {
     torch::serialize::InputArchive sub;
     if (archive.try_read(key, sub)) {
-      digest(sub, prefix + key + ".", fnv, tensors);
+      digest(sub, prefix + key + ".", d, tensors);
       continue;
     }
     torch::Tensor t;
     if (!archive.try_read(key, t) && !archive.try_read(key, t, /*is_buffer=*/true)) continue;
     t = t.contiguous().cpu();
-    fnv.add(prefix + key);
-    for (int64_t s : t.sizes()) fnv.add(&s, sizeof s);
-    fnv.add(t.data_ptr(), t.numel() * t.element_size());
+    d.add(prefix + key);
+    for (int64_t s : t.sizes()) d.add(&s, sizeof s);
+    d.add(t.data_ptr(), t.numel() * t.element_size());
     ++tensors;
   }
 }
@@ -57,11 +57,11 @@ int main(int argc, char** argv) {
     archive.read("model", model);
     torch::Tensor step;
     archive.read("step", step);
-    Fnv fnv;
+    Digest d;
     int64_t tensors = 0;
-    digest(model, "", fnv, tensors);
+    digest(model, "", d, tensors);
     std::printf("step %lld, %lld tensors, weights %016llx\n", static_cast<long long>(step.item<int64_t>()),
-                static_cast<long long>(tensors), static_cast<unsigned long long>(fnv.h));
+                static_cast<long long>(tensors), static_cast<unsigned long long>(d.h));
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "checkpoint_digest: %s: %s\n", argv[1], e.what());

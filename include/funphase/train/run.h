@@ -88,7 +88,7 @@ inline constexpr const char* kCheckpoint = "checkpoint.pt";
 inline constexpr const char* kMetrics = "metrics.json";
 }  // namespace run_files
 
-// A fingerprint of a trained run's weights: FNV-1a over its checkpoint.pt, as
+// A fingerprint of a trained run's weights: checksum() of its checkpoint.pt, as
 // 16 hex digits. A diffusion or controller run records its autoencoder's when
 // it is created, and checks it whenever it is opened again.
 std::string run_fingerprint(const std::filesystem::path& run_dir);
