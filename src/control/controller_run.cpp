@@ -9,6 +9,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/tensor_values.h"
 #include "funphase/train/run.h"
 #include "funphase/train/checkpoint.h"
 #include "funphase/train/schedule.h"
@@ -46,11 +47,6 @@ motion::Skeleton skeleton_from_json(const json& j) {
   s.end_sites = j.at("end_sites").get<std::vector<std::vector<motion::Vec3>>>();
   s.validate();
   return s;
-}
-
-std::vector<double> to_vector(const torch::Tensor& t) {
-  auto c = t.to(torch::kFloat64).contiguous();
-  return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
 }
 
 torch::Tensor from_vector(const std::vector<double>& v) {
@@ -97,9 +93,9 @@ double mean_loss(ControllerNet& net, const Matrices& m, const torch::Tensor& row
 void save_start_states(const fs::path& path, const std::map<std::string, StartState>& starts) {
   json sj = json::object();
   for (const auto& [name, s] : starts) {
-    sj[name] = json{{"clip", s.clip}, {"frame", s.frame}, {"pose", to_vector(s.pose)},
-                    {"trajectory", to_vector(s.trajectory)},
-                    {"phase", s.phase.defined() ? json(to_vector(s.phase)) : json(nullptr)}};
+    sj[name] = json{{"clip", s.clip}, {"frame", s.frame}, {"pose", to_doubles(s.pose)},
+                    {"trajectory", to_doubles(s.trajectory)},
+                    {"phase", s.phase.defined() ? json(to_doubles(s.phase)) : json(nullptr)}};
   }
   write_text_atomically(path, sj.dump() + "\n");
 }

@@ -13,8 +13,6 @@
 namespace funphase::data {
 namespace {
 
-constexpr double kDegToRad = M_PI / 180.0;
-
 // The columns of one joint's rotation channels, and their axes in file order.
 struct RotationChannels {
   std::vector<int64_t> columns;

@@ -13,8 +13,6 @@
 namespace funphase::data {
 namespace {
 
-constexpr double kDegToRad = M_PI / 180.0;
-
 // One joint's local transform over all frames, float64.
 struct LocalTransforms {
   torch::Tensor rotation;     // [T, 3, 3]

@@ -22,6 +22,7 @@ namespace funphase::eval {
 using detail::first_frames;
 using detail::format_value;
 using detail::fps_text;
+using detail::kNaN;
 using detail::row_label;
 
 std::string detail::format_value(double v, int decimals) {
@@ -45,15 +46,9 @@ data::Clip detail::first_frames(const data::Clip& clip, int64_t frames) {
   c.root_positions = clip.root_positions.slice(0, 0, frames).contiguous();
   return c;
 }
-namespace {
-
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // The row label of methods[m]: its label(), with the run folder's name added
 // when another method of the table has the same label (two FunPhase-32C runs).
-}  // namespace
-
 std::string detail::row_label(const std::vector<Method*>& methods, size_t m) {
   const std::string label = methods[m]->label();
   for (size_t k = 0; k < methods.size(); ++k) {

@@ -14,7 +14,7 @@
 namespace funphase::eval {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kUndefined = std::numeric_limits<double>::quiet_NaN();  // a metric with no data
 
 double sum_of(const torch::Tensor& t) { return t.sum().item<double>(); }
 
@@ -62,14 +62,14 @@ class SumAccumulator : public MetricAccumulator {
     if (sums_.empty()) sums_.assign(p.size(), 0.0);
     for (size_t i = 0; i < p.size(); ++i) sums_[i] += p[i];
   }
-  double value() const override { return sums_.empty() ? kNaN : metric_.combine(sums_); }
+  double value() const override { return sums_.empty() ? kUndefined : metric_.combine(sums_); }
 
  private:
   const SummedMetric& metric_;
   std::vector<double> sums_;
 };
 
-double ratio(double a, double b) { return b > 0 ? a / b : kNaN; }
+double ratio(double a, double b) { return b > 0 ? a / b : kUndefined; }
 
 // --- The metrics. ---
 

@@ -10,11 +10,10 @@
 namespace funphase::eval {
 using detail::first_frames;
 using detail::fps_text;
+using detail::kNaN;
 using detail::row_label;
 
 namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Frames `index` ([n] int64, n >= 1) of a motion.
 Motion frames_of(const Motion& m, const torch::Tensor& index) {

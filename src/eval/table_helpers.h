@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstddef>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,9 @@
 #include "funphase/eval/methods.h"
 
 namespace funphase::eval::detail {
+
+// The value of a metric that is not defined (shown as "n/a").
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // The first `frames` frames of a clip.
 data::Clip first_frames(const data::Clip& clip, int64_t frames);

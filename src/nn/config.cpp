@@ -16,10 +16,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-void require(bool ok, const std::string& source, const std::string& key, const std::string& problem) {
-  if (!ok) throw InputError(source, 0, key + ": " + problem);
-}
-
 }  // namespace
 
 int64_t FunPhaseConfig::heat_probe_count() const {
@@ -29,10 +25,10 @@ int64_t FunPhaseConfig::heat_probe_count() const {
 }
 
 void FunPhaseConfig::validate(const std::string& source) const {
-  auto positive = [&](int64_t value, const char* key) { require(value >= 1, source, key, "must be >= 1"); };
+  auto positive = [&](int64_t value, const char* key) { require_value(value >= 1, source, key, "must be >= 1"); };
   positive(channels, "channels");
   positive(latent_length, "latent_length");
-  require(latent_length >= 4, source, "latent_length", "must be >= 4 for a meaningful spectrum");
+  require_value(latent_length >= 4, source, "latent_length", "must be >= 4 for a meaningful spectrum");
   positive(joint_latents, "joint_latents");
   positive(joint_dim, "joint_dim");
   positive(joint_encoder_blocks, "joint_encoder_blocks");
@@ -41,28 +37,28 @@ void FunPhaseConfig::validate(const std::string& source) const {
   positive(root_dim, "root_dim");
   positive(root_encoder_blocks, "root_encoder_blocks");
   positive(root_decoder_blocks, "root_decoder_blocks");
-  require(encoder_depth >= 0, source, "encoder_depth", "must be >= 0");
+  require_value(encoder_depth >= 0, source, "encoder_depth", "must be >= 0");
   positive(heads, "heads");
-  require(joint_dim % heads == 0, source, "heads", "must divide joint_dim");
-  require(root_dim % heads == 0, source, "heads", "must divide root_dim");
-  require(mlp_ratio > 0 && std::isfinite(mlp_ratio), source, "mlp_ratio", "must be > 0");
-  require(bottleneck_kernel >= 1 && bottleneck_kernel <= latent_length, source, "bottleneck_kernel",
+  require_value(joint_dim % heads == 0, source, "heads", "must divide joint_dim");
+  require_value(root_dim % heads == 0, source, "heads", "must divide root_dim");
+  require_value(mlp_ratio > 0 && std::isfinite(mlp_ratio), source, "mlp_ratio", "must be > 0");
+  require_value(bottleneck_kernel >= 1 && bottleneck_kernel <= latent_length, source, "bottleneck_kernel",
           "must be in [1, latent_length]");
   positive(time_frequencies, "time_frequencies");
-  require(time_min_freq > 0 && std::isfinite(time_min_freq), source, "time_min_freq", "must be > 0 (Hz)");
-  require(time_max_freq >= time_min_freq && std::isfinite(time_max_freq), source, "time_max_freq",
+  require_value(time_min_freq > 0 && std::isfinite(time_min_freq), source, "time_min_freq", "must be > 0 (Hz)");
+  require_value(time_max_freq >= time_min_freq && std::isfinite(time_max_freq), source, "time_max_freq",
           "must be >= time_min_freq (Hz)");
   positive(joint_code_dim, "joint_code_dim");
-  require(joint_code == "laplacian" || joint_code == "heat", source, "joint_code",
+  require_value(joint_code == "laplacian" || joint_code == "heat", source, "joint_code",
           "must be \"laplacian\" or \"heat\", got \"" + joint_code + "\"");
   if (joint_code == "heat") {
-    require(!heat_times.empty(), source, "heat_times", "must not be empty");
-    for (double t : heat_times) require(t >= 0 && std::isfinite(t), source, "heat_times", "must be >= 0");
-    require(heat_probe_count() >= 1 &&
+    require_value(!heat_times.empty(), source, "heat_times", "must not be empty");
+    for (double t : heat_times) require_value(t >= 0 && std::isfinite(t), source, "heat_times", "must be >= 0");
+    require_value(heat_probe_count() >= 1 &&
                 heat_probe_count() * static_cast<int64_t>(heat_times.size()) == joint_code_dim,
             source, "heat_probes", "heat_times.size() * heat_probes must equal joint_code_dim");
   }
-  require(window_seconds > 0 && std::isfinite(window_seconds), source, "window_seconds", "must be > 0");
+  require_value(window_seconds > 0 && std::isfinite(window_seconds), source, "window_seconds", "must be > 0");
 }
 
 void to_json(nlohmann::json& json, const FunPhaseConfig& c) {

@@ -9,16 +9,13 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/json_reader.h"
 #include "funphase/core/preset_path.h"
 
 namespace funphase::nn {
 namespace {
 
 namespace fs = std::filesystem;
-
-void require(bool ok, const std::string& source, const std::string& key, const std::string& problem) {
-  if (!ok) throw InputError(source, 0, key + ": " + problem);
-}
 
 template <typename T>
 void read_key(const nlohmann::json& json, const char* key, T& out, bool required) {
@@ -37,15 +34,15 @@ void read_key(const nlohmann::json& json, const char* key, T& out, bool required
 }  // namespace
 
 void DeepPhaseConfig::validate(const std::string& source, bool need_resolved) const {
-  require(channels >= 1, source, "channels", "must be >= 1");
-  require(hidden >= 0, source, "hidden", "must be >= 0 (0 = the joint count)");
-  require(joints >= 0, source, "joints", "must be >= 0");
-  require(frames >= 0, source, "frames", "must be >= 0");
-  require(fps >= 0 && std::isfinite(fps), source, "fps", "must be >= 0");
+  require_value(channels >= 1, source, "channels", "must be >= 1");
+  require_value(hidden >= 0, source, "hidden", "must be >= 0 (0 = the joint count)");
+  require_value(joints >= 0, source, "joints", "must be >= 0");
+  require_value(frames >= 0, source, "frames", "must be >= 0");
+  require_value(fps >= 0 && std::isfinite(fps), source, "fps", "must be >= 0");
   if (need_resolved) {
-    require(joints >= 1, source, "joints", "must be >= 1 (set from the training data)");
-    require(frames >= 4, source, "frames", "must be >= 4 for a meaningful spectrum");
-    require(fps > 0, source, "fps", "must be > 0 (set from the training data)");
+    require_value(joints >= 1, source, "joints", "must be >= 1 (set from the training data)");
+    require_value(frames >= 4, source, "frames", "must be >= 4 for a meaningful spectrum");
+    require_value(fps > 0, source, "fps", "must be > 0 (set from the training data)");
   }
 }
 

@@ -7,6 +7,7 @@
 #include <torch/torch.h>
 
 #include "funphase/core/error.h"
+#include "funphase/core/tensor_values.h"
 #include "funphase/data/canonical.h"
 #include "funphase/data/resample.h"
 #include "funphase/motion/kinematics.h"
@@ -78,11 +79,6 @@ nn::EncodeResult encode_windows(TrainedModel& trained, const std::vector<Canonic
 }
 
 torch::Tensor yaw_matrix(double yaw) { return motion::rotation_about_y(torch::tensor(yaw, torch::kFloat32)); }
-
-std::vector<double> to_vector(const torch::Tensor& t) {
-  auto c = t.to(torch::kFloat64).contiguous().cpu();
-  return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
-}
 
 }  // namespace
 
@@ -282,10 +278,10 @@ json clip_code_to_json(const ClipCode& code, const torch::Tensor& manifold) {
                        {"yaw", w.yaw},
                        {"origin_x", w.origin_x},
                        {"origin_z", w.origin_z},
-                       {"shift", to_vector(w.shift)},
-                       {"amplitude", to_vector(w.amplitude)},
-                       {"frequency", to_vector(w.frequency)},
-                       {"offset", to_vector(w.offset)}});
+                       {"shift", to_doubles(w.shift)},
+                       {"amplitude", to_doubles(w.amplitude)},
+                       {"frequency", to_doubles(w.frequency)},
+                       {"offset", to_doubles(w.offset)}});
   }
   json j{{"format", "funphase-phases"}, {"version", 1},
          {"fps", code.fps},             {"frames", code.frames},
@@ -293,7 +289,7 @@ json clip_code_to_json(const ClipCode& code, const torch::Tensor& manifold) {
          {"skeleton", code.skeleton},   {"windows", windows}};
   if (manifold.defined()) {
     json rows = json::array();
-    for (int64_t t = 0; t < manifold.size(0); ++t) rows.push_back(to_vector(manifold[t]));
+    for (int64_t t = 0; t < manifold.size(0); ++t) rows.push_back(to_doubles(manifold[t]));
     j["manifold"] = rows;
   }
   return j;

@@ -10,6 +10,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/tensor_values.h"
 #include "funphase/data/batch.h"
 #include "funphase/data/canonical.h"
 #include "funphase/data/resample.h"
@@ -51,27 +52,23 @@ json train_options_json(const TrainOptions& o) {
 }
 
 
-std::vector<double> to_vector(const torch::Tensor& t) {
-  auto c = t.to(torch::kFloat64).contiguous().cpu();
-  return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
-}
 
 json rows_json(const torch::Tensor& t) {  // [T, K] -> [[...], ...]
   json rows = json::array();
-  for (int64_t i = 0; i < t.size(0); ++i) rows.push_back(to_vector(t[i]));
+  for (int64_t i = 0; i < t.size(0); ++i) rows.push_back(to_doubles(t[i]));
   return rows;
 }
 
 // ---- whole clips --------------------------------------------------------
 
-struct Prepared {
+struct PreparedPaeClip {
   data::Clip clip;          // at the model's frame rate
   torch::Tensor positions;  // [T, J, 3] cm
   data::FacingJoints facing;
   RootStats root;
 };
 
-Prepared prepare(const TrainedDeepPhase& trained, const data::Clip& clip) {
+PreparedPaeClip prepare(const TrainedDeepPhase& trained, const data::Clip& clip) {
   const std::string name = clip.source.empty() ? clip.name : clip.source;
   bool known = false;
   for (const auto& s : trained.skeletons) known = known || s.same_topology(clip.skeleton);
@@ -84,7 +81,7 @@ Prepared prepare(const TrainedDeepPhase& trained, const data::Clip& clip) {
     throw Error(name + ": " + std::to_string(clip.num_joints()) + " joints, the DeepPhase run has " +
                 std::to_string(trained.config.model.joints));
   }
-  Prepared p;
+  PreparedPaeClip p;
   p.clip = std::abs(clip.fps - trained.fps()) > 1e-9 ? data::resample(clip, trained.fps()) : clip;
   p.positions = motion::forward_kinematics(motion::quat_to_matrix(p.clip.rotations), p.clip.root_positions,
                                            p.clip.skeleton)
@@ -102,7 +99,7 @@ struct Canonical {
 // Frames `idx` [N] of the prepared clip in their canonical frame, as PAE
 // features; joints past the clip's skeleton are padded with the identity as
 // data::make_batch pads them.
-Canonical canonical_window(const Prepared& p, const torch::Tensor& idx, int64_t model_joints) {
+Canonical canonical_window(const PreparedPaeClip& p, const torch::Tensor& idx, int64_t model_joints) {
   auto c = data::canonicalize(p.clip.rotations.index_select(0, idx), p.clip.root_positions.index_select(0, idx),
                               p.positions.index_select(0, idx), p.facing);
   auto rot6d = motion::matrix_to_6d(motion::quat_to_matrix(c.rotations));  // [N,J,6]
@@ -285,7 +282,7 @@ TrainedDeepPhase load_trained_deepphase(const fs::path& dir, torch::Device devic
 
 data::Clip deepphase_reconstruct_clip(TrainedDeepPhase& trained, const data::Clip& clip) {
   torch::NoGradGuard no_grad;
-  Prepared p = prepare(trained, clip);
+  PreparedPaeClip p = prepare(trained, clip);
   const int64_t T = p.clip.num_frames(), N = trained.window_frames(), J = p.clip.num_joints();
   const int64_t Jm = trained.config.model.joints;
   const double fps = trained.fps();
@@ -339,7 +336,7 @@ data::Clip deepphase_reconstruct_clip(TrainedDeepPhase& trained, const data::Cli
 DeepPhaseFrames deepphase_encode_frames(TrainedDeepPhase& trained, const data::Clip& clip, int64_t batch_windows) {
   torch::NoGradGuard no_grad;
   if (batch_windows < 1) throw Error("batch_windows must be >= 1");
-  Prepared p = prepare(trained, clip);
+  PreparedPaeClip p = prepare(trained, clip);
   const int64_t T = p.clip.num_frames(), N = trained.window_frames(), Jm = trained.config.model.joints;
   std::vector<torch::Tensor> s, a, f, b;
   for (int64_t first = 0; first < T; first += batch_windows) {

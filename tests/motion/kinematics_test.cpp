@@ -8,18 +8,16 @@
 #include "funphase/core/error.h"
 #include "funphase/motion/rotation.h"
 #include "hierarchy_scan.h"
+#include "motion_test_util.h"
 #include "support/test_support.h"
 
 using namespace funphase;
 using namespace funphase::motion;
 
+using motion_test::f64;
+using motion_test::kPi;
+
 namespace {
-
-const double kPi = std::acos(-1.0);
-
-torch::Tensor f64(std::vector<double> values, std::vector<int64_t> shape) {
-  return torch::tensor(values, torch::kFloat64).view(shape);
-}
 
 torch::Tensor rot_z(double angle) { return axis_angle_to_matrix(f64({0, 0, angle}, {3})); }
 

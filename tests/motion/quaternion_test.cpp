@@ -4,18 +4,16 @@
 #include <torch/torch.h>
 
 #include "funphase/motion/rotation.h"
+#include "motion_test_util.h"
 #include "support/test_support.h"
 
 using namespace funphase;
 using namespace funphase::motion;
 
+using motion_test::f64;
+using motion_test::kPi;
+
 namespace {
-
-const double kPi = std::acos(-1.0);
-
-torch::Tensor f64(std::vector<double> values, std::vector<int64_t> shape) {
-  return torch::tensor(values, torch::kFloat64).view(shape);
-}
 
 // Quaternion for `angle` about the unit `axis`.
 torch::Tensor axis_quat(double angle, double x, double y, double z) {

@@ -6,19 +6,19 @@
 #include <torch/torch.h>
 
 #include "funphase/core/error.h"
+#include "motion_test_util.h"
 #include "support/test_support.h"
 
 using namespace funphase;
 using namespace funphase::motion;
 
+using motion_test::f64;
+using motion_test::kPi;
+
 namespace {
 
-const double kPi = std::acos(-1.0);
 const std::vector<std::string> kOrders = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"};
 
-torch::Tensor f64(std::vector<double> values, std::vector<int64_t> shape) {
-  return torch::tensor(values, torch::kFloat64).view(shape);
-}
 
 // Elementary rotations written out by hand.
 torch::Tensor rx(double a) {

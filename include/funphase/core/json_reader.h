@@ -94,4 +94,10 @@ class JsonObjectReader {
   std::set<std::string> asked_;
 };
 
+// One check of a value read from `source` (the validate() of a config):
+// throws InputError(source, 0, "<key>: <problem>") unless `ok`.
+inline void require_value(bool ok, const std::string& source, const std::string& key, const std::string& problem) {
+  if (!ok) throw InputError(source, 0, key + ": " + problem);
+}
+
 }  // namespace funphase

@@ -4,12 +4,16 @@
 // ROOT into its child (clip_from_bvh) is for training, not for a file tool.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 
 #include "funphase/io/bvh.h"
 
 namespace funphase::data {
+
+// BVH channels hold Euler angles in degrees; the motion module works in radians.
+inline constexpr double kDegToRad = M_PI / 180.0;
 
 // Frames [first, last) of `bvh` (last exclusive), 0 <= first < last <= frames;
 // every other field unchanged. Throws funphase::Error naming `source` and the
