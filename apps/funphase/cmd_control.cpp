@@ -11,7 +11,7 @@
 #include "funphase/core/error.h"
 #include "funphase/data/resample.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_control {
 namespace {
 
 struct ControlArgs {
@@ -61,4 +61,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("control", "Drive a trained controller along a path and write BVH", 61, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_control

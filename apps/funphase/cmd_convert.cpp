@@ -7,7 +7,7 @@
 #include "funphase/data/bvh_edit.h"
 #include "funphase/io/bvh.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_convert {
 namespace {
 
 namespace fs = std::filesystem;
@@ -51,4 +51,4 @@ std::function<int()> setup(CLI::App& app) {
 
 FUNPHASE_COMMAND("convert", "Cut and resample a BVH file", 11, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_convert

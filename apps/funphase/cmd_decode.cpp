@@ -9,7 +9,7 @@
 #include "funphase/core/runtime.h"
 #include "funphase/train/clip_codec.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_decode {
 namespace {
 
 struct DecodeArgs {
@@ -52,4 +52,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("decode", "Decode a phases JSON into a BVH file at any frame rate", 42, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_decode

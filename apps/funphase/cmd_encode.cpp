@@ -11,7 +11,7 @@
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/deepphase_run.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_encode {
 namespace {
 
 struct EncodeArgs {
@@ -59,4 +59,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("encode", "Encode a BVH file into periodic phase parameters (JSON)", 40, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_encode

@@ -22,7 +22,7 @@
 #include "funphase/eval/evaluation.h"
 #include "funphase/eval/pca_method.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_eval {
 namespace {
 
 // Table 7's window (paper supp. 9: "a fixed window of 50 frames").
@@ -338,4 +338,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("eval", "Autoencoder comparison of runs on held-out clips (paper Tables 1 and 7)", 48, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_eval

@@ -15,7 +15,7 @@
 #include "funphase/data/cache.h"
 #include "funphase/eval/generation_eval.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_eval_gen {
 namespace {
 
 struct EvalGenArgs {
@@ -100,4 +100,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("eval-gen", "Generation metrics of diffusion runs (paper Tables 2 and 6, DDIM steps)", 66, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_eval_gen

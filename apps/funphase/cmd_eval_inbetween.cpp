@@ -12,7 +12,7 @@
 #include "funphase/data/cache.h"
 #include "funphase/train/inbetween_eval.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_eval_inbetween {
 namespace {
 
 struct EvalInbetweenArgs {
@@ -100,4 +100,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("eval-inbetween", "Keyframe in-betweening error of runs against SLERP (paper Table 7)", 50, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_eval_inbetween

@@ -10,7 +10,7 @@
 #include "funphase/core/runtime.h"
 #include "funphase/diffusion/generate.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_generate {
 namespace {
 
 struct GenerateArgs {
@@ -80,4 +80,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("generate", "Generate styled motion with the phase diffusion model (DDIM)", 51, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_generate

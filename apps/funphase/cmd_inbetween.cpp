@@ -7,7 +7,7 @@
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/inbetween_eval.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_inbetween {
 namespace {
 
 struct InbetweenArgs {
@@ -52,4 +52,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("inbetween", "Rebuild every frame from keyframes only (in-betweening)", 43, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_inbetween

@@ -16,7 +16,7 @@
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_info {
 namespace {
 
 namespace fs = std::filesystem;
@@ -155,4 +155,4 @@ std::function<int()> setup(CLI::App& app) {
 
 FUNPHASE_COMMAND("info", "Describe a BVH file or a dataset folder (skeleton, frames, labels, contacts)", 10, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_info

@@ -10,7 +10,7 @@
 #include "funphase/train/clip_codec.h"
 #include "funphase/viz/plots.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_plot_manifold {
 namespace {
 
 struct Args {
@@ -62,4 +62,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("plot-manifold", "Plot a motion's phase manifold (PCA, paper Fig. 3) and phase parameters (PNG)", 90, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_plot_manifold

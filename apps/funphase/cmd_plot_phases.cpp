@@ -10,7 +10,7 @@
 #include "funphase/train/clip_codec.h"
 #include "funphase/viz/plots.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_plot_phases {
 namespace {
 
 struct Args {
@@ -61,4 +61,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("plot-phases", "Plot per-channel phase, amplitude, frequency and offset over time (PNG)", 91, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_plot_phases

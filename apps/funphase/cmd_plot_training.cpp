@@ -8,7 +8,7 @@
 #include "funphase/train/run.h"
 #include "funphase/viz/plots.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_plot_training {
 namespace {
 
 struct Args {
@@ -41,4 +41,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("plot-training", "Plot a run's training and validation loss and learning rate (PNG)", 92, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_plot_training

@@ -10,7 +10,7 @@
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/deepphase_run.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_reconstruct {
 namespace {
 
 struct ReconstructArgs {
@@ -55,4 +55,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("reconstruct", "Encode and decode a BVH file at any frame rate or joint subset", 41, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_reconstruct

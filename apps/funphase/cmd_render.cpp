@@ -9,7 +9,7 @@
 #include "funphase/viz/plots.h"
 #include "funphase/viz/stick_video.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_render {
 namespace {
 
 struct Args {
@@ -62,4 +62,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("render", "Render BVH files as side-by-side stick figures into an MP4 or GIF (ffmpeg)", 95, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_render

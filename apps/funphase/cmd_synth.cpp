@@ -7,7 +7,7 @@
 #include "funphase/core/error.h"
 #include "funphase/data/synthetic.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_synth {
 namespace {
 
 struct SynthArgs {
@@ -42,4 +42,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("synth", "Write a synthetic biped gait with a known stride frequency as BVH", 25, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_synth

@@ -11,7 +11,7 @@
 #include "funphase/train/deepphase_run.h"
 #include "funphase/train/trainer.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_train {
 namespace {
 
 // The paper's windows: one second (supp. 7.1: 60 frames at 60 fps, 30 at
@@ -123,6 +123,10 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
   if ((a.resume && train::is_deepphase_run(a.out)) || (!a.resume && a.model == "deepphase")) {
     return run_deepphase(a, sub);
   }
+  // A DeepPhase preset read as a FunPhase one fails on its first missing key;
+  // say what was meant instead.
+  if (!a.resume && a.config.rfind("deepphase", 0) == 0)
+    throw Error("--config " + a.config + " is a DeepPhase preset: add --model deepphase");
   train::RunConfig config;
   if (a.resume) {
     config = train::load_run_config(a.out);
@@ -216,4 +220,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("train", "Train a FunPhase autoencoder (or the Function AE / DeepPhase baselines)", 30, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_train

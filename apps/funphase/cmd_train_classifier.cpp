@@ -9,7 +9,7 @@
 #include "funphase/data/cache.h"
 #include "funphase/eval/style_training.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_train_classifier {
 namespace {
 
 struct TrainClassifierArgs {
@@ -77,4 +77,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("train-classifier", "Train the motion style classifier behind FID and style accuracy", 62, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_train_classifier

@@ -15,7 +15,7 @@
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/deepphase_run.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_train_controller {
 namespace {
 
 struct TrainControllerArgs {
@@ -161,4 +161,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("train-controller", "Train the neural motion controller on a run's phase manifold", 60, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_train_controller

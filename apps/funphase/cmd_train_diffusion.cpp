@@ -8,7 +8,7 @@
 #include "funphase/data/cache.h"
 #include "funphase/diffusion/trainer.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_train_diffusion {
 namespace {
 
 struct TrainDiffusionArgs {
@@ -89,4 +89,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("train-diffusion", "Train the phase-manifold diffusion model on an autoencoder run", 50, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_train_diffusion

@@ -11,7 +11,7 @@
 #include "funphase/core/error.h"
 #include "funphase/viz/viewer.h"
 
-namespace funphase::cli {
+namespace funphase::cli::cmd_view {
 namespace {
 
 struct Args {
@@ -59,4 +59,4 @@ std::function<int()> setup(CLI::App& sub) {
 
 FUNPHASE_COMMAND("view", "Show BVH files side by side in the web viewer (serves 127.0.0.1)", 96, setup);
 
-}  // namespace funphase::cli
+}  // namespace funphase::cli::cmd_view

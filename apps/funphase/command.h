@@ -1,6 +1,8 @@
 // The subcommand registry of the funphase tool. Each cmd_<name>.cpp defines
 // one subcommand and registers it with a static FUNPHASE_COMMAND block; the
-// options of a command live in one struct inside its own file.
+// options of a command live in one struct inside its own file, all of it in
+// namespace funphase::cli::cmd_<name> (the unity build compiles several
+// command files as one translation unit, so their names must not meet).
 #pragma once
 
 #include <functional>
