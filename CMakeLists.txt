@@ -11,6 +11,12 @@ endif()
 option(FUNPHASE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(FUNPHASE_BUILD_BENCH "Define the Google Benchmark targets (built by make bench, not by default)" ON)
 option(FUNPHASE_WERROR "Treat warnings as errors" OFF)
+# A unity build compiles each target's sources in batches, so the ~600 MB
+# torch precompiled header is loaded once per batch instead of once per file
+# (docs/building.md has the measured build times). Turn it off for
+# edit-compile loops on one file: -DFUNPHASE_UNITY_BUILD=OFF.
+option(FUNPHASE_UNITY_BUILD "Compile each target's sources in batches of FUNPHASE_UNITY_BATCH" ON)
+set(FUNPHASE_UNITY_BATCH 8 CACHE STRING "Source files per unity batch")
 
 # LibTorch: Debian's libtorch-dev 1.13 by default; point CMAKE_PREFIX_PATH at a
 # PyTorch 2.x wheel's torch.utils.cmake_prefix_path to build against 2.x.

@@ -13,6 +13,9 @@ function(funphase_target_settings target)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
   target_precompile_headers(${target} REUSE_FROM funphase_pch)
+  if(FUNPHASE_UNITY_BUILD)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${FUNPHASE_UNITY_BATCH})
+  endif()
 endfunction()
 
 # funphase_add_module(NAME SOURCES ... DEPENDS ...): a static library
