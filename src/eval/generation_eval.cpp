@@ -96,6 +96,221 @@ bool differ_only_in_phase_transform(const diffusion::DiffusionRun& a, const diff
   return ja == jb;
 }
 
+namespace {
+
+// Styles every run and the classifier know, in the classifier's order.
+std::vector<std::string> shared_styles(const TrainedStyleClassifier& classifier,
+                                       const std::vector<diffusion::DiffusionRun*>& runs) {
+  std::vector<std::string> styles;
+  for (const auto& style : classifier.classes) {
+    bool everywhere = true;
+    for (auto* run : runs) {
+      const auto& s = run->styles();
+      everywhere &= std::find(s.begin(), s.end(), style) != s.end();
+    }
+    if (everywhere) styles.push_back(style);
+  }
+  if (styles.empty()) {
+    throw Error("eval-gen: the runs and the classifier " + classifier.dir.string() +
+                " share no style (the classifier knows " + std::to_string(classifier.classes.size()) +
+                "; are they trained on the same data?)");
+  }
+  return styles;
+}
+
+// Real motion: the reference set (features of the classifier's training
+// clips' windows) and the held-out clips' windows per style.
+struct RealWindows {
+  torch::Tensor reference;                       // [R, features]
+  std::vector<std::vector<torch::Tensor>> held;  // [style] window batches
+  std::vector<const data::Clip*> held_clips;     // every held-out clip of a shared style
+};
+
+RealWindows real_windows(const TrainedStyleClassifier& classifier, const std::vector<data::Clip>& clips,
+                         const std::vector<std::string>& styles) {
+  RealWindows real;
+  real.held.resize(styles.size());
+  const auto roles = style_clip_roles(clips, classifier.options);
+  std::vector<torch::Tensor> reference_parts;
+  for (size_t c = 0; c < clips.size(); ++c) {
+    if (roles[c] < 0) continue;
+    torch::Tensor w = clip_style_windows(classifier, clips[c]);
+    if (roles[c] == 0) {
+      if (w.size(0) > 0) reference_parts.push_back(w);
+      continue;
+    }
+    auto it = std::find(styles.begin(), styles.end(), clips[c].labels.at(classifier.options.label_kind));
+    if (it == styles.end()) continue;
+    real.held_clips.push_back(&clips[c]);
+    if (w.size(0) > 0) real.held[it - styles.begin()].push_back(w);
+  }
+  if (reference_parts.empty()) throw Error("eval-gen: no window of the classifier's training clips in the data");
+  real.reference = style_features(classifier, torch::cat(reference_parts, 0));
+  return real;
+}
+
+// The progress of the whole evaluation: one unit per style, repeat and row.
+struct WorkCounter {
+  const GenerationProgress& report;
+  int64_t total = 0, done = 0;
+  void step(const std::string& what) {
+    ++done;
+    if (report) report(what, done, total);
+  }
+};
+
+// One row's scores over its repeats: FID and diversity per repeated set,
+// accuracy over every classified window.
+struct RepeatedScores {
+  std::vector<double> fids, fids_per_feature, diversities;
+  int64_t right = 0, seen = 0, motions = 0;
+  void add_set(const std::vector<torch::Tensor>& features, const std::vector<torch::Tensor>& per_style,
+               const torch::Tensor& reference) {
+    auto f = fid(torch::cat(features, 0), reference);
+    fids.push_back(f.fid);
+    fids_per_feature.push_back(f.fid_per_feature);
+    diversities.push_back(diversity(per_style));
+    motions = f.count;
+  }
+  void into(GenerationRow& row) const {
+    row.fid = mean_std(fids);
+    row.fid_per_feature = mean_std(fids_per_feature);
+    row.diversity = mean_std(diversities);
+    row.accuracy = static_cast<double>(right) / static_cast<double>(seen);
+    row.motions = motions;
+  }
+};
+
+// The real-motion row: held-out windows drawn per style and repeat as the
+// generated sets are; accuracy over every held-out window. Styles without a
+// held-out clip are added to `missing`.
+GenerationRow real_motion_row(const TrainedStyleClassifier& classifier, const RealWindows& real,
+                              const std::vector<std::string>& styles, const GenerationEvalOptions& o,
+                              WorkCounter& work, std::vector<std::string>& missing) {
+  const int64_t S = static_cast<int64_t>(styles.size());
+  GenerationRow row;
+  row.label = "Real motion";
+  RepeatedScores scores;
+  std::vector<torch::Tensor> held_all(S);
+  for (int64_t s = 0; s < S; ++s) {
+    if (real.held[s].empty()) {
+      // The split is by clip, not stratified: a style may have no held-out clip.
+      missing.push_back(styles[s]);
+      continue;
+    }
+    held_all[s] = torch::cat(real.held[s], 0);
+    torch::Tensor logits = style_logits(classifier, held_all[s]);
+    scores.right += logits.argmax(1).eq(classifier.class_index(styles[s])).sum().item<int64_t>();
+    scores.seen += logits.size(0);
+  }
+  if (scores.seen == 0) {
+    throw Error("eval-gen: no held-out window of the classifier " + classifier.dir.string() +
+                " in the data (its held-out clips are all shorter than " +
+                std::to_string(classifier.config.window_frames) + " frames)");
+  }
+  for (int64_t r = 0; r < o.repeats; ++r) {
+    std::vector<torch::Tensor> features, per_style;
+    for (int64_t s = 0; s < S; ++s) {
+      if (held_all[s].defined()) {
+        torch::Tensor pick = held_all[s].index_select(0, draw(held_all[s].size(0), o.count, mix_seed(o.seed, r, s)));
+        per_style.push_back(pick);
+        features.push_back(style_features(classifier, pick));
+      }
+      work.step("real motion");
+    }
+    scores.add_set(features, per_style, real.reference);
+  }
+  scores.into(row);
+  PhysicalAccumulators physical;
+  const auto feet = select_feet(real.held_clips.front()->skeleton, o.foot_patterns);
+  for (const auto* clip : real.held_clips) physical.add(make_motion(*clip, feet));
+  physical.into(row);
+  return row;
+}
+
+// One run at one DDIM step count: `o.count` motions per style and repeat,
+// the first classifier window of each scored.
+GenerationRow generated_row(const TrainedStyleClassifier& classifier, diffusion::DiffusionRun& run, int64_t steps,
+                            const torch::Tensor& reference, const std::vector<std::string>& styles,
+                            const GenerationEvalOptions& o, WorkCounter& work) {
+  const int64_t T = classifier.config.window_frames;
+  const double fps = classifier.options.fps;
+  GenerationRow row;
+  row.label = row_label(run);
+  row.variant = run.variant();
+  row.run = run.dir.string();
+  row.phase_transform = run.phase_transform();
+  row.steps = steps;
+  RepeatedScores scores;
+  double sampling_seconds = 0.0;
+  PhysicalAccumulators physical;
+  std::vector<int64_t> feet;
+  for (int64_t r = 0; r < o.repeats; ++r) {
+    std::vector<torch::Tensor> features, per_style;
+    for (size_t s = 0; s < styles.size(); ++s) {
+      diffusion::GenerateRequest request;
+      request.style = styles[s];
+      request.count = o.count;
+      request.seconds = static_cast<double>(T + 1) / fps;  // at least one classifier window
+      request.fps = fps;
+      request.sampling.steps = steps;
+      request.sampling.eta = o.eta;
+      request.sampling.guidance = o.guidance;
+      request.sampling.seed = mix_seed(o.seed, r, static_cast<int64_t>(s));
+      const auto t0 = std::chrono::steady_clock::now();
+      auto motions = diffusion::generate(run, request);
+      sampling_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::vector<torch::Tensor> windows;
+      for (const auto& m : motions) {
+        torch::Tensor w = clip_style_windows(classifier, m.clip);
+        if (w.size(0) == 0) {
+          throw Error("eval-gen: " + run.dir.string() + " generated " + std::to_string(m.clip.num_frames()) +
+                      " frames, fewer than the classifier's window of " + std::to_string(T));
+        }
+        windows.push_back(w.slice(0, 0, 1));
+        if (feet.empty()) feet = select_feet(m.clip.skeleton, o.foot_patterns);
+        physical.add(make_motion(m.clip, feet));
+      }
+      torch::Tensor x = torch::cat(windows, 0);
+      per_style.push_back(x);
+      features.push_back(style_features(classifier, x));
+      StyleClassifier model = classifier.model;  // a shared handle: the module is not const
+      torch::NoGradGuard no_grad;
+      torch::Tensor logits = model->classify_features(features.back().to(classifier.device)).to(torch::kCPU);
+      scores.right += logits.argmax(1).eq(classifier.class_index(styles[s])).sum().item<int64_t>();
+      scores.seen += logits.size(0);
+      work.step(row.run + " @" + std::to_string(steps) + " steps");
+    }
+    scores.add_set(features, per_style, reference);
+  }
+  scores.into(row);
+  row.seconds_per_motion = sampling_seconds / static_cast<double>(scores.seen);
+  physical.into(row);
+  return row;
+}
+
+// Table 6 pairs (row without the phase transform, row with it) at `steps`:
+// runs that differ only in the phase transform; -1 for a missing row.
+std::vector<std::pair<int64_t, int64_t>> phase_ablation_pairs(const std::vector<diffusion::DiffusionRun*>& runs,
+                                                              const std::vector<GenerationRow>& rows, int64_t steps) {
+  auto row_of = [&](const diffusion::DiffusionRun& run) {
+    for (size_t q = 0; q < rows.size(); ++q) {
+      if (rows[q].run == run.dir.string() && rows[q].steps == steps) return static_cast<int64_t>(q);
+    }
+    return int64_t{-1};
+  };
+  std::vector<std::pair<int64_t, int64_t>> pairs;
+  for (auto* without : runs) {
+    for (auto* with : runs) {
+      if (without->phase_transform() || !differ_only_in_phase_transform(*without, *with)) continue;
+      pairs.emplace_back(row_of(*without), row_of(*with));
+    }
+  }
+  return pairs;
+}
+
+}  // namespace
+
 GenerationResults evaluate_generation(const TrainedStyleClassifier& classifier, const std::vector<data::Clip>& clips,
                                       std::vector<diffusion::DiffusionRun*> runs, const GenerationEvalOptions& o,
                                       const GenerationProgress& progress) {
@@ -105,102 +320,13 @@ GenerationResults evaluate_generation(const TrainedStyleClassifier& classifier, 
   results.classifier_dir = classifier.dir.string();
   results.classifier_heldout_accuracy = classifier.heldout_accuracy;
   results.main_steps = *std::max_element(o.steps.begin(), o.steps.end());
-  const int64_t T = classifier.config.window_frames;
-  const double fps = classifier.options.fps;
+  results.styles = shared_styles(classifier, runs);
+  const RealWindows real = real_windows(classifier, clips, results.styles);
+  results.reference_windows = real.reference.size(0);
 
-  // Styles every run and the classifier know, in the classifier's order.
-  for (const auto& style : classifier.classes) {
-    bool everywhere = true;
-    for (auto* run : runs) {
-      const auto& s = run->styles();
-      everywhere &= std::find(s.begin(), s.end(), style) != s.end();
-    }
-    if (everywhere) results.styles.push_back(style);
-  }
-  if (results.styles.empty()) {
-    throw Error("eval-gen: the runs and the classifier " + classifier.dir.string() +
-                " share no style (the classifier knows " + std::to_string(classifier.classes.size()) +
-                "; are they trained on the same data?)");
-  }
-  const int64_t S = static_cast<int64_t>(results.styles.size());
-
-  // Real motion: reference windows (classifier training clips) and held-out
-  // windows per style.
-  const auto roles = style_clip_roles(clips, classifier.options);
-  std::vector<torch::Tensor> reference_parts;
-  std::vector<std::vector<torch::Tensor>> held(S);
-  std::vector<const data::Clip*> held_clips;
-  for (size_t c = 0; c < clips.size(); ++c) {
-    if (roles[c] < 0) continue;
-    torch::Tensor w = clip_style_windows(classifier, clips[c]);
-    if (roles[c] == 0) {
-      if (w.size(0) > 0) reference_parts.push_back(w);
-      continue;
-    }
-    auto it = std::find(results.styles.begin(), results.styles.end(), clips[c].labels.at(classifier.options.label_kind));
-    if (it == results.styles.end()) continue;
-    held_clips.push_back(&clips[c]);
-    if (w.size(0) > 0) held[it - results.styles.begin()].push_back(w);
-  }
-  if (reference_parts.empty()) throw Error("eval-gen: no window of the classifier's training clips in the data");
-  torch::Tensor reference = style_features(classifier, torch::cat(reference_parts, 0));
-  results.reference_windows = reference.size(0);
-
-  const int64_t total_work = (1 + static_cast<int64_t>(runs.size() * o.steps.size())) * o.repeats * S;
-  int64_t done = 0;
-
-  // --- Real motion row.
-  {
-    GenerationRow& row = results.real;
-    row.label = "Real motion";
-    std::vector<double> fids, fids_pf, divs;
-    int64_t right = 0, seen = 0;
-    std::vector<torch::Tensor> held_all(S);
-    for (int64_t s = 0; s < S; ++s) {
-      if (held[s].empty()) {
-        // The split is by clip, not stratified: a style may have no held-out clip.
-        results.real_missing_styles.push_back(results.styles[s]);
-        continue;
-      }
-      held_all[s] = torch::cat(held[s], 0);
-      torch::Tensor logits = style_logits(classifier, held_all[s]);
-      const int64_t cls = classifier.class_index(results.styles[s]);
-      right += logits.argmax(1).eq(cls).sum().item<int64_t>();
-      seen += logits.size(0);
-    }
-    if (seen == 0) {
-      throw Error("eval-gen: no held-out window of the classifier " + classifier.dir.string() +
-                  " in the data (its held-out clips are all shorter than " + std::to_string(T) + " frames)");
-    }
-    for (int64_t r = 0; r < o.repeats; ++r) {
-      std::vector<torch::Tensor> feats, per_style;
-      for (int64_t s = 0; s < S; ++s) {
-        if (!held_all[s].defined()) {
-          if (progress) progress("real motion", ++done, total_work);
-          continue;
-        }
-        torch::Tensor pick = held_all[s].index_select(0, draw(held_all[s].size(0), o.count, mix_seed(o.seed, r, s)));
-        per_style.push_back(pick);
-        feats.push_back(style_features(classifier, pick));
-        if (progress) progress("real motion", ++done, total_work);
-      }
-      auto f = fid(torch::cat(feats, 0), reference);
-      fids.push_back(f.fid);
-      fids_pf.push_back(f.fid_per_feature);
-      divs.push_back(diversity(per_style));
-      row.motions = f.count;
-    }
-    row.fid = mean_std(fids);
-    row.fid_per_feature = mean_std(fids_pf);
-    row.diversity = mean_std(divs);
-    row.accuracy = static_cast<double>(right) / static_cast<double>(seen);
-    PhysicalAccumulators phys;
-    const auto feet = select_feet(held_clips.front()->skeleton, o.foot_patterns);
-    for (const auto* clip : held_clips) phys.add(make_motion(*clip, feet));
-    phys.into(row);
-  }
-
-  // --- One row per run and step count.
+  const int64_t rows = 1 + static_cast<int64_t>(runs.size() * o.steps.size());
+  WorkCounter work{progress, rows * o.repeats * static_cast<int64_t>(results.styles.size())};
+  results.real = real_motion_row(classifier, real, results.styles, o, work, results.real_missing_styles);
   for (auto* run : runs) {
     const auto& train_skeleton = run->ae.skeletons.front().skeleton;
     if (train_skeleton.names != classifier.joint_names || train_skeleton.parents != classifier.parents) {
@@ -208,84 +334,10 @@ GenerationResults evaluate_generation(const TrainedStyleClassifier& classifier, 
                   std::to_string(train_skeleton.num_joints()) + " joints, not the one the classifier " +
                   classifier.dir.string() + " reads");
     }
-    for (int64_t steps : o.steps) {
-      GenerationRow row;
-      row.label = row_label(*run);
-      row.variant = run->variant();
-      row.run = run->dir.string();
-      row.phase_transform = run->phase_transform();
-      row.steps = steps;
-      std::vector<double> fids, fids_pf, divs;
-      int64_t right = 0, seen = 0;
-      double sampling_seconds = 0.0;
-      PhysicalAccumulators phys;
-      std::vector<int64_t> feet;
-      for (int64_t r = 0; r < o.repeats; ++r) {
-        std::vector<torch::Tensor> feats, per_style;
-        for (int64_t s = 0; s < S; ++s) {
-          diffusion::GenerateRequest request;
-          request.style = results.styles[s];
-          request.count = o.count;
-          request.seconds = static_cast<double>(T + 1) / fps;  // at least one classifier window
-          request.fps = fps;
-          request.sampling.steps = steps;
-          request.sampling.eta = o.eta;
-          request.sampling.guidance = o.guidance;
-          request.sampling.seed = mix_seed(o.seed, r, s);
-          const auto t0 = std::chrono::steady_clock::now();
-          auto motions = diffusion::generate(*run, request);
-          sampling_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-          std::vector<torch::Tensor> windows;
-          for (const auto& m : motions) {
-            torch::Tensor w = clip_style_windows(classifier, m.clip);
-            if (w.size(0) == 0) {
-              throw Error("eval-gen: " + run->dir.string() + " generated " + std::to_string(m.clip.num_frames()) +
-                          " frames, fewer than the classifier's window of " + std::to_string(T));
-            }
-            windows.push_back(w.slice(0, 0, 1));
-            if (feet.empty()) feet = select_feet(m.clip.skeleton, o.foot_patterns);
-            phys.add(make_motion(m.clip, feet));
-          }
-          torch::Tensor x = torch::cat(windows, 0);
-          per_style.push_back(x);
-          feats.push_back(style_features(classifier, x));
-          StyleClassifier model = classifier.model;  // a shared handle: the module is not const
-          torch::NoGradGuard no_grad;
-          torch::Tensor logits = model->classify_features(feats.back().to(classifier.device)).to(torch::kCPU);
-          right += logits.argmax(1).eq(classifier.class_index(results.styles[s])).sum().item<int64_t>();
-          seen += logits.size(0);
-          if (progress) progress(row.run + " @" + std::to_string(steps) + " steps", ++done, total_work);
-        }
-        auto f = fid(torch::cat(feats, 0), reference);
-        fids.push_back(f.fid);
-        fids_pf.push_back(f.fid_per_feature);
-        divs.push_back(diversity(per_style));
-        row.motions = f.count;
-      }
-      row.fid = mean_std(fids);
-      row.fid_per_feature = mean_std(fids_pf);
-      row.diversity = mean_std(divs);
-      row.accuracy = static_cast<double>(right) / static_cast<double>(seen);
-      row.seconds_per_motion = sampling_seconds / static_cast<double>(seen);
-      phys.into(row);
-      results.rows.push_back(std::move(row));
-    }
+    for (int64_t steps : o.steps)
+      results.rows.push_back(generated_row(classifier, *run, steps, real.reference, results.styles, o, work));
   }
-
-  // Table 6 pairs at the main step count.
-  for (size_t i = 0; i < runs.size(); ++i) {
-    for (size_t j = 0; j < runs.size(); ++j) {
-      if (runs[i]->phase_transform() || !differ_only_in_phase_transform(*runs[i], *runs[j])) continue;
-      auto row_of = [&](size_t k) {
-        for (size_t q = 0; q < results.rows.size(); ++q) {
-          if (results.rows[q].run == runs[k]->dir.string() && results.rows[q].steps == results.main_steps)
-            return static_cast<int64_t>(q);
-        }
-        return int64_t{-1};
-      };
-      results.phase_ablation.emplace_back(row_of(i), row_of(j));
-    }
-  }
+  results.phase_ablation = phase_ablation_pairs(runs, results.rows, results.main_steps);
   return results;
 }
 
