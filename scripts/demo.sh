@@ -18,7 +18,7 @@ echo "== a synthetic walk at 30 fps (stride frequency known)"
 "$bin" synth --style walk --seconds 4 --fps 30 --seed 11 --out "$out/walk_30fps.bvh"
 echo
 echo "== training the tiny FunPhase preset on the synthetic set"
-"$bin" train --config tiny --data synthetic --out "$out/run" --fps 30 --window 30 --stride 5 \
+"$bin" train --config tiny --data synthetic --out "$out/run" --fps 30 --window 30 \
   --steps 1200 --batch-size 16 --lr 3e-3 --warmup 50 --val-every 200 --checkpoint-every 200 \
   --input-times 1
 echo

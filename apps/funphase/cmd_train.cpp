@@ -32,9 +32,13 @@ struct TrainArgs {
   bool no_cache = false;
   train::TrainOptions train;
   // window_frames 0: one model window (window_seconds, 1 s) at the data's rate.
+  // stride 1: a training window may start on any frame; against every 10th
+  // frame it cut the held-out Bandai Namco error from 4.03 to 3.80 cm in the
+  // same 48,000 steps (docs/fidelity.md).
   data::DatasetOptions dataset = [] {
     data::DatasetOptions d;
     d.window_frames = 0;
+    d.stride = 1;
     return d;
   }();
 };
@@ -203,7 +207,7 @@ std::function<int()> setup(CLI::App& sub) {
   sub.add_option("--fps", a->dataset.fps, "resample clips to this rate (0 keeps each clip's)")->capture_default_str();
   sub.add_option("--window", a->dataset.window_frames, "frames per window (0: one second at the data's rate)")
       ->capture_default_str();
-  sub.add_option("--stride", a->dataset.stride, "frames between window starts")->capture_default_str();
+  sub.add_option("--stride", a->dataset.stride, "frames between training window starts")->capture_default_str();
   sub.add_option("--split-seed", a->dataset.seed, "seed of the train/val/test split")->capture_default_str();
   sub.add_option("--val-fraction", a->dataset.val_fraction, "share of clips (or of each clip's frames) for validation")
       ->check(CLI::Range(0.0, 0.95))
