@@ -26,8 +26,8 @@ struct EvalGenArgs {
 };
 
 int run(const EvalGenArgs& a) {
-  // 0 keeps the global --threads: one per core by default, so two runs
-  // sharing a machine must say --threads 1 once, not twice.
+  // 0 keeps the global --threads (1 unless given), so a run's thread count
+  // is said once, not twice.
   const int threads = a.threads > 0 ? configure_threads(a.threads) : thread_count();
   eval::validate_generation_eval_options(a.options);
   const auto device = parse_device(a.device);

@@ -14,8 +14,13 @@ int main(int argc, char** argv) {
   CLI::App app{"funphase: periodic functional autoencoder for skeletal motion"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("funphase 0.1.0 (LibTorch ") + compat::torch_version() + ")");
-  int threads = 0;
-  app.add_option("--threads", threads, "CPU threads for torch (0 = one per core)")->capture_default_str();
+  // One thread by default: the fastest measured for the small and tiny
+  // presets (two threads make a small training step 2.6x slower on 2 cores);
+  // the paper preset gains 1.24x from two (docs/training.md).
+  int threads = 1;
+  app.add_option("--threads", threads, "CPU threads for torch (0 = one per core; more pay off only for large models)")
+      ->check(CLI::Range(0, 4096))
+      ->capture_default_str();
   // Caps on what one BVH file may ask for (io::BvhLimits); real motion capture
   // is far below them, a corrupt or hostile header is not.
   io::BvhLimits bvh_limits = io::default_bvh_limits();
