@@ -14,6 +14,7 @@
 #include "byte_codec.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/text.h"
 
 namespace fs = std::filesystem;
 
@@ -31,11 +32,6 @@ struct FileStamp {
   int64_t mtime = 0;  // file clock ticks
   bool operator==(const FileStamp& o) const { return path == o.path && size == o.size && mtime == o.mtime; }
 };
-
-std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
-}
 
 FileStamp stamp(const fs::path& p) {
   return {p.string(), static_cast<uint64_t>(fs::file_size(p)),
@@ -63,7 +59,7 @@ std::vector<FileStamp> input_files(const fs::path& path) {
     for (fs::recursive_directory_iterator it(root, fs::directory_options::follow_directory_symlink), end; it != end;
          ++it) {
       if (!it->is_regular_file()) continue;
-      std::string ext = lower(it->path().extension().string());
+      std::string ext = ascii_lower(it->path().extension().string());
       if (ext == ".bvh" || ext == ".json" || ext == ".txt") files.insert(it->path());
     }
     add_markers(root);

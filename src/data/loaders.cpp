@@ -14,6 +14,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/text.h"
 #include "funphase/data/synthetic.h"
 #include "funphase/io/bvh.h"
 
@@ -21,11 +22,6 @@ namespace fs = std::filesystem;
 
 namespace funphase::data {
 namespace {
-
-std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
-}
 
 // The nearest file `name` relative to the BVH's folder or up to two levels
 // above, as datasets keep their metadata beside or above the data folder.
@@ -104,7 +100,7 @@ void add_style100_label(Clip& clip, const fs::path& bvh_file) {
   std::string token = stem.substr(0, stem.find('_'));
   if (auto names_file = find_upward(bvh_file, "style_names.txt")) {
     for (const auto& name : cached_lines(*names_file))
-      if (lower(name) == lower(token)) {
+      if (ascii_lower(name) == ascii_lower(token)) {
         clip.labels["style"] = name;
         return;
       }
@@ -155,7 +151,7 @@ const char* format_name(DatasetFormat format) {
 }
 
 DatasetFormat parse_format(const std::string& name) {
-  const std::string n = lower(name);
+  const std::string n = ascii_lower(name);
   for (DatasetFormat f : {DatasetFormat::Auto, DatasetFormat::BandaiNamco, DatasetFormat::Style100,
                           DatasetFormat::MannDog, DatasetFormat::Generic, DatasetFormat::Synthetic})
     if (n == format_name(f)) return f;
@@ -182,7 +178,7 @@ DatasetFormat detect_format(const fs::path& bvh_file) {
 std::vector<fs::path> list_bvh_files(const fs::path& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw Error(path.string() + ": no such file or folder");
-  auto is_bvh = [](const fs::path& p) { return lower(p.extension().string()) == ".bvh"; };
+  auto is_bvh = [](const fs::path& p) { return ascii_lower(p.extension().string()) == ".bvh"; };
   std::vector<fs::path> files;
   if (fs::is_directory(path)) {
     // Symlinked folders are followed (datasets are often linked in), but each

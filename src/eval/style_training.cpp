@@ -81,7 +81,7 @@ Accuracy accuracy_of(StyleClassifier& model, const torch::Tensor& windows, const
   return acc;
 }
 
-std::string fps_text(double fps) {
+std::string fps_number(double fps) {  // "%g": 30, 29.97
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", fps);
   return buf;
@@ -105,7 +105,7 @@ nlohmann::json options_json(const StyleTrainOptions& o) {
 void validate_style_train_options(const StyleTrainOptions& o) {
   auto bad = [](const std::string& what) { throw Error("style classifier training: " + what); };
   if (o.label_kind.empty()) bad("label kind must not be empty");
-  if (!(o.fps > 0 && std::isfinite(o.fps))) bad("fps must be positive, got " + fps_text(o.fps));
+  if (!(o.fps > 0 && std::isfinite(o.fps))) bad("fps must be positive, got " + fps_number(o.fps));
   if (o.window_frames < 3) bad("window must be at least 3 frames, got " + std::to_string(o.window_frames));
   if (o.stride < 1) bad("stride must be at least 1, got " + std::to_string(o.stride));
   if (!(o.heldout_fraction > 0 && o.heldout_fraction < 1))
@@ -205,7 +205,7 @@ StyleWindowSets style_window_sets(const std::vector<data::Clip>& all_clips, cons
   }
   if (win[0].empty()) {
     throw Error("style classifier training: no training window (every training clip is shorter than " +
-                std::to_string(o.window_frames) + " frames at " + fps_text(o.fps) + " fps)");
+                std::to_string(o.window_frames) + " frames at " + fps_number(o.fps) + " fps)");
   }
   auto cat_or_empty = [&](std::vector<torch::Tensor>& v, std::vector<int64_t> empty_shape, torch::Dtype dtype) {
     return v.empty() ? torch::empty(empty_shape, dtype) : torch::cat(v, 0);

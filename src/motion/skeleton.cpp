@@ -7,6 +7,7 @@
 #include <torch/torch.h>
 
 #include "funphase/core/error.h"
+#include "funphase/core/text.h"
 #include "funphase/motion/rotation.h"
 
 namespace funphase::motion {
@@ -98,25 +99,15 @@ const std::vector<std::string>& default_foot_patterns() {
   return patterns;
 }
 
-namespace {
-
-std::string lower(std::string text) {
-  std::transform(text.begin(), text.end(), text.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return text;
-}
-
-}  // namespace
-
 std::vector<int64_t> find_foot_joints(const Skeleton& skeleton, const std::vector<std::string>& patterns) {
   const size_t count = skeleton.names.size();
   std::vector<std::string> lowered_patterns;
   for (const auto& pattern : patterns) {
-    if (!pattern.empty()) lowered_patterns.push_back(lower(pattern));
+    if (!pattern.empty()) lowered_patterns.push_back(ascii_lower(pattern));
   }
   std::vector<char> matched(count, 0);
   for (size_t j = 0; j < count; ++j) {
-    const std::string name = lower(skeleton.names[j]);
+    const std::string name = ascii_lower(skeleton.names[j]);
     for (const auto& pattern : lowered_patterns) {
       if (name.find(pattern) != std::string::npos) {
         matched[j] = 1;

@@ -19,21 +19,13 @@
 #include "funphase/train/checkpoint.h"
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/losses.h"
+#include "funphase/train/run.h"
 
 namespace funphase::train {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-json parse_json_file(const fs::path& path) {
-  if (!fs::exists(path)) throw InputError(path.string(), 0, "missing (is this a funphase run folder?)");
-  try {
-    return json::parse(read_file(path));
-  } catch (const json::exception& e) {
-    throw InputError(path.string(), 0, std::string("malformed JSON: ") + e.what());
-  }
-}
 
 // The TrainOptions fields the PAE uses (deepphase_run.h).
 json train_options_json(const TrainOptions& o) {
@@ -150,7 +142,7 @@ void save_deepphase_run_config(const fs::path& dir, const DeepPhaseRunConfig& c)
 
 DeepPhaseRunConfig load_deepphase_run_config(const fs::path& dir) {
   const fs::path path = dir / run_files::kConfig;
-  json j = parse_json_file(path);
+  json j = read_run_json(path);
   if (!j.is_object() || j.value("model_kind", std::string()) != kDeepPhaseKind) {
     throw InputError(path.string(), 0, "not a DeepPhase run (no \"model_kind\": \"deepphase\")");
   }

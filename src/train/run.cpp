@@ -127,7 +127,9 @@ std::vector<motion::Vec3> vec3_list_from(const json& j) {
   return out;
 }
 
-json parse_json_file(const fs::path& path) {
+}  // namespace
+
+json read_run_json(const fs::path& path) {
   if (!fs::exists(path)) throw InputError(path.string(), 0, "missing (is this a funphase run folder?)");
   try {
     return json::parse(read_file(path));
@@ -135,7 +137,6 @@ json parse_json_file(const fs::path& path) {
     throw InputError(path.string(), 0, std::string("malformed JSON: ") + e.what());
   }
 }
-}  // namespace
 
 std::string run_fingerprint(const fs::path& run_dir) {
   if (!fs::is_regular_file(run_dir / run_files::kCheckpoint))
@@ -170,7 +171,7 @@ void save_run_config(const fs::path& dir, const RunConfig& c) {
 
 RunConfig load_run_config(const fs::path& dir) {
   const fs::path path = dir / run_files::kConfig;
-  json j = parse_json_file(path);
+  json j = read_run_json(path);
   if (j.is_object() && j.value("model_kind", std::string()) == "deepphase") {  // train/deepphase_run.h
     throw InputError(path.string(), 0, "a DeepPhase run (model_kind \"deepphase\"); this needs a FunPhase or Function AE run");
   }
@@ -217,7 +218,7 @@ void save_skeletons(const fs::path& dir, const std::vector<SkeletonCodes>& skele
 
 std::vector<SkeletonCodes> load_skeletons(const fs::path& dir) {
   const fs::path path = dir / run_files::kSkeletons;
-  json j = parse_json_file(path);
+  json j = read_run_json(path);
   std::vector<SkeletonCodes> out;
   try {
     for (const auto& s : j.at("skeletons")) {

@@ -91,6 +91,10 @@ inline constexpr const char* kMetrics = "metrics.json";
 // A fingerprint of a trained run's weights: checksum() of its checkpoint.pt, as
 // 16 hex digits. A diffusion or controller run records its autoencoder's when
 // it is created, and checks it whenever it is opened again.
+// One JSON file of a run folder, parsed. Throws funphase::InputError naming
+// the file when it is missing or not valid JSON.
+nlohmann::json read_run_json(const std::filesystem::path& path);
+
 std::string run_fingerprint(const std::filesystem::path& run_dir);
 // Throws funphase::Error naming `child_config`, `parent_run` and what changed
 // when `recorded` is not empty and differs from the parent's fingerprint now
