@@ -127,10 +127,6 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
   if ((a.resume && train::is_deepphase_run(a.out)) || (!a.resume && a.model == "deepphase")) {
     return run_deepphase(a, sub);
   }
-  // A DeepPhase preset read as a FunPhase one fails on its first missing key;
-  // say what was meant instead.
-  if (!a.resume && a.config.rfind("deepphase", 0) == 0)
-    throw Error("--config " + a.config + " is a DeepPhase preset: add --model deepphase");
   train::RunConfig config;
   if (a.resume) {
     config = train::load_run_config(a.out);

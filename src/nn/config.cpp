@@ -132,6 +132,10 @@ FunPhaseConfig load_preset(const std::string& name_or_path) {
   } catch (const nlohmann::json::parse_error& e) {
     throw InputError(path.string(), 0, std::string("invalid JSON: ") + e.what());
   }
+  // A DeepPhase preset would fail on its first missing key; say what was meant.
+  if (json.is_object() && json.contains("preset") && json["preset"].is_string() &&
+      json["preset"].get<std::string>().rfind("deepphase", 0) == 0)
+    throw InputError(path.string(), 0, "a DeepPhase preset: train it with --model deepphase");
   FunPhaseConfig config;
   try {
     config = json.get<FunPhaseConfig>();

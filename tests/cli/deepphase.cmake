@@ -19,7 +19,7 @@ cli_test(deepphase_run_as_funphase 1 "a DeepPhase run \\(model_kind" REQUIRES "c
   COMMAND decode ${OUT}/deepphase_run ${OUT}/jog_deepphase.json --out ${OUT}/never.bvh)
 cli_test(deepphase_funphase_preset 1 "paper.json: [a-z_]+: unknown key \\(is this a DeepPhase preset\\?\\)"
   COMMAND train --model deepphase --config paper --data synthetic --out ${OUT}/never)
-cli_test(funphase_deepphase_preset 1 "--config deepphase_small is a DeepPhase preset: add --model deepphase"
+cli_test(funphase_deepphase_preset 1 "deepphase_small.json: a DeepPhase preset: train it with --model deepphase"
   COMMAND train --config deepphase_small --data synthetic --out ${OUT}/never)
 cli_test(deepphase_short_window 1 "at least 4 frames"
   COMMAND train --model deepphase --config tiny --data synthetic --out ${OUT}/never --window 3)
