@@ -87,7 +87,9 @@ void to_json(nlohmann::json& json, const FunPhaseConfig& c) {
                         {"heat_probes", c.heat_probes},
                         {"heat_seed", c.heat_seed},
                         {"window_seconds", c.window_seconds},
-                        {"latent_at_query_time", c.latent_at_query_time}};
+                        {"latent_at_query_time", c.latent_at_query_time},
+                        {"root_trend", c.root_trend},
+                        {"root_velocity_input", c.root_velocity_input}};
 }
 
 void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
@@ -119,6 +121,8 @@ void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
   r.optional("heat_seed", out.heat_seed);
   r.optional("window_seconds", out.window_seconds);
   r.optional("latent_at_query_time", out.latent_at_query_time);
+  r.optional("root_trend", out.root_trend);
+  r.optional("root_velocity_input", out.root_velocity_input);
   r.finish();
   c = out;
 }

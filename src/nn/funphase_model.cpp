@@ -17,6 +17,16 @@ torch::Tensor circular_conv(torch::nn::Conv1d& conv, const torch::Tensor& x) {
 
 }  // namespace
 
+torch::Tensor root_velocity(const torch::Tensor& root, const torch::Tensor& times) {
+  TORCH_CHECK(root.dim() == 3 && times.dim() == 2 && root.size(0) == times.size(0) && root.size(1) == times.size(1),
+              "root_velocity: root [B,T,3] and times [B,T] expected");
+  const int64_t frames = root.size(1);
+  if (frames < 2) return torch::zeros_like(root);
+  auto dt = (times.slice(1, 1) - times.slice(1, 0, -1)).clamp_min(1e-6).unsqueeze(-1);  // [B,T-1,1]
+  auto forward = (root.slice(1, 1) - root.slice(1, 0, -1)) / dt;                         // [B,T-1,3]
+  return torch::cat({forward, forward.slice(1, -1)}, 1);
+}
+
 FunPhaseImpl::FunPhaseImpl(FunPhaseConfig config)
     : config_((config.validate(config.preset.empty() ? "config" : config.preset), std::move(config))),
       time_encoding_(config_.time_frequencies, config_.time_min_freq, config_.time_max_freq) {
@@ -24,7 +34,8 @@ FunPhaseImpl::FunPhaseImpl(FunPhaseConfig config)
   const int64_t time_dim = time_encoding_.dim();
   const int64_t tokens = c.joint_latents + c.root_latents;
   joint_embed = register_module("joint_embed", torch::nn::Linear(6 + c.joint_code_dim + time_dim, c.joint_dim));
-  root_embed = register_module("root_embed", torch::nn::Linear(3 + time_dim, c.root_dim));
+  const int64_t root_features = c.root_velocity_input ? 6 : 3;
+  root_embed = register_module("root_embed", torch::nn::Linear(root_features + time_dim, c.root_dim));
   joint_encoder = register_module(
       "joint_encoder", PerceiverEncoder(c.joint_dim, c.joint_latents, c.joint_encoder_blocks, c.encoder_depth,
                                         c.heads, c.mlp_ratio));
@@ -48,6 +59,7 @@ FunPhaseImpl::FunPhaseImpl(FunPhaseConfig config)
                                   PerceiverDecoder(c.joint_dim, c.joint_decoder_blocks, c.heads, c.mlp_ratio, 6));
   root_decoder = register_module("root_decoder",
                                  PerceiverDecoder(c.root_dim, c.root_decoder_blocks, c.heads, c.mlp_ratio, 3));
+  if (c.root_trend) root_trend = register_module("root_trend", torch::nn::Linear(c.root_dim, 3));
   xavier_init(*this);
 }
 
@@ -103,7 +115,9 @@ EncodeResult FunPhaseImpl::encode(const MotionInput& input) {
     key_mask = mask.unsqueeze(1).expand({batch, frames, joints}).reshape({batch, frames * joints});
   }
   torch::Tensor joint_latents = joint_encoder(joint_tokens, key_mask);  // [B,Lj,dj]
-  torch::Tensor root_tokens = root_embed(torch::cat({model_tensor(input.root), time_code}, -1));
+  torch::Tensor root = model_tensor(input.root);
+  if (c.root_velocity_input) root = torch::cat({root, root_velocity(root, model_tensor(input.times))}, -1);
+  torch::Tensor root_tokens = root_embed(torch::cat({root, time_code}, -1));
   torch::Tensor root_latents = root_encoder(root_tokens);  // [B,Lr,dr]
 
   // Tokens become the convolution's channels, the latent axis its length.
@@ -158,6 +172,13 @@ DecodeOutput FunPhaseImpl::decode(const torch::Tensor& decoder_latent, const Dec
   DecodeOutput out;
   out.rot6d = joint_decoder(joint_query(joint_features), joint_latents).view({batch, q_count, jq, 6});
   out.root = root_decoder(root_query(time_code), root_latents);  // [B,Q,3]
+  if (c.root_trend) {
+    // The window's travel as a line through its centre: velocity (root
+    // units per window) times the query's time from the centre.
+    torch::Tensor velocity = root_trend(root_latents.mean(1));                         // [B,3]
+    torch::Tensor from_centre = model_tensor(query.times) / c.window_seconds - 0.5;    // [B,Q]
+    out.root = out.root + from_centre.unsqueeze(-1) * velocity.unsqueeze(1);
+  }
   return out;
 }
 

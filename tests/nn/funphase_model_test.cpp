@@ -217,3 +217,68 @@ TEST(FunPhase, QueriesCanReadTheLatentAtTheirTime) {
   auto readout = model->named_parameters()["joint_query.fc1.weight"].grad().slice(1, -c.channels);
   EXPECT_GT(readout.abs().sum().item<double>(), 0.0);
 }
+
+TEST(FunPhase, RootTrendAddsALineThroughTheWindowCentre) {
+  FunPhaseConfig c = load_preset("tiny");
+  c.root_trend = true;
+  c.window_seconds = 0.5;
+  FunPhase model(c);
+  EXPECT_EQ(model->parameter_count() - FunPhase(load_preset("tiny"))->parameter_count(), c.root_dim * 3 + 3);
+  auto in = random_input(c, 2, 12, 5, 4);
+  auto latent = model->encode(in).decoder_latent.detach();
+  torch::NoGradGuard no_grad;
+  auto head = model->named_parameters()["root_trend.weight"];
+  auto bias = model->named_parameters()["root_trend.bias"];
+  head.zero_();
+  bias.zero_();
+  auto flat_out = model->decode(latent, query_of(in));
+  bias.copy_(torch::tensor({1.0f, -2.0f, 4.0f}));
+  auto sloped_out = model->decode(latent, query_of(in));
+  auto flat = flat_out.root, sloped = sloped_out.root;
+  // Frame t at t/60 s in a 0.5-s window: (t/60/0.5 - 0.5) · (1, -2, 4) on top.
+  for (int64_t t : {0, 5, 11}) {
+    const double from_centre = t / 60.0 / 0.5 - 0.5;
+    for (int64_t a = 0; a < 3; ++a) {
+      const double slope = a == 0 ? 1.0 : (a == 1 ? -2.0 : 4.0);
+      EXPECT_NEAR((sloped[1][t][a] - flat[1][t][a]).item<double>(), from_centre * slope, 1e-5) << t << "," << a;
+    }
+  }
+  // The rotations do not depend on it.
+  EXPECT_TRUE(torch::equal(sloped_out.rot6d, flat_out.rot6d));
+}
+
+TEST(FunPhase, RootVelocityIsTheForwardDifferencePerSecond) {
+  // x = 2t, y = t², z = 5 at irregular times 0, 0.1, 0.3, 0.6 s.
+  auto times = torch::tensor({{0.0f, 0.1f, 0.3f, 0.6f}});
+  auto root = torch::stack({2 * times, times * times, torch::full_like(times, 5.0f)}, -1);  // [1,4,3]
+  auto v = root_velocity(root, times);
+  ASSERT_EQ(v.sizes(), root.sizes());
+  const float y_slope[4] = {0.1f, 0.4f, 0.9f, 0.9f};  // (t1² − t0²)/(t1 − t0) = t0 + t1; the last repeats
+  for (int64_t t = 0; t < 4; ++t) {
+    EXPECT_NEAR(v[0][t][0].item<float>(), 2.0f, 1e-5) << t;
+    EXPECT_NEAR(v[0][t][1].item<float>(), y_slope[t], 1e-5) << t;
+    EXPECT_NEAR(v[0][t][2].item<float>(), 0.0f, 1e-6) << t;
+  }
+  EXPECT_TRUE(torch::equal(root_velocity(root.slice(1, 0, 1), times.slice(1, 0, 1)), torch::zeros({1, 1, 3})));
+}
+
+TEST(FunPhase, RootVelocityInputReachesTheEncoder) {
+  FunPhaseConfig c = load_preset("tiny");
+  c.root_velocity_input = true;
+  FunPhase model(c);
+  EXPECT_EQ(model->parameter_count() - FunPhase(load_preset("tiny"))->parameter_count(), 3 * c.root_dim);
+  auto in = random_input(c, 2, 12, 5, 5);
+  torch::NoGradGuard no_grad;
+  auto base = model->encode(in).latent;
+  // With the position columns of the root embedding zeroed, a constant
+  // shift of the root changes nothing (its velocity is the same), a ramp does.
+  auto shifted = in;
+  auto embed = model->named_parameters()["root_embed.weight"];
+  embed.slice(1, 0, 3).zero_();  // only the velocity (and time) columns left
+  auto flat = model->encode(in).latent;
+  shifted.root = in.root + 3.0f;
+  EXPECT_TRUE(torch::allclose(model->encode(shifted).latent, flat, 1e-5, 1e-6));
+  shifted.root = in.root + in.times.unsqueeze(-1);
+  EXPECT_FALSE(torch::allclose(model->encode(shifted).latent, flat, 1e-3, 1e-3));
+  EXPECT_FALSE(torch::allclose(base, flat, 1e-3, 1e-3));
+}

@@ -50,6 +50,18 @@ struct FunPhaseConfig {
   // cross-attending to all latent tokens (paper Fig. 2: "the functions are
   // evaluated at the coordinates given as input to the decoder").
   bool latent_at_query_time = false;
+  // The root decoder adds a straight line to its output: a velocity read
+  // from the window's root latents (their mean, one Linear) times the query's
+  // time from the window's centre, (t / window_seconds − 0.5). A window's
+  // root travels (a ramp from its first frame) while the latent is periodic
+  // on the window; without it the decoder must build the ramp from time
+  // features alone.
+  bool root_trend = false;
+  // The root encoder also reads the root's velocity (finite differences
+  // between consecutive input frames, per second; the last frame repeats
+  // the one before it): a walk's velocity is nearly constant and periodic
+  // where its position is a ramp. Needs increasing input times.
+  bool root_velocity_input = false;
 
   // Throws funphase::Error naming `source` and the offending key when a value
   // is out of range or the sizes are inconsistent.

@@ -2,12 +2,13 @@
 // ablation (config.use_phase = false: same network, no phase layer).
 //
 //   joint tokens (t,j): Linear([6D, joint code, time enc]) -> d_j ─ PerceiverEncoder -> [B,Lj,dj] ─ Linear -> [B,Lj,N] ┐
-//   root tokens  (t):   Linear([root, time enc])           -> d_r ─ PerceiverEncoder -> [B,Lr,dr] ─ Linear -> [B,Lr,N] ┤ cat
+//   root tokens  (t):   Linear([root (, velocity), time enc]) -> d_r ─ PerceiverEncoder -> [B,Lr,dr] ─ Linear -> [B,Lr,N] ┤ cat
 //   Conv1d(Lj+Lr -> C, kernel K, circular) over the latent axis -> latent [B,C,N]
 //   phase layer: latent -> (s,a,f,b) [B,C] each -> a·sin(2π(f·τ − s)) + b [B,C,N]    (FunPhase only)
 //   Conv1d(C -> Lj+Lr, kernel K, circular) -> split -> Linear -> [B,Lj,dj], [B,Lr,dr]
 //   joint queries (t',j'): MLP([joint code, time enc (, latent at t')]) -> PerceiverDecoder -> 6D
 //   root queries (t'):     MLP(time enc (, latent at t'))               -> PerceiverDecoder -> 3
+//                          (root_trend: + (t'/window − 0.5) · Linear(mean of root latents) -> 3)
 // Shapes and conventions in docs/model.md; phase conventions in phase_layer.h.
 //
 // All input tensors must be on the model's device; floating inputs are cast
@@ -61,6 +62,11 @@ struct DecodeOutput {
 // config with latent_at_query_time.
 torch::Tensor latent_at_times(const torch::Tensor& latent, const torch::Tensor& times, double window_seconds);
 
+// Per-frame velocity of root [B,T,3] at increasing times [B,T] (seconds):
+// forward differences, the last frame repeating the one before; zeros for a
+// single frame. Units: root units per second.
+torch::Tensor root_velocity(const torch::Tensor& root, const torch::Tensor& times);
+
 class FunPhaseImpl : public torch::nn::Module {
  public:
   // Validates the config (funphase::Error naming the bad key) and builds the
@@ -93,6 +99,7 @@ class FunPhaseImpl : public torch::nn::Module {
   torch::nn::Linear latent_to_joint{nullptr}, latent_to_root{nullptr};
   Mlp joint_query{nullptr}, root_query{nullptr};
   PerceiverDecoder joint_decoder{nullptr}, root_decoder{nullptr};
+  torch::nn::Linear root_trend{nullptr};  // config.root_trend only
 };
 TORCH_MODULE(FunPhase);
 
