@@ -69,6 +69,12 @@ TEST(Config, PresetsLoadAndRoundTrip) {
     EXPECT_EQ(nlohmann::json(again), json) << name;
   }
   EXPECT_FALSE(load_preset("small_function_ae").use_phase);
+  FunPhaseConfig trend = load_preset("tiny");
+  trend.root_trend = !trend.root_trend;
+  trend.root_velocity_input = !trend.root_velocity_input;
+  const FunPhaseConfig back = nlohmann::json(trend).get<FunPhaseConfig>();
+  EXPECT_EQ(back.root_trend, trend.root_trend);
+  EXPECT_EQ(back.root_velocity_input, trend.root_velocity_input);
   auto dir = funphase::testing::temp_dir("nn_config_save");
   FunPhaseConfig tiny = load_preset("tiny");
   save_config((dir / "saved.json").string(), tiny);
@@ -80,7 +86,8 @@ TEST(Config, JointCodesFollowTheConfig) {
   torch::Tensor a = torch::zeros({4, 4});
   for (int j = 1; j < 4; ++j) a[j - 1][j] = a[j][j - 1] = 1;
   FunPhaseConfig config = load_preset("tiny");
-  EXPECT_EQ(joint_codes_for(config, a).sizes(), torch::IntArrayRef({4, config.joint_code_dim}));
+  config.joint_code_dim = 4;
+  EXPECT_EQ(joint_codes_for(config, a).sizes(), torch::IntArrayRef({4, 4}));
   config.joint_code = "heat";
   config.heat_times = {1.0, 2.0};
   config.heat_probes = 0;  // default: joint_code_dim / times = 2
