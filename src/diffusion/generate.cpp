@@ -193,147 +193,193 @@ torch::Tensor encode_views(DiffusionRun& run, const std::vector<View>& views, in
 
 uint64_t window_seed(uint64_t seed, size_t window) { return seed + 0x9E3779B97F4A7C15ULL * window; }
 
-}  // namespace
-
-std::vector<GeneratedMotion> generate(DiffusionRun& run, const GenerateRequest& request) {
-  torch::NoGradGuard no_grad;
+void check_request(const DiffusionRun& run, const GenerateRequest& request) {
   if (request.count < 1) throw Error("--count must be >= 1");
   if (!(request.seconds >= 0)) throw Error("--seconds must be >= 0");
   if (!(request.fps >= 0)) throw Error("--fps must be > 0");
   if (request.keyframes && request.complete) throw Error("give either keyframes or a body to complete, not both");
   ddim_timesteps(run.schedule.timesteps(), request.sampling.steps);
-  const int64_t cls = request.style.empty() ? run.config.diffusion.model.classes : style_index(run, request.style);
-  const double fps = run.fps();
-  const int64_t W = run.window_frames();
-  const double out_fps = request.fps > 0 ? request.fps : fps;
-  const int64_t count = request.count;
+}
 
-  std::vector<GeneratedMotion> out(static_cast<size_t>(count));
-  std::vector<std::vector<torch::Tensor>> tokens(static_cast<size_t>(count));
-  auto sampling_for = [&](size_t k) {
-    SamplingOptions s = request.sampling;
-    s.seed = window_seed(request.sampling.seed, k);
-    return s;
-  };
-  auto finish = [&](const motion::Skeleton& skeleton, const std::vector<int64_t>& joints, const data::Clip* fill) {
-    for (int64_t i = 0; i < count; ++i) {
-      auto& m = out[static_cast<size_t>(i)];
-      m.tokens = torch::stack(tokens[static_cast<size_t>(i)]);
-      m.clip = train::decode_clip(run.ae, m.code, skeleton, out_fps, joints, fill);
-      m.clip.name = (request.style.empty() ? std::string("generated") : request.style) + "_" + std::to_string(i);
-      m.clip.source.clear();
-      if (!request.style.empty()) m.clip.labels[run.config.diffusion.train.label_kind] = request.style;
-    }
-    return out;
-  };
+// One generate() call: the request and the motions it builds window by window.
+struct Generation {
+  DiffusionRun& run;
+  const GenerateRequest& request;
+  int64_t cls;            // class index (the null class when unconditional)
+  double fps;             // the model's frame rate
+  int64_t window_frames;  // the model's window
+  double out_fps;
+  std::vector<GeneratedMotion> out;
+  std::vector<std::vector<torch::Tensor>> tokens;  // per motion, the sampled tokens of each window
+};
 
-  if (request.keyframes || request.complete) {
-    const bool keyframes = request.keyframes != nullptr;
-    const data::Clip& input = keyframes ? *request.keyframes : *request.complete;
-    if (keyframes && request.keyframe_every < 1) throw Error("--every must be >= 1");
-    Source src = prepare(run, input, keyframes ? "keyframes" : "completion input");
-    const int64_t T = src.clip.num_frames();
-    const int64_t Wc = std::min(W, T);
-    if (T < 2) throw Error("the input motion needs at least 2 frames at " + std::to_string(fps) + " fps");
-    std::vector<int64_t> kept;
-    if (!keyframes) {
-      if (request.joints.empty()) throw Error("list the joints to generate (--joints)");
-      const int64_t J = src.clip.num_joints();
-      std::vector<bool> generated(static_cast<size_t>(J), false);
-      for (int64_t j : request.joints) {
-        if (j < 0 || j >= J) throw Error("joint index " + std::to_string(j) + " outside the skeleton");
-        generated[static_cast<size_t>(j)] = true;
-      }
-      for (int64_t j = 0; j < J; ++j) {
-        if (!generated[static_cast<size_t>(j)]) kept.push_back(j);
-      }
-      if (kept.empty()) throw Error("every joint is listed: nothing is kept to complete (generate without --complete)");
-    }
-    const auto starts = train::overlapping_window_starts(T, Wc);
-    for (size_t k = 0; k < starts.size(); ++k) {
-      View v = view_of(run, src, starts[k], Wc, kept);
-      if (keyframes) {
-        std::vector<int64_t> rows;
-        for (int64_t f = 0; f < Wc; ++f) {
-          if ((starts[k] + f) % request.keyframe_every == 0 || f == Wc - 1) rows.push_back(f);
-        }
-        auto idx = torch::tensor(rows, torch::kInt64);
-        v.rot6d = v.rot6d.index_select(0, idx);
-        v.root = v.root.index_select(0, idx);
-        v.times = v.times.index_select(0, idx);
-      }
-      auto context = encode_views(run, {v}, src.skeleton, kept).expand({count, -1, -1}).contiguous();
-      auto z = sample_tokens(run, count, cls, context, sampling_for(k));
-      for (int64_t i = 0; i < count; ++i) {
-        tokens[static_cast<size_t>(i)].push_back(z[i]);
-        out[static_cast<size_t>(i)].code.windows.push_back(
-            tokens_to_window(run, z[i], starts[k], v.yaw, v.origin_x, v.origin_z));
-      }
-    }
-    for (auto& m : out) {
-      m.code.fps = fps;
-      m.code.frames = T;
-      m.code.window_frames = Wc;
-      m.code.skeleton = src.skeleton;
-    }
-    if (keyframes) return finish(input.skeleton, {}, nullptr);
-    return finish(input.skeleton, request.joints, &input);
-  }
+SamplingOptions sampling_for(const Generation& g, size_t window) {
+  SamplingOptions s = g.request.sampling;
+  s.seed = window_seed(g.request.sampling.seed, window);
+  return s;
+}
 
-  // Free generation, window by window.
-  const int64_t frames = request.seconds > 0 ? std::max<int64_t>(2, std::llround(request.seconds * fps)) : W;
-  const auto starts = train::overlapping_window_starts(frames, W);
-  const int64_t skeleton = 0;
-  const auto& skel = run.ae.skeletons.front().skeleton;
-  for (auto& m : out) {
-    m.code.fps = fps;
+// Window tokens z [C, D] of motion i, starting at frame `start` of a
+// canonical frame (yaw, origin) in the world.
+void append_window(Generation& g, int64_t i, const torch::Tensor& z, int64_t start, double yaw, double origin_x,
+                   double origin_z) {
+  g.tokens[static_cast<size_t>(i)].push_back(z);
+  g.out[static_cast<size_t>(i)].code.windows.push_back(tokens_to_window(g.run, z, start, yaw, origin_x, origin_z));
+}
+
+void set_code_layout(Generation& g, int64_t frames, int64_t window_frames, int64_t skeleton) {
+  for (auto& m : g.out) {
+    m.code.fps = g.fps;
     m.code.frames = frames;
-    m.code.window_frames = W;
+    m.code.window_frames = window_frames;
     m.code.skeleton = skeleton;
   }
+}
+
+// Decodes every motion's windows into its clip on `skeleton` at the output
+// rate (`joints` and `fill` as in train::decode_clip) and names it.
+std::vector<GeneratedMotion> finish(Generation& g, const motion::Skeleton& skeleton, const std::vector<int64_t>& joints,
+                                    const data::Clip* fill) {
+  const auto& request = g.request;
+  for (int64_t i = 0; i < request.count; ++i) {
+    auto& m = g.out[static_cast<size_t>(i)];
+    m.tokens = torch::stack(g.tokens[static_cast<size_t>(i)]);
+    m.clip = train::decode_clip(g.run.ae, m.code, skeleton, g.out_fps, joints, fill);
+    m.clip.name = (request.style.empty() ? std::string("generated") : request.style) + "_" + std::to_string(i);
+    m.clip.source.clear();
+    if (!request.style.empty()) m.clip.labels[g.run.config.diffusion.train.label_kind] = request.style;
+  }
+  return std::move(g.out);
+}
+
+// Body completion keeps every joint of the input but the listed ones.
+std::vector<int64_t> kept_joints(const GenerateRequest& request, int64_t J) {
+  if (request.joints.empty()) throw Error("list the joints to generate (--joints)");
+  std::vector<bool> generated(static_cast<size_t>(J), false);
+  for (int64_t j : request.joints) {
+    if (j < 0 || j >= J) throw Error("joint index " + std::to_string(j) + " outside the skeleton");
+    generated[static_cast<size_t>(j)] = true;
+  }
+  std::vector<int64_t> kept;
+  for (int64_t j = 0; j < J; ++j) {
+    if (!generated[static_cast<size_t>(j)]) kept.push_back(j);
+  }
+  if (kept.empty()) throw Error("every joint is listed: nothing is kept to complete (generate without --complete)");
+  return kept;
+}
+
+// Reduces the view of the window at `start` (`length` frames) to its
+// keyframes: the input frames at multiples of `every`, and its last frame.
+void keep_keyframe_rows(View& v, int64_t start, int64_t length, int64_t every) {
+  std::vector<int64_t> rows;
+  for (int64_t f = 0; f < length; ++f) {
+    if ((start + f) % every == 0 || f == length - 1) rows.push_back(f);
+  }
+  auto idx = torch::tensor(rows, torch::kInt64);
+  v.rot6d = v.rot6d.index_select(0, idx);
+  v.root = v.root.index_select(0, idx);
+  v.times = v.times.index_select(0, idx);
+}
+
+// Generation conditioned on an input motion (its keyframes, or its kept
+// joints), window by window over the input's length.
+std::vector<GeneratedMotion> generate_conditioned(Generation& g) {
+  const auto& request = g.request;
+  const bool keyframes = request.keyframes != nullptr;
+  const data::Clip& input = keyframes ? *request.keyframes : *request.complete;
+  if (keyframes && request.keyframe_every < 1) throw Error("--every must be >= 1");
+  Source src = prepare(g.run, input, keyframes ? "keyframes" : "completion input");
+  const int64_t T = src.clip.num_frames();
+  const int64_t Wc = std::min(g.window_frames, T);
+  if (T < 2) throw Error("the input motion needs at least 2 frames at " + std::to_string(g.fps) + " fps");
+  const std::vector<int64_t> kept = keyframes ? std::vector<int64_t>{} : kept_joints(request, src.clip.num_joints());
+  const auto starts = train::overlapping_window_starts(T, Wc);
+  for (size_t k = 0; k < starts.size(); ++k) {
+    View v = view_of(g.run, src, starts[k], Wc, kept);
+    if (keyframes) keep_keyframe_rows(v, starts[k], Wc, request.keyframe_every);
+    auto context = encode_views(g.run, {v}, src.skeleton, kept).expand({request.count, -1, -1}).contiguous();
+    auto z = sample_tokens(g.run, request.count, g.cls, context, sampling_for(g, k));
+    for (int64_t i = 0; i < request.count; ++i) append_window(g, i, z[i], starts[k], v.yaw, v.origin_x, v.origin_z);
+  }
+  set_code_layout(g, T, Wc, src.skeleton);
+  if (keyframes) return finish(g, input.skeleton, {}, nullptr);
+  return finish(g, input.skeleton, request.joints, &input);
+}
+
+// The overlap of window k with what motion i has so far, decoded from the
+// last two windows (the only ones covering it), in window k's canonical frame.
+View overlap_view(Generation& g, int64_t i, const std::vector<int64_t>& starts, size_t k) {
+  const int64_t skeleton = 0;
+  const auto& skel = g.run.ae.skeletons.front().skeleton;
+  const int64_t end = starts[k - 1] + g.window_frames;
+  const int64_t base = starts[k >= 2 ? k - 2 : 0];
+  train::ClipCode part;
+  part.fps = g.fps;
+  part.window_frames = g.window_frames;
+  part.skeleton = skeleton;
+  part.frames = end - base;
+  for (size_t w = (k >= 2 ? k - 2 : 0); w < k; ++w) {
+    auto wc = g.out[static_cast<size_t>(i)].code.windows[w];
+    wc.start_frame -= base;
+    part.windows.push_back(wc);
+  }
+  Source s;
+  s.clip = train::decode_clip(g.run.ae, part, skel, g.fps);
+  s.positions =
+      motion::forward_kinematics(motion::quat_to_matrix(s.clip.rotations), s.clip.root_positions, s.clip.skeleton)
+          .positions;
+  s.facing = data::find_facing_joints(skel);
+  s.skeleton = skeleton;
+  return view_of(g.run, s, starts[k] - base, end - starts[k], {});
+}
+
+// Free generation, window by window.
+std::vector<GeneratedMotion> generate_free(Generation& g) {
+  const auto& request = g.request;
+  const int64_t W = g.window_frames;
+  const int64_t frames = request.seconds > 0 ? std::max<int64_t>(2, std::llround(request.seconds * g.fps)) : W;
+  const auto starts = train::overlapping_window_starts(frames, W);
+  const int64_t skeleton = 0;
+  set_code_layout(g, frames, W, skeleton);
   for (size_t k = 0; k < starts.size(); ++k) {
     torch::Tensor context;
     std::vector<View> views;
     if (k > 0) {
-      // The overlap with what is generated so far, decoded from the last
-      // two windows (the only ones covering it), in window k's canonical frame.
-      const int64_t end = starts[k - 1] + W;
-      const int64_t base = starts[k >= 2 ? k - 2 : 0];
-      for (int64_t i = 0; i < count; ++i) {
-        train::ClipCode part;
-        part.fps = fps;
-        part.window_frames = W;
-        part.skeleton = skeleton;
-        part.frames = end - base;
-        for (size_t w = (k >= 2 ? k - 2 : 0); w < k; ++w) {
-          auto wc = out[static_cast<size_t>(i)].code.windows[w];
-          wc.start_frame -= base;
-          part.windows.push_back(wc);
-        }
-        Source s;
-        s.clip = train::decode_clip(run.ae, part, skel, fps);
-        s.positions = motion::forward_kinematics(motion::quat_to_matrix(s.clip.rotations), s.clip.root_positions,
-                                                 s.clip.skeleton)
-                          .positions;
-        s.facing = data::find_facing_joints(skel);
-        s.skeleton = skeleton;
-        views.push_back(view_of(run, s, starts[k] - base, end - starts[k], {}));
-      }
-      context = encode_views(run, views, skeleton, {});
+      for (int64_t i = 0; i < request.count; ++i) views.push_back(overlap_view(g, i, starts, k));
+      context = encode_views(g.run, views, skeleton, {});
     }
-    auto z = sample_tokens(run, count, cls, context, sampling_for(k));
-    for (int64_t i = 0; i < count; ++i) {
-      tokens[static_cast<size_t>(i)].push_back(z[i]);
+    auto z = sample_tokens(g.run, request.count, g.cls, context, sampling_for(g, k));
+    for (int64_t i = 0; i < request.count; ++i) {
       double yaw = 0, ox = 0, oz = 0;
       if (k > 0) {
         yaw = views[static_cast<size_t>(i)].yaw;
         ox = views[static_cast<size_t>(i)].origin_x;
         oz = views[static_cast<size_t>(i)].origin_z;
       }
-      out[static_cast<size_t>(i)].code.windows.push_back(tokens_to_window(run, z[i], starts[k], yaw, ox, oz));
+      append_window(g, i, z[i], starts[k], yaw, ox, oz);
     }
   }
-  return finish(skel, {}, nullptr);
+  return finish(g, g.run.ae.skeletons.front().skeleton, {}, nullptr);
+}
+
+}  // namespace
+
+std::vector<GeneratedMotion> generate(DiffusionRun& run, const GenerateRequest& request) {
+  torch::NoGradGuard no_grad;
+  check_request(run, request);
+  const int64_t cls = request.style.empty() ? run.config.diffusion.model.classes : style_index(run, request.style);
+  const double fps = run.fps();
+  const auto motions = static_cast<size_t>(request.count);
+  Generation g{run,
+               request,
+               cls,
+               fps,
+               run.window_frames(),
+               request.fps > 0 ? request.fps : fps,
+               std::vector<GeneratedMotion>(motions),
+               std::vector<std::vector<torch::Tensor>>(motions)};
+  if (request.keyframes || request.complete) return generate_conditioned(g);
+  return generate_free(g);
 }
 
 }  // namespace funphase::diffusion
