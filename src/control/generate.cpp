@@ -1,5 +1,6 @@
 #include "funphase/control/generate.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <vector>
@@ -24,6 +25,151 @@ std::array<double, 2> turn2(double x, double z, double yaw) {
 struct HistoryFrame {
   double x, z, fx, fz;  // world root ground position and facing direction
 };
+
+// The style asked for (the controller's first when none is) and its one-hot
+// input vector; no style and an undefined vector for a controller without.
+struct StyleChoice {
+  std::string name;
+  torch::Tensor one_hot;  // [styles]
+};
+
+StyleChoice choose_style(const ControllerRunInfo& info, const std::string& asked) {
+  StyleChoice style{asked, torch::Tensor()};
+  if (info.layout.styles > 0) {
+    if (style.name.empty()) style.name = info.styles.front();
+    auto pos = std::find(info.styles.begin(), info.styles.end(), style.name);
+    if (pos == info.styles.end()) {
+      std::string known;
+      for (const auto& s : info.styles) known += (known.empty() ? "" : ", ") + s;
+      throw Error("unknown style '" + style.name + "' (this controller knows " + known + ")");
+    }
+    style.one_hot = torch::zeros({info.layout.styles});
+    style.one_hot[pos - info.styles.begin()] = 1.0;
+  } else if (!style.name.empty()) {
+    throw Error("style '" + style.name + "' asked for, but this controller was trained without styles");
+  }
+  return style;
+}
+
+// The character while it walks the path, and the frames it has produced.
+struct Rollout {
+  double ox = 0, oz = 0, yaw = 0;     // world transform of the character frame
+  std::vector<HistoryFrame> history;  // one per frame, from frame -P·step
+  std::vector<double> predicted;      // the predicted future samples (character frame of the current frame)
+  torch::Tensor pose, phase;
+  std::vector<torch::Tensor> poses, phases;
+  std::vector<float> origins, yaws;
+};
+
+Rollout start_rollout(const StartState& start, const FeatureLayout& L, const ControlPath& path) {
+  const int64_t P = L.past, F = L.future, step = L.step_frames;
+  Rollout r;
+  // World transform of the character frame: the path's start, facing along it.
+  auto p0 = path.at(0);
+  r.ox = p0.x;
+  r.oz = p0.z;
+  r.yaw = p0.yaw;
+
+  // History of frames -P·step..0 from the start state's past samples
+  // (character frame -> world), linearly interpolated between samples.
+  auto st = start.trajectory.to(torch::kFloat64).contiguous();
+  const double* S = st.data_ptr<double>();
+  for (int64_t d = -P * step; d <= 0; ++d) {
+    const double u = static_cast<double>(d + P * step) / static_cast<double>(step);  // sample index from the oldest
+    const int64_t a = std::min<int64_t>(static_cast<int64_t>(std::floor(u)), P);
+    const int64_t b = std::min<int64_t>(a + 1, P);
+    const double w = u - static_cast<double>(a);
+    double v[4];
+    for (int c = 0; c < 4; ++c) v[c] = (1 - w) * S[4 * a + c] + w * S[4 * b + c];
+    auto pw = turn2(v[0], v[1], r.yaw);
+    auto dw = turn2(v[2], v[3], r.yaw);
+    const double n = std::max(1e-8, std::hypot(dw[0], dw[1]));
+    r.history.push_back({r.ox + pw[0], r.oz + pw[1], dw[0] / n, dw[1] / n});
+  }
+  // The predicted future samples (character frame of the current frame).
+  r.predicted.resize(static_cast<size_t>(4 * F));
+  for (int64_t i = 0; i < 4 * F; ++i) r.predicted[static_cast<size_t>(i)] = S[4 * (P + 1) + i];
+
+  r.pose = start.pose.clone();
+  r.phase = start.phase.defined() ? start.phase.clone() : torch::Tensor();
+  r.poses.push_back(r.pose);
+  if (r.phase.defined()) r.phases.push_back(r.phase);
+  r.origins = {static_cast<float>(r.ox), static_cast<float>(r.oz)};
+  r.yaws = {static_cast<float>(r.yaw)};
+  return r;
+}
+
+// The trajectory samples up to the current frame n into traj (character
+// frame): the past from the history, then the character itself.
+void write_past_trajectory(const Rollout& r, const FeatureLayout& L, int64_t n, std::vector<float>& traj) {
+  const int64_t P = L.past, step = L.step_frames;
+  // Past: where the character went.
+  for (int64_t k = -P; k < 0; ++k) {
+    const auto& h = r.history[static_cast<size_t>(n + k * step + P * step)];
+    auto pc = turn2(h.x - r.ox, h.z - r.oz, -r.yaw);
+    auto dc = turn2(h.fx, h.fz, -r.yaw);
+    float* q = &traj[static_cast<size_t>(4 * (k + P))];
+    q[0] = static_cast<float>(pc[0]);
+    q[1] = static_cast<float>(pc[1]);
+    q[2] = static_cast<float>(dc[0]);
+    q[3] = static_cast<float>(dc[1]);
+  }
+  float* now = &traj[static_cast<size_t>(4 * P)];
+  now[0] = 0;
+  now[1] = 0;
+  now[2] = 0;
+  now[3] = 1;
+}
+
+// The future trajectory samples into traj (character frame).
+void write_future_trajectory(const Rollout& r, const FeatureLayout& L, const ControlPath& path,
+                             const GenerateOptions& options, double dt, std::vector<float>& traj) {
+  const int64_t P = L.past, F = L.future, step = L.step_frames;
+  // Future: the prediction blended toward the path ahead.
+  double closest_d = 0;
+  auto here = path.closest(r.ox, r.oz, &closest_d);
+  for (int64_t i = 1; i <= F; ++i) {
+    const double tau = static_cast<double>(i * step) * dt;
+    auto target = path.at(here.s + here.speed * tau);
+    auto tc = turn2(target.x - r.ox, target.z - r.oz, -r.yaw);
+    auto tdir = turn2(std::sin(target.yaw), std::cos(target.yaw), -r.yaw);
+    const double ratio = static_cast<double>(i) / static_cast<double>(F);
+    const double wp = 1.0 - std::pow(1.0 - ratio, options.bias_position);
+    const double wd = 1.0 - std::pow(1.0 - ratio, options.bias_direction);
+    const double* pr = &r.predicted[static_cast<size_t>(4 * (i - 1))];
+    double dx = (1 - wd) * pr[2] + wd * tdir[0], dz = (1 - wd) * pr[3] + wd * tdir[1];
+    const double dn = std::max(1e-8, std::hypot(dx, dz));
+    float* q = &traj[static_cast<size_t>(4 * (P + i))];
+    q[0] = static_cast<float>((1 - wp) * pr[0] + wp * tc[0]);
+    q[1] = static_cast<float>((1 - wp) * pr[1] + wp * tc[1]);
+    q[2] = static_cast<float>(dx / dn);
+    q[3] = static_cast<float>(dz / dn);
+  }
+}
+
+// Moves the character by the controller's output y for one frame.
+void advance_frame(Rollout& r, const FeatureLayout& L, const torch::Tensor& y) {
+  const float* Y = y.data_ptr<float>();
+  // Root update, then the new state.
+  const int64_t ro = L.output_root_offset();
+  auto dw = turn2(Y[ro], Y[ro + 1], r.yaw);
+  r.ox += dw[0];
+  r.oz += dw[1];
+  r.yaw = wrap(r.yaw + Y[ro + 2]);
+  const int64_t fo = L.output_future_offset();
+  for (int64_t i = 0; i < 4 * L.future; ++i) r.predicted[static_cast<size_t>(i)] = Y[fo + i];
+  r.pose = y.slice(0, 0, L.pose_dim()).clone();
+  if (L.phase_dim > 0) {
+    auto update = y.slice(0, L.output_phase_offset(), L.output_phase_offset() + L.phase_dim);
+    r.phase = apply_phase_update(r.phase.unsqueeze(0), update.unsqueeze(0)).squeeze(0);
+    r.phases.push_back(r.phase);
+  }
+  r.history.push_back({r.ox, r.oz, std::sin(r.yaw), std::cos(r.yaw)});
+  r.poses.push_back(r.pose);
+  r.origins.push_back(static_cast<float>(r.ox));
+  r.origins.push_back(static_cast<float>(r.oz));
+  r.yaws.push_back(static_cast<float>(r.yaw));
+}
 
 }  // namespace
 
@@ -73,126 +219,22 @@ Generated generate_along_path(TrainedController& controller, const ControlPath& 
   if (!(options.seconds > 0) || !std::isfinite(options.seconds)) throw Error("--seconds must be > 0");
   const int64_t frames = std::max<int64_t>(2, std::llround(options.seconds * info.fps));
   // Style and start state.
-  torch::Tensor style;
-  std::string style_name = options.style;
-  if (L.styles > 0) {
-    if (style_name.empty()) style_name = info.styles.front();
-    auto pos = std::find(info.styles.begin(), info.styles.end(), style_name);
-    if (pos == info.styles.end()) {
-      std::string known;
-      for (const auto& s : info.styles) known += (known.empty() ? "" : ", ") + s;
-      throw Error("unknown style '" + style_name + "' (this controller knows " + known + ")");
-    }
-    style = torch::zeros({L.styles});
-    style[pos - info.styles.begin()] = 1.0;
-  } else if (!style_name.empty()) {
-    throw Error("style '" + style_name + "' asked for, but this controller was trained without styles");
-  }
-  auto start_it = controller.starts.find(style_name);
+  const StyleChoice style = choose_style(info, options.style);
+  auto start_it = controller.starts.find(style.name);
   if (start_it == controller.starts.end()) start_it = controller.starts.begin();
-  const StartState& start = start_it->second;
+  Rollout r = start_rollout(start_it->second, L, path);
 
-  const int64_t P = L.past, F = L.future, step = L.step_frames, J = L.joints;
-  const int64_t points = L.trajectory_points();
   const double dt = 1.0 / info.fps;
-
-  // World transform of the character frame: the path's start, facing along it.
-  auto p0 = path.at(0);
-  double ox = p0.x, oz = p0.z, yaw = p0.yaw;
-
-  // History of frames -P·step..0 from the start state's past samples
-  // (character frame -> world), linearly interpolated between samples.
-  auto st = start.trajectory.to(torch::kFloat64).contiguous();
-  const double* S = st.data_ptr<double>();
-  std::vector<HistoryFrame> history;
-  for (int64_t d = -P * step; d <= 0; ++d) {
-    const double u = static_cast<double>(d + P * step) / static_cast<double>(step);  // sample index from the oldest
-    const int64_t a = std::min<int64_t>(static_cast<int64_t>(std::floor(u)), P);
-    const int64_t b = std::min<int64_t>(a + 1, P);
-    const double w = u - static_cast<double>(a);
-    double v[4];
-    for (int c = 0; c < 4; ++c) v[c] = (1 - w) * S[4 * a + c] + w * S[4 * b + c];
-    auto pw = turn2(v[0], v[1], yaw);
-    auto dw = turn2(v[2], v[3], yaw);
-    const double n = std::max(1e-8, std::hypot(dw[0], dw[1]));
-    history.push_back({ox + pw[0], oz + pw[1], dw[0] / n, dw[1] / n});
-  }
-  // The predicted future samples (character frame of the current frame).
-  std::vector<double> predicted(static_cast<size_t>(4 * F));
-  for (int64_t i = 0; i < 4 * F; ++i) predicted[static_cast<size_t>(i)] = S[4 * (P + 1) + i];
-
-  torch::Tensor pose = start.pose.clone();
-  torch::Tensor phase = start.phase.defined() ? start.phase.clone() : torch::Tensor();
-  std::vector<torch::Tensor> poses{pose}, phases;
-  if (phase.defined()) phases.push_back(phase);
-  std::vector<float> origins{static_cast<float>(ox), static_cast<float>(oz)}, yaws{static_cast<float>(yaw)};
-
-  std::vector<float> traj(static_cast<size_t>(4 * points));
+  std::vector<float> traj(static_cast<size_t>(4 * L.trajectory_points()));
   for (int64_t n = 0; n + 1 < frames; ++n) {
-    // Past: where the character went.
-    for (int64_t k = -P; k < 0; ++k) {
-      const auto& h = history[static_cast<size_t>(n + k * step + P * step)];
-      auto pc = turn2(h.x - ox, h.z - oz, -yaw);
-      auto dc = turn2(h.fx, h.fz, -yaw);
-      float* q = &traj[static_cast<size_t>(4 * (k + P))];
-      q[0] = static_cast<float>(pc[0]);
-      q[1] = static_cast<float>(pc[1]);
-      q[2] = static_cast<float>(dc[0]);
-      q[3] = static_cast<float>(dc[1]);
-    }
-    float* now = &traj[static_cast<size_t>(4 * P)];
-    now[0] = 0;
-    now[1] = 0;
-    now[2] = 0;
-    now[3] = 1;
-    // Future: the prediction blended toward the path ahead.
-    double closest_d = 0;
-    auto here = path.closest(ox, oz, &closest_d);
-    for (int64_t i = 1; i <= F; ++i) {
-      const double tau = static_cast<double>(i * step) * dt;
-      auto target = path.at(here.s + here.speed * tau);
-      auto tc = turn2(target.x - ox, target.z - oz, -yaw);
-      auto tdir = turn2(std::sin(target.yaw), std::cos(target.yaw), -yaw);
-      const double r = static_cast<double>(i) / static_cast<double>(F);
-      const double wp = 1.0 - std::pow(1.0 - r, options.bias_position);
-      const double wd = 1.0 - std::pow(1.0 - r, options.bias_direction);
-      const double* pr = &predicted[static_cast<size_t>(4 * (i - 1))];
-      double dx = (1 - wd) * pr[2] + wd * tdir[0], dz = (1 - wd) * pr[3] + wd * tdir[1];
-      const double dn = std::max(1e-8, std::hypot(dx, dz));
-      float* q = &traj[static_cast<size_t>(4 * (P + i))];
-      q[0] = static_cast<float>((1 - wp) * pr[0] + wp * tc[0]);
-      q[1] = static_cast<float>((1 - wp) * pr[1] + wp * tc[1]);
-      q[2] = static_cast<float>(dx / dn);
-      q[3] = static_cast<float>(dz / dn);
-    }
-    std::vector<torch::Tensor> in{torch::from_blob(traj.data(), {4 * points}, torch::kFloat32), pose};
-    if (L.styles > 0) in.push_back(style);
-    if (L.phase_dim > 0) in.push_back(phase);
+    write_past_trajectory(r, L, n, traj);
+    write_future_trajectory(r, L, path, options, dt, traj);
+    std::vector<torch::Tensor> in{torch::from_blob(traj.data(), {L.trajectory_dim()}, torch::kFloat32), r.pose};
+    if (L.styles > 0) in.push_back(style.one_hot);
+    if (L.phase_dim > 0) in.push_back(r.phase);
     auto x = torch::cat(in, 0);
-    auto g = L.phase_dim > 0 ? phase : pose.slice(0, L.pose_vel_offset(), L.pose_dim());
-    auto y = controller.net->predict(x, g).contiguous();
-    const float* Y = y.data_ptr<float>();
-
-    // Root update, then the new state.
-    const int64_t ro = L.output_root_offset();
-    auto dw = turn2(Y[ro], Y[ro + 1], yaw);
-    ox += dw[0];
-    oz += dw[1];
-    yaw = wrap(yaw + Y[ro + 2]);
-    const int64_t fo = L.output_future_offset();
-    for (int64_t i = 0; i < 4 * F; ++i) predicted[static_cast<size_t>(i)] = Y[fo + i];
-    pose = y.slice(0, 0, L.pose_dim()).clone();
-    if (L.phase_dim > 0) {
-      phase = apply_phase_update(phase.unsqueeze(0),
-                                 y.slice(0, L.output_phase_offset(), L.output_phase_offset() + L.phase_dim).unsqueeze(0))
-                  .squeeze(0);
-      phases.push_back(phase);
-    }
-    history.push_back({ox, oz, std::sin(yaw), std::cos(yaw)});
-    poses.push_back(pose);
-    origins.push_back(static_cast<float>(ox));
-    origins.push_back(static_cast<float>(oz));
-    yaws.push_back(static_cast<float>(yaw));
+    auto g = L.phase_dim > 0 ? r.phase : r.pose.slice(0, L.pose_vel_offset(), L.pose_dim());
+    advance_frame(r, L, controller.net->predict(x, g).contiguous());
   }
 
   Generated out;
@@ -200,12 +242,12 @@ Generated generate_along_path(TrainedController& controller, const ControlPath& 
   clip.name = "control";
   clip.skeleton = info.skeleton;
   clip.fps = info.fps;
-  if (!style_name.empty()) clip.labels["style"] = style_name;
-  auto origin_t = torch::tensor(origins, torch::kFloat32).view({frames, 2});
-  auto yaw_t = torch::tensor(yaws, torch::kFloat32);
-  pose_to_clip(torch::stack(poses, 0), origin_t, yaw_t, J, clip.rotations, clip.root_positions);
+  if (!style.name.empty()) clip.labels["style"] = style.name;
+  auto origin_t = torch::tensor(r.origins, torch::kFloat32).view({frames, 2});
+  auto yaw_t = torch::tensor(r.yaws, torch::kFloat32);
+  pose_to_clip(torch::stack(r.poses, 0), origin_t, yaw_t, L.joints, clip.rotations, clip.root_positions);
   data::validate_clip(clip);
-  if (!phases.empty()) out.phase = torch::stack(phases, 0);
+  if (!r.phases.empty()) out.phase = torch::stack(r.phases, 0);
   out.error = following_error(clip, path);
   return out;
 }
