@@ -258,9 +258,8 @@ double thigh_forward_fraction(const GaitStyle& g, const LegGeometry& leg, double
   return std::atan2(s, c) / kTwoPi;
 }
 
-}  // namespace
-
-Clip synthesize_gait(const GaitStyle& style, double seconds, double fps, uint64_t seed, double heading_rad) {
+// Frames of a clip of `seconds` at `fps`, after checking the arguments.
+int64_t checked_frame_count(const GaitStyle& style, double seconds, double fps, double heading_rad) {
   validate_gait_style(style);
   if (!std::isfinite(seconds) || seconds <= 0.0) throw Error("synthesize_gait: seconds must be > 0 and finite");
   if (!std::isfinite(fps) || fps <= 0.0) throw Error("synthesize_gait: fps must be > 0 and finite");
@@ -270,98 +269,155 @@ Clip synthesize_gait(const GaitStyle& style, double seconds, double fps, uint64_
     throw Error("synthesize_gait: seconds * fps = " + std::to_string(seconds * fps) +
                 " frames; need between 2 and 1e7");
   }
-  const auto frames = static_cast<int64_t>(frames_real);
+  return static_cast<int64_t>(frames_real);
+}
 
-  Clip clip;
-  clip.skeleton = synthetic_biped();
-  clip.fps = fps;
-  const BipedJoints b(clip.skeleton);
-  const int64_t joints = clip.skeleton.num_joints();
+// What stays fixed over one synthesized clip: the style and skeleton, what
+// the seed drew, and the root height and thigh timing fitted to the legs.
+struct GaitPlan {
+  const GaitStyle& style;
+  const BipedJoints biped;
+  const LegGeometry leg;
+  const double fps;
+  double cycle0 = 0.0;  // left-leg cycle fraction at t = 0
+  double start_x = 0.0, start_z = 0.0;
+  std::vector<Euler> quirk;  // per joint, added to every frame's pose
+  double thigh_forward = 0.0, root_base = 0.0;
 
-  const LegGeometry leg(clip.skeleton, b);
-
-  SplitMix64 random(seed);
-  const double cycle0 = random.uniform();  // left-leg cycle fraction at t = 0
-  const double start_x = random.uniform(-100.0, 100.0);
-  const double start_z = random.uniform(-100.0, 100.0);
-  // An actor's idiosyncrasy: constant offsets up to 2 degrees on the upper
-  // body (constant, so no frequency content is added; the legs are left
-  // exact so the feet stay planted).
-  std::vector<Euler> quirk(static_cast<size_t>(joints));
-  const double quirk_max = 2.0 * M_PI / 180.0;
-  for (int64_t j : {b.spine, b.chest, b.neck, b.head, b.shoulder[0], b.shoulder[1], b.arm[0], b.arm[1], b.forearm[0],
-                    b.forearm[1], b.hand[0], b.hand[1]}) {
-    quirk[j] = {random.uniform(-quirk_max, quirk_max), random.uniform(-quirk_max, quirk_max),
-                random.uniform(-quirk_max, quirk_max)};
+  GaitPlan(const GaitStyle& gait, const motion::Skeleton& skeleton, double frame_rate, uint64_t seed)
+      : style(gait), biped(skeleton), leg(skeleton, biped), fps(frame_rate) {
+    const BipedJoints& b = biped;
+    SplitMix64 random(seed);
+    cycle0 = random.uniform();
+    start_x = random.uniform(-100.0, 100.0);
+    start_z = random.uniform(-100.0, 100.0);
+    // An actor's idiosyncrasy: constant offsets up to 2 degrees on the upper
+    // body (constant, so no frequency content is added; the legs are left
+    // exact so the feet stay planted).
+    quirk.resize(static_cast<size_t>(skeleton.num_joints()));
+    const double quirk_max = 2.0 * M_PI / 180.0;
+    for (int64_t j : {b.spine, b.chest, b.neck, b.head, b.shoulder[0], b.shoulder[1], b.arm[0], b.arm[1],
+                      b.forearm[0], b.forearm[1], b.hand[0], b.hand[1]}) {
+      quirk[j] = {random.uniform(-quirk_max, quirk_max), random.uniform(-quirk_max, quirk_max),
+                  random.uniform(-quirk_max, quirk_max)};
+    }
+    fit_root();
   }
-  auto cycle_at = [&](int64_t t, double shift) {
+
+  // Cycle fraction of frame t, `shift` cycles after the left leg's.
+  double cycle_at(int64_t t, double shift) const {
     const double u = style.stride_hz * static_cast<double>(t) / fps + cycle0 + shift;
     return u - std::floor(u);
-  };
+  }
 
+ private:
   // The root is as high as lets both legs reach their planted feet, less
   // the crouch asked for by knee_bend_rad; a swing foot out of reach would
   // only be lifted a little less. The pelvis twist and the arms follow the
   // thigh's fundamental, which depends (weakly) on the root height and the
   // pelvis: start from a triangle wave's peak, measure it once on the IK legs.
-  double thigh_forward = (style.duty_factor - 0.5) / 2.0;
-  double root_base = highest_root_base(style, leg, thigh_forward);
-  thigh_forward = thigh_forward_fraction(style, leg, root_base, thigh_forward);
-  root_base = highest_root_base(style, leg, thigh_forward);
-  const double a = leg.thigh, s = leg.shin;
-  root_base -= (a + s) - std::sqrt(a * a + s * s + 2 * a * s * std::cos(style.knee_bend_rad));
+  void fit_root() {
+    thigh_forward = (style.duty_factor - 0.5) / 2.0;
+    root_base = highest_root_base(style, leg, thigh_forward);
+    thigh_forward = thigh_forward_fraction(style, leg, root_base, thigh_forward);
+    root_base = highest_root_base(style, leg, thigh_forward);
+    const double a = leg.thigh, s = leg.shin;
+    root_base -= (a + s) - std::sqrt(a * a + s * s + 2 * a * s * std::cos(style.knee_bend_rad));
+  }
+};
 
+// Both legs of frame t by inverse kinematics: knee, foot and toe into pose;
+// the solutions also give the thighs' heading-frame rotations.
+std::array<LegSolution, 2> pose_legs(const GaitPlan& plan, int64_t t, const PelvisPlan& pelvis, double root_height,
+                                     std::vector<Euler>& pose) {
+  const BipedJoints& b = plan.biped;
+  std::array<LegSolution, 2> legs{};
+  for (size_t i = 0; i < 2; ++i) {
+    const FootPlan foot = plan_foot(plan.style, plan.leg, plan.cycle_at(t, 0.5 * static_cast<double>(i)));
+    const motion::Vec3 v = hip_to_ankle(foot, pelvis, plan.leg.hip_offset[i], root_height);
+    const LegSolution ik = solve_leg(plan.leg, v);
+    pose[b.leg[i]] = {0.0, ik.knee_flexion, 0.0};
+    // The foot keeps its planned pitch in the leg's plane, toes turned out a little.
+    const double toe_out = (i == 0 ? 1.0 : -1.0) * 0.06;
+    pose[b.foot[i]] = {0.0, ik.thigh_pitch - ik.knee_flexion + foot.pitch, toe_out};
+    pose[b.toe[i]] = {0.0, foot.toe_bend, 0.0};
+    legs[i] = ik;
+  }
+  return legs;
+}
+
+// Every frame of the clip, float64.
+struct GaitFrames {
+  torch::Tensor angles;  // [T, J, 3] Euler angles (z, x, y); the thighs' are replaced by `thighs`
+  torch::Tensor thighs;  // [T, 2, 3] heading-frame thigh rotations
+  torch::Tensor root;    // [T, 3] world root positions
+};
+
+GaitFrames sample_frames(const GaitPlan& plan, int64_t frames, int64_t joints, double heading_rad) {
+  const GaitStyle& style = plan.style;
   const double forward_x = std::sin(heading_rad), forward_z = std::cos(heading_rad);
   const double left_x = std::cos(heading_rad), left_z = -std::sin(heading_rad);
-  torch::Tensor angles = torch::empty({frames, joints, 3}, torch::kFloat64);
-  torch::Tensor thighs = torch::empty({frames, 2, 3}, torch::kFloat64);  // heading-frame thigh rotations
-  torch::Tensor root = torch::empty({frames, 3}, torch::kFloat64);
-  auto angle_acc = angles.accessor<double, 3>();
-  auto thigh_acc = thighs.accessor<double, 3>();
-  auto root_acc = root.accessor<double, 2>();
+  GaitFrames out;
+  out.angles = torch::empty({frames, joints, 3}, torch::kFloat64);
+  out.thighs = torch::empty({frames, 2, 3}, torch::kFloat64);
+  out.root = torch::empty({frames, 3}, torch::kFloat64);
+  auto angle_acc = out.angles.accessor<double, 3>();
+  auto thigh_acc = out.thighs.accessor<double, 3>();
+  auto root_acc = out.root.accessor<double, 2>();
   std::vector<Euler> pose(static_cast<size_t>(joints));
   for (int64_t t = 0; t < frames; ++t) {
-    const double u = cycle_at(t, 0.0);
-    const PelvisPlan pelvis = plan_pelvis(style, u, thigh_forward);
-    const double root_height = root_base + pelvis.bounce;
-    pose_upper_body(style, b, pelvis, u, thigh_forward, pose);
+    const double u = plan.cycle_at(t, 0.0);
+    const PelvisPlan pelvis = plan_pelvis(style, u, plan.thigh_forward);
+    const double root_height = plan.root_base + pelvis.bounce;
+    pose_upper_body(style, plan.biped, pelvis, u, plan.thigh_forward, pose);
+    const std::array<LegSolution, 2> legs = pose_legs(plan, t, pelvis, root_height, pose);
     for (size_t i = 0; i < 2; ++i) {
-      const FootPlan foot = plan_foot(style, leg, cycle_at(t, 0.5 * static_cast<double>(i)));
-      const motion::Vec3 v = hip_to_ankle(foot, pelvis, leg.hip_offset[i], root_height);
-      const LegSolution ik = solve_leg(leg, v);
-      pose[b.leg[i]] = {0.0, ik.knee_flexion, 0.0};
-      // The foot keeps its planned pitch in the leg's plane, toes turned out a little.
-      const double toe_out = (i == 0 ? 1.0 : -1.0) * 0.06;
-      pose[b.foot[i]] = {0.0, ik.thigh_pitch - ik.knee_flexion + foot.pitch, toe_out};
-      pose[b.toe[i]] = {0.0, foot.toe_bend, 0.0};
-      thigh_acc[t][i][0] = ik.roll;
-      thigh_acc[t][i][1] = -ik.thigh_pitch;
+      thigh_acc[t][i][0] = legs[i].roll;
+      thigh_acc[t][i][1] = -legs[i].thigh_pitch;
       thigh_acc[t][i][2] = 0.0;
     }
     for (int64_t j = 0; j < joints; ++j) {
-      angle_acc[t][j][0] = pose[j].z + quirk[j].z;
-      angle_acc[t][j][1] = pose[j].x + quirk[j].x;
-      angle_acc[t][j][2] = pose[j].y + quirk[j].y;
+      angle_acc[t][j][0] = pose[j].z + plan.quirk[j].z;
+      angle_acc[t][j][1] = pose[j].x + plan.quirk[j].x;
+      angle_acc[t][j][2] = pose[j].y + plan.quirk[j].y;
     }
-    const double along = style.speed_cm_s * static_cast<double>(t) / fps;
-    root_acc[t][0] = start_x + along * forward_x + pelvis.lateral * left_x;
+    const double along = style.speed_cm_s * static_cast<double>(t) / plan.fps;
+    root_acc[t][0] = plan.start_x + along * forward_x + pelvis.lateral * left_x;
     root_acc[t][1] = root_height;
-    root_acc[t][2] = start_z + along * forward_z + pelvis.lateral * left_z;
+    root_acc[t][2] = plan.start_z + along * forward_z + pelvis.lateral * left_z;
   }
+  return out;
+}
 
-  torch::Tensor local = motion::euler_to_matrix(angles, "ZXY");
+// Local joint rotation matrices [T, J, 3, 3] of the sampled frames.
+torch::Tensor local_joint_rotations(const GaitFrames& f, const BipedJoints& b, double heading_rad) {
+  torch::Tensor local = motion::euler_to_matrix(f.angles, "ZXY");
   // Thighs relative to the pelvis: L_thigh = R_pelvis^T * G_thigh.
   torch::Tensor pelvis_transposed = local.select(1, b.hips).transpose(-1, -2);
-  torch::Tensor thigh_global = motion::euler_to_matrix(thighs, "ZXY");
+  torch::Tensor thigh_global = motion::euler_to_matrix(f.thighs, "ZXY");
   for (size_t i = 0; i < 2; ++i) {
     local.select(1, b.up_leg[i]).copy_(torch::matmul(pelvis_transposed, thigh_global.select(1, static_cast<int64_t>(i))));
   }
   // The heading turns the whole body: it is composed in front of the pelvis.
   torch::Tensor heading = motion::rotation_about_y(torch::tensor(heading_rad, torch::kFloat64));
   local.select(1, b.hips).copy_(torch::matmul(heading, local.select(1, b.hips)));
+  return local;
+}
+
+}  // namespace
+
+Clip synthesize_gait(const GaitStyle& style, double seconds, double fps, uint64_t seed, double heading_rad) {
+  const int64_t frames = checked_frame_count(style, seconds, fps, heading_rad);
+
+  Clip clip;
+  clip.skeleton = synthetic_biped();
+  clip.fps = fps;
+  const GaitPlan plan(style, clip.skeleton, fps, seed);
+  const GaitFrames sampled = sample_frames(plan, frames, clip.skeleton.num_joints(), heading_rad);
+  torch::Tensor local = local_joint_rotations(sampled, plan.biped, heading_rad);
 
   clip.rotations = motion::quat_normalize(motion::matrix_to_quat(local)).to(torch::kFloat32).contiguous();
-  clip.root_positions = root.to(torch::kFloat32).contiguous();
+  clip.root_positions = sampled.root.to(torch::kFloat32).contiguous();
   clip.name = "synthetic_" + style.name;
   clip.labels["style"] = style.name;
   clip.labels["stride_hz"] = decimal(style.stride_hz);
