@@ -186,6 +186,10 @@ std::function<int()> setup(CLI::App& sub) {
                  "share of steps whose encoder sees the whole window regardless of --input-times")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  sub.add_option("--speed-augment", a->train.speed_augment,
+                 "play each training window at a random speed in [1-A, 1+A] (0: as recorded)")
+      ->check(CLI::Range(0.0, 0.49))
+      ->capture_default_str();
   sub.add_option("--continuous-times", a->train.continuous_query_times,
                  "decode at random times between frames against interpolated truth (1) or at frames (0)")
       ->capture_default_str();

@@ -1,6 +1,7 @@
 #include "funphase/data/dataset.h"
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 #include <string>
 
@@ -101,19 +102,65 @@ int64_t MotionDataset::label_index(const std::string& kind, const std::string& v
   return pos != it->second.end() && *pos == value ? pos - it->second.begin() : -1;
 }
 
+WindowRef at_speed(const WindowRef& ref, double speed, int64_t clip_frames, int64_t window_frames) {
+  if (!std::isfinite(speed) || speed <= 0.0) throw Error("at_speed: speed must be finite and > 0");
+  WindowRef out = ref;
+  const double last = static_cast<double>(clip_frames - 1);
+  const double span = static_cast<double>(window_frames - 1);
+  out.speed = window_frames > 1 ? std::min(speed, last / span) : speed;
+  const double latest_start = std::floor(last - span * out.speed + 1e-9);
+  out.start = std::clamp<int64_t>(ref.start, 0, std::max<int64_t>(0, static_cast<int64_t>(latest_start)));
+  return out;
+}
+
+namespace {
+
+// Rotations [T,J,4], root [T,3] and FK positions [T,J,3] of `frames` frames of
+// `clip` from `start`, `speed` clip frames apart (between frames: SLERP of
+// rotations, linear root; FK of those).
+struct Resampled {
+  torch::Tensor rotations, root, positions;
+};
+Resampled resampled_frames(const Clip& clip, int64_t start, int64_t frames, double speed) {
+  auto at = torch::arange(frames, torch::kFloat64).mul(speed).add(static_cast<double>(start));
+  auto lo = at.floor().clamp_max(static_cast<double>(clip.num_frames() - 1));
+  auto weight = (at - lo).to(clip.rotations.scalar_type());  // [T]
+  auto lo_index = lo.to(torch::kInt64);
+  auto hi_index = (lo_index + 1).clamp_max(clip.num_frames() - 1);
+  Resampled r;
+  r.rotations = motion::quat_slerp(clip.rotations.index_select(0, lo_index), clip.rotations.index_select(0, hi_index),
+                                   weight.view({frames, 1, 1}));
+  auto w_root = weight.to(clip.root_positions.scalar_type()).unsqueeze(1);
+  r.root = clip.root_positions.index_select(0, lo_index) * (1 - w_root) +
+           clip.root_positions.index_select(0, hi_index) * w_root;
+  r.positions = motion::forward_kinematics(motion::quat_to_matrix(r.rotations), r.root, clip.skeleton).positions;
+  return r;
+}
+
+}  // namespace
+
 Window MotionDataset::window(const WindowRef& ref) const {
   if (ref.clip < 0 || ref.clip >= static_cast<int64_t>(clips_.size()))
     throw Error("window: clip " + std::to_string(ref.clip) + " is not in the dataset of " +
                 std::to_string(clips_.size()) + " clips");
   const Clip& clip = clips_[ref.clip];
   const int64_t frames = options_.window_frames;
-  if (ref.start < 0 || ref.start + frames > clip.num_frames())
-    throw Error("window: frames [" + std::to_string(ref.start) + ", " + std::to_string(ref.start + frames) +
-                ") are not inside clip '" + clip.name + "' of " + std::to_string(clip.num_frames()) + " frames");
+  if (!std::isfinite(ref.speed) || ref.speed <= 0.0)
+    throw Error("window: speed " + std::to_string(ref.speed) + " must be finite and > 0");
+  const double last = static_cast<double>(ref.start) + static_cast<double>(frames - 1) * ref.speed;
+  if (ref.start < 0 || last > static_cast<double>(clip.num_frames() - 1) + 1e-9)
+    throw Error("window: frames [" + std::to_string(ref.start) + ", " + std::to_string(last) + "] are not inside clip '" +
+                clip.name + "' of " + std::to_string(clip.num_frames()) + " frames");
   torch::NoGradGuard no_grad;
-  CanonicalMotion canonical =
-      canonicalize(clip.rotations.narrow(0, ref.start, frames), clip.root_positions.narrow(0, ref.start, frames),
-                   positions_[ref.clip].narrow(0, ref.start, frames), clip_facing_[ref.clip]);
+  CanonicalMotion canonical;
+  if (ref.speed == 1.0) {
+    canonical =
+        canonicalize(clip.rotations.narrow(0, ref.start, frames), clip.root_positions.narrow(0, ref.start, frames),
+                     positions_[ref.clip].narrow(0, ref.start, frames), clip_facing_[ref.clip]);
+  } else {
+    const Resampled r = resampled_frames(clip, ref.start, frames, ref.speed);
+    canonical = canonicalize(r.rotations, r.root, r.positions, clip_facing_[ref.clip]);
+  }
   Window w;
   w.rot6d = motion::matrix_to_6d(motion::quat_to_matrix(canonical.rotations)).contiguous();
   w.root = canonical.root_positions.contiguous();

@@ -28,6 +28,7 @@ void to_json(json& j, const TrainOptions& o) {
            {"input_time_fraction_min", o.input_time_fraction_min},
            {"input_whole_window_share", o.input_whole_window_share},
            {"continuous_query_times", o.continuous_query_times},
+           {"speed_augment", o.speed_augment},
            {"val_every", o.val_every},
            {"val_windows", o.val_windows},
            {"checkpoint_every", o.checkpoint_every},
@@ -57,6 +58,7 @@ void validate(const TrainOptions& o) {
   for (const auto& [name, v] : shares) {
     if (!(v >= 0 && v <= 1)) refuse(std::string(name) + " must be in [0, 1]", v);
   }
+  if (!(o.speed_augment >= 0 && o.speed_augment < 0.5)) refuse("speed_augment must be in [0, 0.5)", o.speed_augment);
   if (o.query_time_fraction == 0 || o.query_joint_fraction == 0) {
     refuse("query_time_fraction and query_joint_fraction must be > 0", 0);
   }
@@ -96,6 +98,7 @@ void from_json(const json& j, TrainOptions& o) {
   r.optional("input_time_fraction_min", o.input_time_fraction_min);
   r.optional("input_whole_window_share", o.input_whole_window_share);
   r.optional("continuous_query_times", o.continuous_query_times);
+  r.optional("speed_augment", o.speed_augment);
   r.optional("val_every", o.val_every);
   r.optional("val_windows", o.val_windows);
   r.optional("checkpoint_every", o.checkpoint_every);

@@ -90,6 +90,11 @@ StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const 
   std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
   std::vector<data::WindowRef> refs;
   for (int64_t b = 0; b < opt.batch_size; ++b) refs.push_back(train_refs[pick(rng)]);
+  if (opt.speed_augment > 0) {  // drawn only when on, so runs without it sample as before
+    std::uniform_real_distribution<double> speed(1.0 - opt.speed_augment, 1.0 + opt.speed_augment);
+    const int64_t frames = dataset.options().window_frames;
+    for (auto& ref : refs) ref = data::at_speed(ref, speed(rng), dataset.clips()[ref.clip].num_frames(), frames);
+  }
   auto batch = data::make_batch(dataset, refs, device);
   const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
   const int64_t Q = std::clamp<int64_t>(std::llround(opt.query_time_fraction * T), std::min<int64_t>(2, T), T);

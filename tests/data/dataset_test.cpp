@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -182,6 +183,47 @@ TEST(MotionDataset, WindowIsCanonicalAndConsistent) {
   EXPECT_TRUE(torch::allclose(fk, w.positions, 0, 1e-3));
   EXPECT_THROW(ds.window({2, 31}), Error);
   EXPECT_THROW(ds.window({7, 0}), Error);
+}
+
+TEST(MotionDataset, AWindowAtSpeedTwoIsEveryOtherFrameAndBetweenFramesIsInterpolated) {
+  auto clips = many_clips(3, 40);
+  data::MotionDataset ds(clips, small_options());
+  const data::Window as_recorded = ds.window({2, 10});
+  // Speed 2 from frame 10: window frame i is clip frame 10 + 2i, canonical in
+  // the same frame (the first frame is the same), still i / fps seconds in.
+  const data::Window fast = ds.window({2, 10, 2.0});
+  for (int64_t i = 0; i < 5; ++i) {
+    EXPECT_TRUE(torch::allclose(fast.rot6d[i], as_recorded.rot6d[2 * i], 0, 1e-5)) << i;
+    EXPECT_TRUE(torch::allclose(fast.root[i], as_recorded.root[2 * i], 0, 1e-4)) << i;
+    EXPECT_TRUE(torch::allclose(fast.positions[i], as_recorded.positions[2 * i], 0, 1e-3)) << i;
+  }
+  EXPECT_TRUE(torch::equal(fast.times, as_recorded.times));
+  // Speed 1.5: frame 1 sits halfway between clip frames 11 and 12 (the root is linear there).
+  const data::Window between = ds.window({2, 10, 1.5});
+  EXPECT_TRUE(torch::allclose(between.root[1], (as_recorded.root[1] + as_recorded.root[2]) / 2, 0, 1e-4));
+  torch::Tensor fk =
+      motion::forward_kinematics(motion::sixd_to_matrix(between.rot6d), between.root, clips[2].skeleton).positions;
+  EXPECT_TRUE(torch::allclose(fk, between.positions, 0, 1e-3));
+  // 10 + 9 · 3.5 = 41.5 is past the clip's last frame (39).
+  EXPECT_THROW(ds.window({2, 10, 3.5}), Error);
+  EXPECT_THROW(ds.window({2, 10, 0.0}), Error);
+}
+
+TEST(MotionDataset, AtSpeedMovesTheStartBackUntilTheWindowFits) {
+  // A clip of 100 frames, windows of 30 (their last frame 29 · speed after the start).
+  const data::WindowRef ref{3, 80};
+  const data::WindowRef slow = data::at_speed(ref, 0.5, 100, 30);  // 80 + 14.5 fits
+  EXPECT_EQ(slow.start, 80);
+  EXPECT_EQ(slow.speed, 0.5);
+  const data::WindowRef fast = data::at_speed(ref, 1.5, 100, 30);  // 99 - 43.5 = 55.5
+  EXPECT_EQ(fast.clip, 3);
+  EXPECT_EQ(fast.start, 55);
+  EXPECT_EQ(fast.speed, 1.5);
+  const data::WindowRef too_fast = data::at_speed(ref, 5.0, 100, 30);  // even from 0: 145 > 99
+  EXPECT_EQ(too_fast.start, 0);
+  EXPECT_DOUBLE_EQ(too_fast.speed, 99.0 / 29.0);
+  EXPECT_THROW(data::at_speed(ref, 0.0, 100, 30), Error);
+  EXPECT_THROW(data::at_speed(ref, std::nan(""), 100, 30), Error);
 }
 
 TEST(MotionDataset, ResamplesToTheRequestedFps) {

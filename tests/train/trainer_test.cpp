@@ -371,6 +371,9 @@ TEST(TrainOptionsValidation, RefusesOptionsThatCannotTrainAndNamesThem) {
   o.input_whole_window_share = 1.5;
   EXPECT_NE(message(o).find("input_whole_window_share must be in [0, 1] (got 1.5)"), std::string::npos) << message(o);
   o = TrainOptions{};
+  o.speed_augment = 0.5;
+  EXPECT_NE(message(o).find("speed_augment must be in [0, 0.5) (got 0.5)"), std::string::npos) << message(o);
+  o = TrainOptions{};
   o.weights.fk = -1;
   EXPECT_NE(message(o).find("loss weight fk"), std::string::npos);
   o = TrainOptions{};
@@ -383,8 +386,10 @@ TEST(RunConfig, TrainOptionsAreReadStrictlyAndErrorsNameTheFile) {
   RunConfig c;
   c.model = nn::load_preset("tiny");
   c.data_path = "synthetic";
+  c.train.speed_augment = 0.2;
   save_run_config(dir, c);
   EXPECT_EQ(load_run_config(dir).train.steps, c.train.steps);
+  EXPECT_EQ(load_run_config(dir).train.speed_augment, 0.2);
   auto with_train = [&](const char* key, nlohmann::json value) {
     auto j = nlohmann::json::parse(read_file(dir / "config.json"));
     j["train"][key] = value;

@@ -67,11 +67,22 @@ std::vector<Clip> split_clips_in_time(std::vector<Clip> clips, const DatasetOpti
 std::vector<Split> split_clips(const std::vector<Clip>& clips, const DatasetOptions& options);
 
 // A window: `clip` index into MotionDataset::clips(), first frame `start`.
+// `speed` plays the clip faster (> 1) or slower (< 1): window frame i is the
+// clip at frame start + i·speed (SLERP of rotations, linear root between the
+// neighbouring frames), still i / fps seconds into the window. 1 = as
+// recorded (the stored windows); anything else is training augmentation.
 struct WindowRef {
   int64_t clip = 0;
   int64_t start = 0;
-  bool operator==(const WindowRef& o) const { return clip == o.clip && start == o.start; }
+  double speed = 1.0;
+  bool operator==(const WindowRef& o) const { return clip == o.clip && start == o.start && speed == o.speed; }
 };
+
+// `ref` played at `speed` (> 0), its start moved back as far as needed for the
+// window's last frame, start + (window_frames - 1)·speed, to stay inside a clip
+// of `clip_frames` frames; the speed is lowered only when even start 0 is too
+// late. Throws funphase::Error for a speed that is not finite and positive.
+WindowRef at_speed(const WindowRef& ref, double speed, int64_t clip_frames, int64_t window_frames);
 
 // One window in its canonical frame (canonical.h), float32 on the CPU.
 struct Window {

@@ -56,6 +56,11 @@ struct TrainOptions {
   // at a subset of its frames. On by default: what decoding at other rates
   // needs, at a small cost on the frames (docs/fidelity.md).
   bool continuous_query_times = true;
+  // Speed augmentation: each training window is played at a speed drawn
+  // uniformly from [1 - speed_augment, 1 + speed_augment] (data::WindowRef::
+  // speed: stride frequency and travel scale together), so a gait seen at a
+  // few speeds is learnt over a range of them. 0 = as recorded; below 0.5.
+  double speed_augment = 0.0;
   int64_t val_every = 100;        // steps between validations (0: only at the end)
   int64_t val_windows = 64;       // validation windows, spread evenly over the val split
   int64_t checkpoint_every = 200; // steps between checkpoints (and always at the end)
