@@ -119,29 +119,40 @@ std::string command_line(const EvalArgs& a) {
   return line;
 }
 
-int run(const EvalArgs& a) {
+// --pca against --no-pca, and the sizes --pca names.
+void check_pca_sizes(const EvalArgs& a) {
   if (a.no_pca && !a.pca.empty()) throw Error("--pca and --no-pca: give one of them");
   for (int64_t k : a.pca) {
     if (k < 1) throw Error("--pca: component counts must be >= 1, got " + std::to_string(k));
   }
-  const auto split = parse_split(a.split);
-  const bool all = !split.has_value();  // --split all: every clip, no split reproduced
-  const auto device = parse_device(a.device);
-  // Runs first: a wrong folder fails before the data is read.
-  std::vector<std::unique_ptr<eval::Method>> methods;
-  std::vector<eval::Method*> raw;
-  for (const auto& dir : a.runs) {
-    methods.push_back(eval::load_method(dir, device));
-    raw.push_back(methods.back().get());
+}
+
+// The runs of --runs: `owned` keeps them alive, `methods` is what the
+// evaluation takes.
+struct LoadedRuns {
+  std::vector<std::unique_ptr<eval::Method>> owned;
+  std::vector<eval::Method*> methods;
+};
+
+LoadedRuns load_runs(const std::vector<std::string>& dirs, c10::Device device) {
+  LoadedRuns runs;
+  for (const auto& dir : dirs) {
+    runs.owned.push_back(eval::load_method(dir, device));
+    runs.methods.push_back(runs.owned.back().get());
   }
+  return runs;
+}
+
+// The --data clips, cut in time as the runs cut theirs (whole with --split all).
+std::vector<data::Clip> load_eval_clips(const EvalArgs& a, const std::vector<eval::Method*>& runs, bool all) {
   // Before the data: runs at different rates, or split differently, fail at once.
-  eval::runs_fps(raw);
+  eval::runs_fps(runs);
   // --split all reproduces no split, so the clips stay whole (uncut even for
   // runs split in time; docs/evaluation.md).
-  const auto cut = all ? data::DatasetOptions{} : eval::runs_cut(raw);
+  const auto cut = all ? data::DatasetOptions{} : eval::runs_cut(runs);
   // A run's split is reproduced on this folder's clip list: only the folder
   // it was trained on gives back its held-out clips.
-  for (auto* m : raw) {
+  for (auto* m : runs) {
     const auto trained_on = m->describe().value("data", std::string());
     if (!all && !trained_on.empty() && normal_path(trained_on) != normal_path(a.data)) {
       std::fprintf(stderr, "warning: %s was trained on %s, not %s: its split is reproduced on this data's clips\n",
@@ -151,67 +162,92 @@ int run(const EvalArgs& a) {
   data::LoadOptions load;
   load.format = data::parse_format(a.format);
   std::fprintf(stderr, "loading %s\n", a.data.c_str());
-  auto clips = data::split_clips_in_time(data::load_clips_cached(a.data, load).clips, cut);
+  return data::split_clips_in_time(data::load_clips_cached(a.data, load).clips, cut);
+}
 
+// Table 7's window for --window `requested`.
+int64_t inbetween_window_frames(int64_t requested, const std::vector<eval::Method*>& runs) {
+  // A model asked for more frames than its own window decodes times it never
+  // saw: Table 7's window is at most the shortest run's (the paper's 50
+  // frames sit inside its 60-frame windows).
+  if (requested == 1) throw Error("--window must be 0 (automatic) or at least 2 frames");
+  if (requested > 0) return requested;
+  int64_t window = kPaperInbetweenWindow;
+  for (auto* m : runs) {
+    if (!m->funphase_model()) continue;  // DeepPhase and PCA get no Table 7 row
+    const int64_t own = m->dataset_options().window_frames;
+    if (own > 0) window = std::min(window, own);
+  }
+  return window;
+}
+
+eval::EvalOptions eval_options(const EvalArgs& a, std::optional<data::Split> split,
+                               const std::vector<eval::Method*>& runs) {
   eval::EvalOptions options;
   options.split = split.value_or(data::Split::Test);  // unused with --split all
   options.max_clips = a.max_clips;
   options.foot_patterns = split_list(a.feet);
   options.keyframe_distances = a.distances;
-  // A model asked for more frames than its own window decodes times it never
-  // saw: Table 7's window is at most the shortest run's (the paper's 50
-  // frames sit inside its 60-frame windows).
-  if (a.window == 1) throw Error("--window must be 0 (automatic) or at least 2 frames");
-  options.inbetween_window = a.window;
-  if (options.inbetween_window <= 0) {
-    options.inbetween_window = kPaperInbetweenWindow;
-    for (auto* m : raw) {
-      if (!m->funphase_model()) continue;  // DeepPhase and PCA get no Table 7 row
-      const int64_t own = m->dataset_options().window_frames;
-      if (own > 0) options.inbetween_window = std::min(options.inbetween_window, own);
-    }
-  }
+  options.inbetween_window = inbetween_window_frames(a.window, runs);
   options.inbetween_max_windows = a.max_windows;
   options.inbetween = !a.no_inbetween;
   options.superres = !a.no_superres;
-  std::vector<int64_t> selected;
-  std::string which;  // the clips, for the preamble
-  if (all) {
-    selected = eval::every_clip(clips, a.max_clips);
-    which = "all " + std::to_string(clips.size()) + " clips (no split reproduced)";
-    if (selected.size() < clips.size()) which += ", " + std::to_string(selected.size()) + " of them spread evenly";
-  } else {
-    selected = eval::common_clips(raw, clips, *split, a.max_clips);
-    which = std::to_string(selected.size()) + " of " + std::to_string(clips.size()) + " clips are in the " + a.split +
-            " split of every run";
-  }
-  std::fprintf(stderr, "%s\n", which.c_str());
+  return options;
+}
 
-  // The linear floor: a PCA of each code size, fitted on a run's training windows.
+// The clips the tables are computed on (indices into the loaded clips), and
+// which they are, in words, for stderr and the preamble.
+struct ClipSelection {
+  std::vector<int64_t> selected;
+  std::string which;
+};
+
+ClipSelection select_clips(const EvalArgs& a, std::optional<data::Split> split,
+                           const std::vector<eval::Method*>& runs, const std::vector<data::Clip>& clips) {
+  ClipSelection s;
+  if (!split) {  // --split all
+    s.selected = eval::every_clip(clips, a.max_clips);
+    s.which = "all " + std::to_string(clips.size()) + " clips (no split reproduced)";
+    if (s.selected.size() < clips.size()) s.which += ", " + std::to_string(s.selected.size()) + " of them spread evenly";
+  } else {
+    s.selected = eval::common_clips(runs, clips, *split, a.max_clips);
+    s.which = std::to_string(s.selected.size()) + " of " + std::to_string(clips.size()) + " clips are in the " +
+              a.split + " split of every run";
+  }
+  std::fprintf(stderr, "%s\n", s.which.c_str());
+  return s;
+}
+
+// The linear floor: a PCA of each code size, fitted on a run's training windows.
+std::vector<std::unique_ptr<eval::PcaMethod>> fit_pca_floor(const EvalArgs& a, const std::vector<eval::Method*>& runs,
+                                                            const std::vector<data::Clip>& clips, bool all) {
   std::vector<std::unique_ptr<eval::PcaMethod>> floors;
-  if (!a.no_pca) {
-    eval::PcaOptions pca_options;
-    pca_options.max_fit_windows = a.pca_windows;
-    std::fprintf(stderr, "fitting the PCA floor on the runs' training windows\n");
-    floors = all ? eval::make_pca_floor(raw, runs_training_clips(raw, a, clips), a.pca, pca_options)
-                 : eval::make_pca_floor(raw, clips, a.pca, pca_options);
-    for (const auto& f : floors) {
-      const auto d = f->describe();
-      for (const auto& t : d["topologies"]) {
-        std::fprintf(stderr, "%s: %lld components of %lld numbers from %lld of %lld training windows of %s\n",
-                     f->label().c_str(), static_cast<long long>(t["components"].get<int64_t>()),
-                     static_cast<long long>(t["feature_numbers"].get<int64_t>()),
-                     static_cast<long long>(t["fit_windows"].get<int64_t>()),
-                     static_cast<long long>(t["train_windows"].get<int64_t>()),
-                     d["fitted_like"].get<std::string>().c_str());
-      }
+  if (a.no_pca) return floors;
+  eval::PcaOptions pca_options;
+  pca_options.max_fit_windows = a.pca_windows;
+  std::fprintf(stderr, "fitting the PCA floor on the runs' training windows\n");
+  floors = all ? eval::make_pca_floor(runs, runs_training_clips(runs, a, clips), a.pca, pca_options)
+               : eval::make_pca_floor(runs, clips, a.pca, pca_options);
+  for (const auto& f : floors) {
+    const auto d = f->describe();
+    for (const auto& t : d["topologies"]) {
+      std::fprintf(stderr, "%s: %lld components of %lld numbers from %lld of %lld training windows of %s\n",
+                   f->label().c_str(), static_cast<long long>(t["components"].get<int64_t>()),
+                   static_cast<long long>(t["feature_numbers"].get<int64_t>()),
+                   static_cast<long long>(t["fit_windows"].get<int64_t>()),
+                   static_cast<long long>(t["train_windows"].get<int64_t>()),
+                   d["fitted_like"].get<std::string>().c_str());
     }
   }
-  std::vector<eval::Method*> rows = raw;
-  for (const auto& f : floors) rows.push_back(f.get());
+  return floors;
+}
 
-  std::filesystem::create_directories(a.out);
-  const auto log_path = std::filesystem::path(a.out) / "eval.log";
+// eval::evaluate with its progress bars on stderr and in <out>/eval.log.
+eval::EvalResults evaluate_with_log(const std::vector<eval::Method*>& rows, const std::vector<data::Clip>& clips,
+                                    const std::vector<int64_t>& selected, const eval::EvalOptions& options,
+                                    const std::string& out) {
+  std::filesystem::create_directories(out);
+  const auto log_path = std::filesystem::path(out) / "eval.log";
   std::FILE* log = std::fopen(log_path.c_str(), "w");
   if (!log) throw Error(log_path.string() + ": cannot write the log");
   std::map<std::string, std::pair<std::unique_ptr<Progress>, std::unique_ptr<Progress>>> bars;
@@ -237,9 +273,15 @@ int run(const EvalArgs& a) {
     throw;
   }
   std::fclose(log);
+  return results;
+}
 
-  nlohmann::json runs = nlohmann::json::array();
-  for (auto* m : raw) runs.push_back(m->describe());
+// results.json: the results, and the command, data, runs and PCA floor they come from.
+nlohmann::json results_document(const eval::EvalResults& results, const EvalArgs& a,
+                                const std::vector<eval::Method*>& runs,
+                                const std::vector<std::unique_ptr<eval::PcaMethod>>& floors) {
+  nlohmann::json run_list = nlohmann::json::array();
+  for (auto* m : runs) run_list.push_back(m->describe());
   nlohmann::json pca = nlohmann::json::array();
   for (const auto& f : floors) pca.push_back(f->describe());
   std::time_t now = std::time(nullptr);
@@ -249,10 +291,37 @@ int run(const EvalArgs& a) {
   doc["command"] = command_line(a);
   doc["data"] = normal_path(a.data);
   doc["split"] = a.split;
-  doc["runs"] = runs;
+  doc["runs"] = run_list;
   doc["pca"] = pca;
   doc["created"] = when;
+  return doc;
+}
 
+// The preamble's paragraph on the PCA-K rows: `pca` as results.json has it.
+std::string pca_floor_paragraph(const nlohmann::json& pca) {
+  std::ostringstream pre;
+  pre << "\nPCA-K rows are the linear floor: a PCA autoencoder of the same windows (the model input: canonical 6D "
+         "rotations and normalised root) with K numbers per window, fitted on the training windows of a run:\n\n";
+  for (const auto& p : pca) {
+    pre << "- " << p["label"].get<std::string>() << ": like `" << p["fitted_like"].get<std::string>() << "`";
+    for (const auto& t : p["topologies"]) {
+      pre << ", " << t["fit_windows"].get<int64_t>() << " windows of " << t["feature_numbers"].get<int64_t>()
+          << " numbers";
+      if (!t["explained_variance"].is_null()) {
+        char share[32];
+        std::snprintf(share, sizeof(share), "%.1f", 100 * t["explained_variance"].get<double>());
+        pre << ", " << share << " % of their variance";
+      }
+    }
+    pre << "\n";
+  }
+  return pre.str();
+}
+
+// results.md's text before the tables: the command, the clips, the runs and
+// the PCA floor, from `doc` (results.json).
+std::string results_preamble(const nlohmann::json& doc, const eval::EvalResults& results, const EvalArgs& a,
+                             bool all, const std::string& which) {
   std::ostringstream pre;
   pre << "# Evaluation\n\n`" << doc["command"].get<std::string>() << "`\n\nData: `" << doc["data"].get<std::string>()
       << "`, ";
@@ -262,35 +331,42 @@ int run(const EvalArgs& a) {
     pre << a.split << " split of every run (" << results.clips.size() << " clips)";
   }
   pre << ". Runs:\n\n";
-  for (const auto& r : runs) {
+  for (const auto& r : doc["runs"]) {
     pre << "- " << r["label"].get<std::string>() << ": `" << r["dir"].get<std::string>() << "`, step "
         << r["step"].get<int64_t>() << ", seed " << r["seed"].get<uint64_t>() << "\n";
   }
-  if (!floors.empty()) {
-    pre << "\nPCA-K rows are the linear floor: a PCA autoencoder of the same windows (the model input: canonical 6D "
-           "rotations and normalised root) with K numbers per window, fitted on the training windows of a run:\n\n";
-    for (const auto& p : pca) {
-      pre << "- " << p["label"].get<std::string>() << ": like `" << p["fitted_like"].get<std::string>() << "`";
-      for (const auto& t : p["topologies"]) {
-        pre << ", " << t["fit_windows"].get<int64_t>() << " windows of " << t["feature_numbers"].get<int64_t>()
-            << " numbers";
-        if (!t["explained_variance"].is_null()) {
-          char share[32];
-          std::snprintf(share, sizeof(share), "%.1f", 100 * t["explained_variance"].get<double>());
-          pre << ", " << share << " % of their variance";
-        }
-      }
-      pre << "\n";
-    }
-  }
+  if (!doc["pca"].empty()) pre << pca_floor_paragraph(doc["pca"]);
   pre << "\n";
-  const auto md_path = std::filesystem::path(a.out) / "results.md";
-  const auto json_path = std::filesystem::path(a.out) / "results.json";
-  const std::string md = eval::results_markdown(results, pre.str());
+  return pre.str();
+}
+
+// Writes results.json and results.md into `out` and prints the tables.
+void write_results(const std::string& out, const nlohmann::json& doc, const std::string& md) {
+  const auto md_path = std::filesystem::path(out) / "results.md";
+  const auto json_path = std::filesystem::path(out) / "results.json";
   write_text_atomically(json_path, doc.dump(2) + "\n");
   write_text_atomically(md_path, md);
   std::printf("%s", md.c_str());
   std::printf("wrote %s and %s\n", md_path.c_str(), json_path.c_str());
+}
+
+int run(const EvalArgs& a) {
+  check_pca_sizes(a);
+  const auto split = parse_split(a.split);
+  const bool all = !split.has_value();  // --split all: every clip, no split reproduced
+  const auto device = parse_device(a.device);
+  // Runs first: a wrong folder fails before the data is read.
+  const auto loaded_runs = load_runs(a.runs, device);
+  const auto& runs = loaded_runs.methods;
+  const auto clips = load_eval_clips(a, runs, all);
+  const auto options = eval_options(a, split, runs);
+  const auto selection = select_clips(a, split, runs, clips);
+  const auto floors = fit_pca_floor(a, runs, clips, all);
+  std::vector<eval::Method*> rows = runs;
+  for (const auto& f : floors) rows.push_back(f.get());
+  const auto results = evaluate_with_log(rows, clips, selection.selected, options, a.out);
+  const auto doc = results_document(results, a, runs, floors);
+  write_results(a.out, doc, eval::results_markdown(results, results_preamble(doc, results, a, all, selection.which)));
   return 0;
 }
 
