@@ -26,62 +26,69 @@ struct TrainControllerArgs {
   uint64_t seed = 0;
 };
 
-int run(const TrainControllerArgs& a, const CLI::App& sub) {
+// A new controller run's info: the preset with the options given over it,
+// and the phase run it is trained on (phase source and data come later).
+control::ControllerRunInfo new_run_info(const TrainControllerArgs& a, const CLI::App& sub) {
   namespace fs = std::filesystem;
+  if (fs::exists(fs::path(a.out) / "checkpoint.pt")) {
+    throw Error(a.out + ": already holds a trained controller; pass --resume to continue it, or choose another --out");
+  }
+  if (a.ae.empty()) throw Error("--ae is required (the FunPhase or DeepPhase run whose phases drive the controller)");
   control::ControllerRunInfo info;
-  if (a.resume) {
-    info = control::load_controller_run_info(a.out);
-    if (sub.count("--steps")) info.config.train.steps = a.steps;
-  } else {
-    if (fs::exists(fs::path(a.out) / "checkpoint.pt")) {
-      throw Error(a.out + ": already holds a trained controller; pass --resume to continue it, or choose another --out");
-    }
-    if (a.ae.empty()) throw Error("--ae is required (the FunPhase or DeepPhase run whose phases drive the controller)");
-    info.config = control::load_controller_preset(a.config);
-    auto& t = info.config.train;
-    if (sub.count("--steps")) t.steps = a.steps;
-    if (sub.count("--batch-size")) t.batch_size = a.batch_size;
-    if (sub.count("--lr")) t.lr = a.lr;
-    if (sub.count("--seed")) t.seed = a.seed;
-    if (sub.count("--checkpoint-every")) t.checkpoint_every = a.checkpoint_every;
-    info.ae_run = fs::absolute(a.ae).lexically_normal().string();
-    info.ae_fingerprint = train::run_fingerprint(info.ae_run);
+  info.config = control::load_controller_preset(a.config);
+  auto& t = info.config.train;
+  if (sub.count("--steps")) t.steps = a.steps;
+  if (sub.count("--batch-size")) t.batch_size = a.batch_size;
+  if (sub.count("--lr")) t.lr = a.lr;
+  if (sub.count("--seed")) t.seed = a.seed;
+  if (sub.count("--checkpoint-every")) t.checkpoint_every = a.checkpoint_every;
+  info.ae_run = fs::absolute(a.ae).lexically_normal().string();
+  info.ae_fingerprint = train::run_fingerprint(info.ae_run);
+  return info;
+}
+
+// --phase, or by default the phase run's own kind (`deep`: a DeepPhase run).
+control::PhaseSource choose_phase_source(const std::string& phase, bool deep, const std::string& ae_run) {
+  const auto source = phase.empty() ? (deep ? control::PhaseSource::DeepPhase : control::PhaseSource::FunPhase)
+                                    : control::parse_phase_source(phase);
+  if (source == control::PhaseSource::FunPhase && deep) {
+    throw Error(ae_run + ": a DeepPhase run; use --phase deepphase (or none) with it");
   }
-  const auto device = parse_device(a.device);
-  const bool deep = train::is_deepphase_run(info.ae_run);
-  if (!a.resume) {
-    info.phase = a.phase.empty() ? (deep ? control::PhaseSource::DeepPhase : control::PhaseSource::FunPhase)
-                                 : control::parse_phase_source(a.phase);
-    if (info.phase == control::PhaseSource::FunPhase && deep) {
-      throw Error(info.ae_run + ": a DeepPhase run; use --phase deepphase (or none) with it");
-    }
-    if (info.phase == control::PhaseSource::DeepPhase && !deep) {
-      throw Error(info.ae_run + ": not a DeepPhase run; --phase deepphase needs one (train it with train-deepphase)");
-    }
+  if (source == control::PhaseSource::DeepPhase && !deep) {
+    throw Error(ae_run + ": not a DeepPhase run; --phase deepphase needs one (train it with train-deepphase)");
   }
-  // The phase run: what gives the frame rate, the data, the split and the phases.
-  std::optional<train::TrainedModel> funphase_run;
-  std::optional<train::TrainedDeepPhase> deepphase_run;
-  const data::DatasetMeta* meta = nullptr;
-  std::string data_path, data_format, label_pattern;
+  return source;
+}
+
+// The phase run: what gives the frame rate, the data, the split and the phases.
+// Exactly one of `funphase` and `deepphase` holds it.
+struct PhaseRun {
+  std::optional<train::TrainedModel> funphase;
+  std::optional<train::TrainedDeepPhase> deepphase;
+  std::string data_path, data_format, label_pattern;  // as the run records them
+
+  const data::DatasetMeta& meta() const { return deepphase ? deepphase->meta : funphase->meta; }
+};
+
+PhaseRun load_phase_run(const std::string& ae_run, bool deep, c10::Device device) {
+  PhaseRun run;
   if (deep) {
-    deepphase_run.emplace(train::load_trained_deepphase(info.ae_run, device));
-    meta = &deepphase_run->meta;
-    data_path = deepphase_run->config.data_path;
-    data_format = deepphase_run->config.data_format;
-    label_pattern = deepphase_run->config.label_pattern;
+    run.deepphase.emplace(train::load_trained_deepphase(ae_run, device));
+    run.data_path = run.deepphase->config.data_path;
+    run.data_format = run.deepphase->config.data_format;
+    run.label_pattern = run.deepphase->config.label_pattern;
   } else {
-    funphase_run.emplace(train::load_trained_model(info.ae_run, device));
-    meta = &funphase_run->meta;
-    data_path = funphase_run->config.data_path;
-    data_format = funphase_run->config.data_format;
-    label_pattern = funphase_run->config.label_pattern;
+    run.funphase.emplace(train::load_trained_model(ae_run, device));
+    run.data_path = run.funphase->config.data_path;
+    run.data_format = run.funphase->config.data_format;
+    run.label_pattern = run.funphase->config.label_pattern;
   }
-  if (!a.resume) {
-    info.data_path = a.data.empty() ? data_path : a.data;
-    info.data_format = data_format;
-    info.label_pattern = label_pattern;
-  }
+  return run;
+}
+
+// The controller run's clips (info's data), split and resampled as the phase run's dataset (`meta`).
+data::MotionDataset load_controller_dataset(const TrainControllerArgs& a, const control::ControllerRunInfo& info,
+                                            const data::DatasetMeta& meta) {
   data::LoadOptions load;
   load.format = data::parse_format(info.data_format);
   load.label_pattern = info.label_pattern;
@@ -91,8 +98,15 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
   auto loaded = data::load_clips_cached(info.data_path, load, cache);
   std::fprintf(stderr, "funphase train-controller: %zu clips from %s%s\n", loaded.clips.size(), info.data_path.c_str(),
                loaded.from_cache ? " (cache)" : "");
-  data::MotionDataset dataset(std::move(loaded.clips), meta->options, meta);
+  return data::MotionDataset(std::move(loaded.clips), meta.options, &meta);
+}
 
+// The training and validation clips of `dataset` at the phase run's rate,
+// with their phase vectors; sets info's skeleton (and frame rate, on a new
+// run) from the first, and skips the clips that do not match them.
+std::vector<control::ControllerClip> controller_clips(const data::MotionDataset& dataset, PhaseRun& phase_run,
+                                                      bool resume, control::ControllerRunInfo& info) {
+  const bool deep = phase_run.deepphase.has_value();
   std::vector<control::ControllerClip> clips;
   int64_t skipped = 0;
   Progress progress("phases", 0, static_cast<int64_t>(dataset.clips().size()));
@@ -100,9 +114,9 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
     const auto split = dataset.split_of(static_cast<int64_t>(i));
     if (split == data::Split::Test) continue;  // held out for evaluation
     const auto& original = dataset.clips()[i];
-    const double fps = deep ? deepphase_run->fps() : train::model_fps(*funphase_run, original);
+    const double fps = deep ? phase_run.deepphase->fps() : train::model_fps(*phase_run.funphase, original);
     if (info.skeleton.names.empty()) info.skeleton = original.skeleton;
-    if (!a.resume && info.fps == 0) info.fps = fps;
+    if (!resume && info.fps == 0) info.fps = fps;
     if (!original.skeleton.same_topology(info.skeleton) || std::abs(fps - info.fps) > 1e-6) {
       ++skipped;
       continue;
@@ -110,8 +124,10 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
     control::ControllerClip c;
     c.clip = std::abs(original.fps - fps) > 1e-9 ? data::resample(original, fps) : original;
     c.validation = split == data::Split::Val;
-    if (info.phase == control::PhaseSource::FunPhase) c.phase = train::phase_manifold(*funphase_run, c.clip);
-    if (info.phase == control::PhaseSource::DeepPhase) c.phase = train::deepphase_phase_manifold(*deepphase_run, c.clip);
+    if (info.phase == control::PhaseSource::FunPhase) c.phase = train::phase_manifold(*phase_run.funphase, c.clip);
+    if (info.phase == control::PhaseSource::DeepPhase) {
+      c.phase = train::deepphase_phase_manifold(*phase_run.deepphase, c.clip);
+    }
     if (c.phase.defined() && c.phase.size(0) != c.clip.num_frames()) {
       throw Error(c.clip.name + ": the phase run gave " + std::to_string(c.phase.size(0)) + " phase vectors for " +
                   std::to_string(c.clip.num_frames()) + " frames");
@@ -124,6 +140,28 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
     std::fprintf(stderr, "funphase train-controller: skipped %lld clips of another skeleton or frame rate than %s\n",
                  static_cast<long long>(skipped), info.skeleton.names.front().c_str());
   }
+  return clips;
+}
+
+int run(const TrainControllerArgs& a, const CLI::App& sub) {
+  control::ControllerRunInfo info;
+  if (a.resume) {
+    info = control::load_controller_run_info(a.out);
+    if (sub.count("--steps")) info.config.train.steps = a.steps;
+  } else {
+    info = new_run_info(a, sub);
+  }
+  const auto device = parse_device(a.device);
+  const bool deep = train::is_deepphase_run(info.ae_run);
+  if (!a.resume) info.phase = choose_phase_source(a.phase, deep, info.ae_run);
+  auto phase_run = load_phase_run(info.ae_run, deep, device);
+  if (!a.resume) {
+    info.data_path = a.data.empty() ? phase_run.data_path : a.data;
+    info.data_format = phase_run.data_format;
+    info.label_pattern = phase_run.label_pattern;
+  }
+  const auto dataset = load_controller_dataset(a, info, phase_run.meta());
+  const auto clips = controller_clips(dataset, phase_run, a.resume, info);
   if (!a.resume) {
     auto it = dataset.label_values().find("style");
     info.styles = it == dataset.label_values().end() ? std::vector<std::string>{} : it->second;
