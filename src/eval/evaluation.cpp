@@ -258,33 +258,37 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
   return out;
 }
 
-std::string results_markdown(const EvalResults& r, const std::string& preamble) {
-  std::ostringstream md;
-  md << preamble;
-  auto info_of = [&](const std::string& name) -> const MetricInfo& {
-    for (const auto& i : r.metrics)
-      if (i.name == name) return i;
-    throw Error("unknown metric " + name);
-  };
+namespace {
+
+const MetricInfo& metric_info(const EvalResults& r, const std::string& name) {
+  for (const auto& i : r.metrics)
+    if (i.name == name) return i;
+  throw Error("unknown metric " + name);
+}
+
+// One Table-1-style table: a row per method, then the ground truth's
+// values (— where a metric needs a reference).
+void metric_table(std::ostringstream& md, const EvalResults& r, const std::vector<std::string>& columns) {
   auto arrow = [](const MetricInfo& i) { return i.direction == Direction::LowerIsBetter ? " ↓" : " ↑"; };
-  auto table = [&](const std::vector<std::string>& columns) {
-    md << "| Method |";
-    for (const auto& c : columns) md << " " << info_of(c).title << arrow(info_of(c)) << " |";
-    md << "\n|---|";
-    for (size_t i = 0; i < columns.size(); ++i) md << "---:|";
+  md << "| Method |";
+  for (const auto& c : columns) md << " " << metric_info(r, c).title << arrow(metric_info(r, c)) << " |";
+  md << "\n|---|";
+  for (size_t i = 0; i < columns.size(); ++i) md << "---:|";
+  md << "\n";
+  for (const auto& row : r.reconstruction) {
+    md << "| " << row.label << " |";
+    for (const auto& c : columns) md << " " << format_value(row.values.at(c), decimals_for(c)) << " |";
     md << "\n";
-    for (const auto& row : r.reconstruction) {
-      md << "| " << row.label << " |";
-      for (const auto& c : columns) md << " " << format_value(row.values.at(c), decimals_for(c)) << " |";
-      md << "\n";
-    }
-    md << "| " << r.ground_truth.label << " |";
-    for (const auto& c : columns) {
-      auto it = r.ground_truth.values.find(c);
-      md << " " << (it == r.ground_truth.values.end() ? "—" : format_value(it->second, decimals_for(c))) << " |";
-    }
-    md << "\n";
-  };
+  }
+  md << "| " << r.ground_truth.label << " |";
+  for (const auto& c : columns) {
+    auto it = r.ground_truth.values.find(c);
+    md << " " << (it == r.ground_truth.values.end() ? "—" : format_value(it->second, decimals_for(c))) << " |";
+  }
+  md << "\n";
+}
+
+void reconstruction_section(std::ostringstream& md, const EvalResults& r) {
   md << "## Reconstruction (Table 1)\n\n";
   md << r.clips.size() << " whole clips, " << r.frames << " frames (" << format_value(r.seconds_of_motion, 1)
      << " s of motion), "
@@ -293,7 +297,7 @@ std::string results_markdown(const EvalResults& r, const std::string& preamble) 
      << "; feet:";
   for (const auto& f : r.feet) md << " " << f;
   md << ". Ground truth: the physical metrics of the reference clips themselves.\n\n";
-  table(table1_columns());
+  metric_table(md, r, table1_columns());
   std::string sizes;
   for (const auto& row : r.reconstruction) {
     if (row.code_numbers > 0) sizes += (sizes.empty() ? "" : ", ") + row.label + " " + std::to_string(row.code_numbers);
@@ -305,8 +309,11 @@ std::string results_markdown(const EvalResults& r, const std::string& preamble) 
   }
   if (!rest.empty()) {
     md << "\nFurther physical metrics on the same reconstructions:\n\n";
-    table(rest);
+    metric_table(md, r, rest);
   }
+}
+
+void superres_section(std::ostringstream& md, const EvalResults& r) {
   const auto& sr = r.superres;
   if (!sr.rows.empty()) {
     const std::string high = rates_text(sr.clip_fps);
@@ -335,6 +342,9 @@ std::string results_markdown(const EvalResults& r, const std::string& preamble) 
        << format_value(sr.ground_truth_acl > 0 ? 1.0 : kNaN, 3) << " |\n";
   }
   if (!sr.note.empty()) md << "\n" << sr.note << ".\n";
+}
+
+void inbetween_section(std::ostringstream& md, const EvalResults& r) {
   if (!r.inbetween.empty()) {
     md << "\n## Keyframe in-betweening (Table 7)\n\nMean joint position error (cm) by keyframe distance; windows of "
           "the runs' frame rate, keyframes every K frames plus each window's last frame.\n\n| KF Dist. |";
@@ -350,6 +360,16 @@ std::string results_markdown(const EvalResults& r, const std::string& preamble) 
     md << "\n" << r.inbetween.front().windows << " windows.\n";
   }
   if (!r.inbetween_note.empty()) md << "\n" << r.inbetween_note << ".\n";
+}
+
+}  // namespace
+
+std::string results_markdown(const EvalResults& r, const std::string& preamble) {
+  std::ostringstream md;
+  md << preamble;
+  reconstruction_section(md, r);
+  superres_section(md, r);
+  inbetween_section(md, r);
   return md.str();
 }
 
