@@ -19,8 +19,8 @@ echo "== a synthetic walk at 30 fps (stride frequency known)"
 echo
 echo "== training the tiny FunPhase preset on the synthetic set"
 "$bin" train --config tiny --data synthetic --out "$out/run" --fps 30 --window 30 \
-  --steps 1200 --batch-size 16 --lr 3e-3 --warmup 50 --val-every 200 --checkpoint-every 200 \
-  --input-times 1
+  --steps 2400 --batch-size 16 --lr 3e-3 --warmup 50 --val-every 400 --checkpoint-every 400 \
+  --input-times 1 --speed-augment 0.3
 echo
 echo "== the model beside the linear floor: a PCA with as many numbers per window (validation clips)"
 "$bin" eval --data synthetic --runs "$out/run" --split val --no-inbetween --no-superres --out "$out/eval" 2>/dev/null |
