@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "funphase/data/clip.h"
 #include "funphase/motion/skeleton.h"
 
@@ -21,5 +23,17 @@ void write_clip(const std::filesystem::path& file, const data::Clip& clip);
 // "LeftLeg,RightLeg" or "3,4" -> joint indices (names and indices may mix);
 // throws funphase::Error naming the unknown joint.
 std::vector<int64_t> parse_joint_list(const std::string& list, const motion::Skeleton& skeleton);
+
+// The training flags train-diffusion and train-controller share (--steps,
+// --batch-size, --lr, --seed, --checkpoint-every), copied from `args` into
+// a preset's training options only where the user gave them on `sub`.
+template <class Args, class Options>
+void apply_shared_train_flags(const Args& args, const CLI::App& sub, Options& train) {
+  if (sub.count("--steps")) train.steps = args.steps;
+  if (sub.count("--batch-size")) train.batch_size = args.batch_size;
+  if (sub.count("--lr")) train.lr = args.lr;
+  if (sub.count("--seed")) train.seed = args.seed;
+  if (sub.count("--checkpoint-every")) train.checkpoint_every = args.checkpoint_every;
+}
 
 }  // namespace funphase::cli

@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 
+#include "app_common.h"
 #include "command.h"
 #include "funphase/control/controller_run.h"
 #include "funphase/core/error.h"
@@ -36,12 +37,7 @@ control::ControllerRunInfo new_run_info(const TrainControllerArgs& a, const CLI:
   if (a.ae.empty()) throw Error("--ae is required (the FunPhase or DeepPhase run whose phases drive the controller)");
   control::ControllerRunInfo info;
   info.config = control::load_controller_preset(a.config);
-  auto& t = info.config.train;
-  if (sub.count("--steps")) t.steps = a.steps;
-  if (sub.count("--batch-size")) t.batch_size = a.batch_size;
-  if (sub.count("--lr")) t.lr = a.lr;
-  if (sub.count("--seed")) t.seed = a.seed;
-  if (sub.count("--checkpoint-every")) t.checkpoint_every = a.checkpoint_every;
+  apply_shared_train_flags(a, sub, info.config.train);
   info.ae_run = fs::absolute(a.ae).lexically_normal().string();
   info.ae_fingerprint = train::run_fingerprint(info.ae_run);
   return info;

@@ -2,6 +2,7 @@
 // frozen encodings of an autoencoder run (paper §4.2, supp. §7.2).
 #include <cstdio>
 
+#include "app_common.h"
 #include "command.h"
 #include "funphase/core/error.h"
 #include "funphase/core/runtime.h"
@@ -31,13 +32,8 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
     }
     if (a.ae.empty()) throw Error("--ae is required (the autoencoder run to diffuse in)");
     config.diffusion = diffusion::load_diffusion_preset(a.config);
-    auto& t = config.diffusion.train;
-    if (sub.count("--steps")) t.steps = a.steps;
-    if (sub.count("--batch-size")) t.batch_size = a.batch_size;
-    if (sub.count("--lr")) t.lr = a.lr;
-    if (sub.count("--seed")) t.seed = a.seed;
-    if (sub.count("--checkpoint-every")) t.checkpoint_every = a.checkpoint_every;
-    if (a.no_phase_transform) t.phase_transform = false;
+    apply_shared_train_flags(a, sub, config.diffusion.train);
+    if (a.no_phase_transform) config.diffusion.train.phase_transform = false;
     config.ae_run = fs::absolute(a.ae).lexically_normal().string();
     config.ae_fingerprint = train::run_fingerprint(config.ae_run);
   }

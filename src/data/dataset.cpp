@@ -115,26 +115,13 @@ WindowRef at_speed(const WindowRef& ref, double speed, int64_t clip_frames, int6
 
 namespace {
 
-// Rotations [T,J,4], root [T,3] and FK positions [T,J,3] of `frames` frames of
-// `clip` from `start`, `speed` clip frames apart (between frames: SLERP of
-// rotations, linear root; FK of those).
-struct Resampled {
-  torch::Tensor rotations, root, positions;
-};
-Resampled resampled_frames(const Clip& clip, int64_t start, int64_t frames, double speed) {
-  auto at = torch::arange(frames, torch::kFloat64).mul(speed).add(static_cast<double>(start));
-  auto lo = at.floor().clamp_max(static_cast<double>(clip.num_frames() - 1));
-  auto weight = (at - lo).to(clip.rotations.scalar_type());  // [T]
-  auto lo_index = lo.to(torch::kInt64);
-  auto hi_index = (lo_index + 1).clamp_max(clip.num_frames() - 1);
-  Resampled r;
-  r.rotations = motion::quat_slerp(clip.rotations.index_select(0, lo_index), clip.rotations.index_select(0, hi_index),
-                                   weight.view({frames, 1, 1}));
-  auto w_root = weight.to(clip.root_positions.scalar_type()).unsqueeze(1);
-  r.root = clip.root_positions.index_select(0, lo_index) * (1 - w_root) +
-           clip.root_positions.index_select(0, hi_index) * w_root;
-  r.positions = motion::forward_kinematics(motion::quat_to_matrix(r.rotations), r.root, clip.skeleton).positions;
-  return r;
+// `frames` frames of `clip` from `start`, `speed` clip frames apart: the span
+// the window covers, resampled (SLERP, linear root: data/resample.h) so that
+// one of its frames is `speed` of the clip's.
+Clip played_at_speed(const Clip& clip, int64_t start, int64_t frames, double speed) {
+  const double last = static_cast<double>(start) + static_cast<double>(frames - 1) * speed;
+  const int64_t end = std::min<int64_t>(clip.num_frames(), static_cast<int64_t>(std::floor(last)) + 2);
+  return cut(resample(cut(clip, start, end), clip.fps / speed), 0, frames);
 }
 
 }  // namespace
@@ -158,8 +145,11 @@ Window MotionDataset::window(const WindowRef& ref) const {
         canonicalize(clip.rotations.narrow(0, ref.start, frames), clip.root_positions.narrow(0, ref.start, frames),
                      positions_[ref.clip].narrow(0, ref.start, frames), clip_facing_[ref.clip]);
   } else {
-    const Resampled r = resampled_frames(clip, ref.start, frames, ref.speed);
-    canonical = canonicalize(r.rotations, r.root, r.positions, clip_facing_[ref.clip]);
+    const Clip played = played_at_speed(clip, ref.start, frames, ref.speed);
+    const torch::Tensor positions =
+        motion::forward_kinematics(motion::quat_to_matrix(played.rotations), played.root_positions, clip.skeleton)
+            .positions;
+    canonical = canonicalize(played.rotations, played.root_positions, positions, clip_facing_[ref.clip]);
   }
   Window w;
   w.rot6d = motion::matrix_to_6d(motion::quat_to_matrix(canonical.rotations)).contiguous();

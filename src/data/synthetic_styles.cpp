@@ -56,106 +56,118 @@ motion::Skeleton synthetic_biped() {
   return s;
 }
 
+namespace {
+
+GaitStyle walk_style() {
+  GaitStyle walk;
+  walk.name = "walk";
+  walk.stride_hz = 0.90;
+  walk.speed_cm_s = 130.0;
+  walk.arm_swing_rad = 0.35;
+  walk.bounce_cm = 2.5;
+  walk.lean_rad = 0.05;
+  walk.knee_lift_rad = 0.7;
+  walk.knee_bend_rad = 0.15;
+  walk.elbow_bend_rad = 0.25;
+  walk.hip_sway_cm = 2.5;
+  walk.pelvis_twist_rad = 0.10;
+  walk.pelvis_tilt_rad = 0.06;
+  walk.duty_factor = 0.6;
+  walk.heel_strike_rad = 0.25;
+  walk.toe_off_rad = 0.9;
+  return walk;
+}
+
+GaitStyle march_style() {
+  GaitStyle march = walk_style();  // the fields not set here are the walk's
+  march.name = "march";
+  march.stride_hz = 1.05;
+  march.speed_cm_s = 120.0;
+  march.arm_swing_rad = 0.75;
+  march.bounce_cm = 3.0;
+  march.lean_rad = -0.02;
+  march.knee_lift_rad = 1.5;
+  march.knee_bend_rad = 0.05;
+  march.elbow_bend_rad = 0.10;
+  march.hip_sway_cm = 1.5;
+  march.pelvis_twist_rad = 0.05;
+  march.pelvis_tilt_rad = 0.04;
+  march.duty_factor = 0.58;
+  march.heel_strike_rad = 0.1;
+  march.toe_off_rad = 0.6;
+  return march;
+}
+
+GaitStyle jog_style() {
+  GaitStyle jog = walk_style();  // the fields not set here are the walk's
+  jog.name = "jog";
+  jog.stride_hz = 1.40;
+  jog.speed_cm_s = 270.0;
+  jog.arm_swing_rad = 0.45;
+  jog.bounce_cm = 4.5;
+  jog.lean_rad = 0.15;
+  jog.knee_lift_rad = 1.3;
+  jog.knee_bend_rad = 0.45;
+  jog.elbow_bend_rad = 1.4;
+  jog.hip_sway_cm = 1.5;
+  jog.pelvis_twist_rad = 0.12;
+  jog.pelvis_tilt_rad = 0.05;
+  jog.bounce_phase_rad = M_PI;  // lowest at mid-stance, highest in flight
+  jog.duty_factor = 0.38;
+  jog.heel_strike_rad = 0.05;
+  jog.toe_off_rad = 0.8;
+  return jog;
+}
+
+GaitStyle sneak_style() {
+  GaitStyle sneak = walk_style();  // the fields not set here are the walk's
+  sneak.name = "sneak";
+  sneak.stride_hz = 0.60;
+  sneak.speed_cm_s = 55.0;
+  sneak.arm_swing_rad = 0.12;
+  sneak.bounce_cm = 1.0;
+  sneak.lean_rad = 0.35;
+  sneak.knee_lift_rad = 0.8;
+  sneak.knee_bend_rad = 0.6;
+  sneak.elbow_bend_rad = 0.9;
+  sneak.hip_sway_cm = 3.0;
+  sneak.pelvis_twist_rad = 0.06;
+  sneak.pelvis_tilt_rad = 0.04;
+  sneak.duty_factor = 0.72;
+  sneak.heel_strike_rad = 0.05;
+  sneak.toe_off_rad = 0.5;
+  return sneak;
+}
+
+GaitStyle shuffle_style() {
+  GaitStyle shuffle = walk_style();  // the fields not set here are the walk's
+  shuffle.name = "shuffle";
+  shuffle.stride_hz = 0.75;
+  shuffle.speed_cm_s = 65.0;
+  shuffle.arm_swing_rad = 0.10;
+  shuffle.bounce_cm = 1.2;
+  shuffle.lean_rad = 0.30;
+  shuffle.knee_lift_rad = 0.45;
+  shuffle.knee_bend_rad = 0.25;
+  shuffle.elbow_bend_rad = 0.5;
+  shuffle.hip_sway_cm = 3.5;
+  shuffle.pelvis_twist_rad = 0.04;
+  shuffle.pelvis_tilt_rad = 0.03;
+  shuffle.duty_factor = 0.72;
+  shuffle.heel_strike_rad = 0.05;
+  shuffle.toe_off_rad = 0.3;
+  return shuffle;
+}
+
+}  // namespace
+
 const std::vector<GaitStyle>& default_gait_styles() {
   // Cadence, speed and duty factor follow human gait data roughly: walking
   // about 108 steps a minute at 1.3 m/s with 60 % stance, jogging with a
   // flight phase (stance under half the cycle). Frequencies are spaced so
   // that no two styles' jittered ranges overlap at the default 5 % jitter
   // (each neighbour ratio exceeds 1.05 / 0.95).
-  static const std::vector<GaitStyle> styles = [] {
-    std::vector<GaitStyle> list;
-    GaitStyle walk;
-    walk.name = "walk";
-    walk.stride_hz = 0.90;
-    walk.speed_cm_s = 130.0;
-    walk.arm_swing_rad = 0.35;
-    walk.bounce_cm = 2.5;
-    walk.lean_rad = 0.05;
-    walk.knee_lift_rad = 0.7;
-    walk.knee_bend_rad = 0.15;
-    walk.elbow_bend_rad = 0.25;
-    walk.hip_sway_cm = 2.5;
-    walk.pelvis_twist_rad = 0.10;
-    walk.pelvis_tilt_rad = 0.06;
-    walk.duty_factor = 0.6;
-    walk.heel_strike_rad = 0.25;
-    walk.toe_off_rad = 0.9;
-    list.push_back(walk);
-
-    GaitStyle march = walk;
-    march.name = "march";
-    march.stride_hz = 1.05;
-    march.speed_cm_s = 120.0;
-    march.arm_swing_rad = 0.75;
-    march.bounce_cm = 3.0;
-    march.lean_rad = -0.02;
-    march.knee_lift_rad = 1.5;
-    march.knee_bend_rad = 0.05;
-    march.elbow_bend_rad = 0.10;
-    march.hip_sway_cm = 1.5;
-    march.pelvis_twist_rad = 0.05;
-    march.pelvis_tilt_rad = 0.04;
-    march.duty_factor = 0.58;
-    march.heel_strike_rad = 0.1;
-    march.toe_off_rad = 0.6;
-    list.push_back(march);
-
-    GaitStyle jog = walk;
-    jog.name = "jog";
-    jog.stride_hz = 1.40;
-    jog.speed_cm_s = 270.0;
-    jog.arm_swing_rad = 0.45;
-    jog.bounce_cm = 4.5;
-    jog.lean_rad = 0.15;
-    jog.knee_lift_rad = 1.3;
-    jog.knee_bend_rad = 0.45;
-    jog.elbow_bend_rad = 1.4;
-    jog.hip_sway_cm = 1.5;
-    jog.pelvis_twist_rad = 0.12;
-    jog.pelvis_tilt_rad = 0.05;
-    jog.bounce_phase_rad = M_PI;  // lowest at mid-stance, highest in flight
-    jog.duty_factor = 0.38;
-    jog.heel_strike_rad = 0.05;
-    jog.toe_off_rad = 0.8;
-    list.push_back(jog);
-
-    GaitStyle sneak = walk;
-    sneak.name = "sneak";
-    sneak.stride_hz = 0.60;
-    sneak.speed_cm_s = 55.0;
-    sneak.arm_swing_rad = 0.12;
-    sneak.bounce_cm = 1.0;
-    sneak.lean_rad = 0.35;
-    sneak.knee_lift_rad = 0.8;
-    sneak.knee_bend_rad = 0.6;
-    sneak.elbow_bend_rad = 0.9;
-    sneak.hip_sway_cm = 3.0;
-    sneak.pelvis_twist_rad = 0.06;
-    sneak.pelvis_tilt_rad = 0.04;
-    sneak.duty_factor = 0.72;
-    sneak.heel_strike_rad = 0.05;
-    sneak.toe_off_rad = 0.5;
-    list.push_back(sneak);
-
-    GaitStyle shuffle = walk;
-    shuffle.name = "shuffle";
-    shuffle.stride_hz = 0.75;
-    shuffle.speed_cm_s = 65.0;
-    shuffle.arm_swing_rad = 0.10;
-    shuffle.bounce_cm = 1.2;
-    shuffle.lean_rad = 0.30;
-    shuffle.knee_lift_rad = 0.45;
-    shuffle.knee_bend_rad = 0.25;
-    shuffle.elbow_bend_rad = 0.5;
-    shuffle.hip_sway_cm = 3.5;
-    shuffle.pelvis_twist_rad = 0.04;
-    shuffle.pelvis_tilt_rad = 0.03;
-    shuffle.duty_factor = 0.72;
-    shuffle.heel_strike_rad = 0.05;
-    shuffle.toe_off_rad = 0.3;
-    list.push_back(shuffle);
-    return list;
-  }();
+  static const std::vector<GaitStyle> styles = {walk_style(), march_style(), jog_style(), sneak_style(), shuffle_style()};
   return styles;
 }
 

@@ -60,10 +60,7 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
   DriverHooks hooks;
   hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
   hooks.step = [&](int64_t, std::mt19937_64& rng) {
-    std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
-    std::vector<data::WindowRef> refs;
-    for (int64_t b = 0; b < opt.batch_size; ++b) refs.push_back(train_refs[pick(rng)]);
-    auto batch = data::make_batch(dataset, refs, device);
+    auto batch = data::make_batch(dataset, draw_training_windows(dataset, train_refs, opt, rng), device);
     auto x = deepphase_batch_features(batch);
     auto out = model->forward(x);
     StepResult r{deepphase_loss(out.reconstruction, x, batch.joint_mask)};

@@ -87,15 +87,7 @@ void check_window_seconds(const nn::FunPhaseConfig& model, const data::MotionDat
 StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const data::MotionDataset& dataset,
                             const std::vector<SkeletonCodes>& skeletons, const std::vector<data::WindowRef>& train_refs,
                             torch::Device device, std::mt19937_64& rng) {
-  std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
-  std::vector<data::WindowRef> refs;
-  for (int64_t b = 0; b < opt.batch_size; ++b) refs.push_back(train_refs[pick(rng)]);
-  if (opt.speed_augment > 0) {  // drawn only when on, so runs without it sample as before
-    std::uniform_real_distribution<double> speed(1.0 - opt.speed_augment, 1.0 + opt.speed_augment);
-    const int64_t frames = dataset.options().window_frames;
-    for (auto& ref : refs) ref = data::at_speed(ref, speed(rng), dataset.clips()[ref.clip].num_frames(), frames);
-  }
-  auto batch = data::make_batch(dataset, refs, device);
+  auto batch = data::make_batch(dataset, draw_training_windows(dataset, train_refs, opt, rng), device);
   const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
   const int64_t Q = std::clamp<int64_t>(std::llround(opt.query_time_fraction * T), std::min<int64_t>(2, T), T);
   const int64_t Jq = std::clamp<int64_t>(std::llround(opt.query_joint_fraction * J), 1, J);
@@ -119,6 +111,20 @@ StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const 
 }
 
 }  // namespace
+
+std::vector<data::WindowRef> draw_training_windows(const data::MotionDataset& dataset,
+                                                   const std::vector<data::WindowRef>& train_refs,
+                                                   const TrainOptions& opt, std::mt19937_64& rng) {
+  std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
+  std::vector<data::WindowRef> refs;
+  for (int64_t b = 0; b < opt.batch_size; ++b) refs.push_back(train_refs[pick(rng)]);
+  if (opt.speed_augment > 0) {
+    std::uniform_real_distribution<double> speed(1.0 - opt.speed_augment, 1.0 + opt.speed_augment);
+    const int64_t frames = dataset.options().window_frames;
+    for (auto& ref : refs) ref = data::at_speed(ref, speed(rng), dataset.clips()[ref.clip].num_frames(), frames);
+  }
+  return refs;
+}
 
 json metrics_json(const ReconstructionMetrics& m) {
   return json{{"loss", m.loss},

@@ -418,3 +418,30 @@ TEST(RunConfig, ARunBuiltOnAnAutoencoderNoticesWhenItChanges) {
   EXPECT_NE(funphase::testing::error_message([&] { run_fingerprint(ae / "missing"); }).find("not a run folder"),
             std::string::npos);
 }
+
+TEST(Trainer, TrainingWindowsArePlayedAtSpeedsInsideTheirRangeAndClip) {
+  const auto dataset = small_dataset();
+  const auto& refs = dataset.windows(data::Split::Train);
+  TrainOptions opt;
+  opt.batch_size = 200;
+  std::mt19937_64 plain_rng(3), augmented_rng(3);
+  const auto plain = draw_training_windows(dataset, refs, opt, plain_rng);
+  for (const auto& r : plain) EXPECT_EQ(r.speed, 1.0);
+  opt.speed_augment = 0.3;
+  const auto augmented = draw_training_windows(dataset, refs, opt, augmented_rng);
+  ASSERT_EQ(augmented.size(), plain.size());
+  const int64_t span = dataset.options().window_frames - 1;
+  double lowest = 2, highest = 0;
+  for (size_t i = 0; i < augmented.size(); ++i) {
+    const auto& r = augmented[i];
+    EXPECT_EQ(r.clip, plain[i].clip);  // the same windows, then a speed each
+    EXPECT_GE(r.speed, 0.7);
+    EXPECT_LE(r.speed, 1.3);
+    EXPECT_LE(r.start + span * r.speed, dataset.clips()[r.clip].num_frames() - 1 + 1e-9);
+    EXPECT_NO_THROW(dataset.window(r));
+    lowest = std::min(lowest, r.speed);
+    highest = std::max(highest, r.speed);
+  }
+  EXPECT_LT(lowest, 0.8);  // 200 draws cover the range
+  EXPECT_GT(highest, 1.2);
+}

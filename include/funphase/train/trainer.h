@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -63,6 +64,14 @@ ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::M
                                               const std::vector<SkeletonCodes>& skeletons,
                                               const std::vector<data::WindowRef>& refs, const LossWeights& weights,
                                               torch::Device device, int64_t batch_size = 32);
+
+// One training step's windows: opt.batch_size refs drawn uniformly from
+// `train_refs`, each played at a speed from [1 - opt.speed_augment,
+// 1 + opt.speed_augment] when that is on (no speed is drawn when it is off,
+// so such runs sample as before). Shared by the autoencoder and DeepPhase trainers.
+std::vector<data::WindowRef> draw_training_windows(const data::MotionDataset& dataset,
+                                                   const std::vector<data::WindowRef>& train_refs,
+                                                   const TrainOptions& opt, std::mt19937_64& rng);
 
 // The metrics as metrics.json writes them.
 nlohmann::json metrics_json(const ReconstructionMetrics& m);
