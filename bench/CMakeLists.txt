@@ -4,7 +4,7 @@
 # in the same build folder (scripts/bench.sh does that before running them).
 file(GLOB FUNPHASE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 set(FUNPHASE_BENCH_LIBS funphase_core)
-foreach(lib funphase_motion funphase_io funphase_data funphase_nn funphase_train funphase_diffusion funphase_eval funphase_viz funphase_control)
+foreach(lib funphase_io funphase_runtime funphase_motion funphase_data funphase_nn funphase_train funphase_diffusion funphase_eval funphase_viz funphase_control)
   if(TARGET ${lib})
     list(APPEND FUNPHASE_BENCH_LIBS ${lib})
   endif()

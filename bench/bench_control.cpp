@@ -9,7 +9,7 @@
 #include <torch/torch.h>
 
 #include "funphase/control/generate.h"
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 
 namespace {
 

@@ -5,7 +5,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/nn/deepphase.h"
 
 namespace {

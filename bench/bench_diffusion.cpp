@@ -8,7 +8,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/diffusion/config.h"
 #include "funphase/diffusion/dit.h"
 #include "funphase/diffusion/schedule.h"

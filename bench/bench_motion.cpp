@@ -3,7 +3,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
 

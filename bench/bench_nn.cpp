@@ -5,7 +5,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/nn/attention.h"
 #include "funphase/nn/funphase_model.h"
 #include "funphase/nn/graph_encoding.h"

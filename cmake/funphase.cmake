@@ -7,36 +7,59 @@ target_link_libraries(funphase_pch PUBLIC ${TORCH_LIBRARIES} nlohmann_json::nloh
 target_include_directories(funphase_pch PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_precompile_headers(funphase_pch PRIVATE ${PROJECT_SOURCE_DIR}/src/pch.h)
 
+# funphase_target_settings(TARGET [NO_TORCH]): warnings, the torch PCH and
+# the unity batches. NO_TORCH targets (the torch-free base: core, io and their
+# tests) skip the PCH, whose torch headers would cost them 15-20 s a file, and
+# take only torch's C++ ABI flag, so that their std::string and std::vector
+# match the ones of the torch-linked code that calls them.
 function(funphase_target_settings target)
+  cmake_parse_arguments(ARG "NO_TORCH" "" "" ${ARGN})
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
   if(FUNPHASE_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
-  target_precompile_headers(${target} REUSE_FROM funphase_pch)
+  if(ARG_NO_TORCH)
+    separate_arguments(torch_abi_flags UNIX_COMMAND "${TORCH_CXX_FLAGS}")
+    target_compile_options(${target} PUBLIC ${torch_abi_flags})
+  else()
+    target_precompile_headers(${target} REUSE_FROM funphase_pch)
+  endif()
   if(FUNPHASE_UNITY_BUILD)
     set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${FUNPHASE_UNITY_BATCH})
   endif()
 endfunction()
 
-# funphase_add_module(NAME SOURCES ... DEPENDS ...): a static library
-# funphase_<NAME> whose public headers live in include/funphase/<NAME>/.
+# funphase_add_module(NAME SOURCES ... DEPENDS ... [NO_TORCH]): a static
+# library funphase_<NAME> whose public headers live in include/funphase/<NAME>/.
+# NO_TORCH: the module neither includes nor links LibTorch (nor may any
+# module it depends on).
 function(funphase_add_module name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPENDS" ${ARGN})
+  cmake_parse_arguments(ARG "NO_TORCH" "" "SOURCES;DEPENDS" ${ARGN})
   add_library(funphase_${name} STATIC ${ARG_SOURCES})
   target_include_directories(funphase_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
-  target_link_libraries(funphase_${name} PUBLIC ${ARG_DEPENDS} ${TORCH_LIBRARIES}
-                        nlohmann_json::nlohmann_json Threads::Threads)
-  funphase_target_settings(funphase_${name})
+  if(ARG_NO_TORCH)
+    target_link_libraries(funphase_${name} PUBLIC ${ARG_DEPENDS} nlohmann_json::nlohmann_json Threads::Threads)
+    funphase_target_settings(funphase_${name} NO_TORCH)
+  else()
+    target_link_libraries(funphase_${name} PUBLIC ${ARG_DEPENDS} ${TORCH_LIBRARIES}
+                          nlohmann_json::nlohmann_json Threads::Threads)
+    funphase_target_settings(funphase_${name})
+  endif()
 endfunction()
 
-# funphase_add_test(NAME SOURCES ... DEPENDS ... [LABELS ...]): one GoogleTest
-# binary per module, registered as one ctest entry.
+# funphase_add_test(NAME SOURCES ... DEPENDS ... [LABELS ...] [NO_TORCH]): one
+# GoogleTest binary per module, registered as one ctest entry. NO_TORCH: for
+# the torch-free modules; the binary starts without loading libtorch.
 function(funphase_add_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPENDS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "NO_TORCH" "TIMEOUT" "SOURCES;DEPENDS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPENDS} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-  funphase_target_settings(${name})
+  if(ARG_NO_TORCH)
+    funphase_target_settings(${name} NO_TORCH)
+  else()
+    funphase_target_settings(${name})
+  endif()
   target_compile_definitions(${name} PRIVATE
     FUNPHASE_SHARED_DATA="${FUNPHASE_SHARED_DATA}"
     FUNPHASE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,4 +1,4 @@
-foreach(module core motion io data nn train diffusion eval viz control apps cli faults)
+foreach(module core io runtime motion data nn train diffusion eval viz control apps cli faults)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

@@ -6,7 +6,7 @@
 #include "command.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/train/clip_codec.h"
 
 namespace funphase::cli::cmd_decode {

@@ -7,7 +7,7 @@
 #include "app_common.h"
 #include "command.h"
 #include "funphase/core/atomic_file.h"
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/deepphase_run.h"
 

@@ -11,7 +11,7 @@
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
 #include "funphase/core/progress.h"
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/data/cache.h"
 #include "funphase/eval/generation_eval.h"
 

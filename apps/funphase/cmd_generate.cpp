@@ -7,7 +7,7 @@
 #include "app_common.h"
 #include "command.h"
 #include "funphase/core/error.h"
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/diffusion/generate.h"
 
 namespace funphase::cli::cmd_generate {

@@ -5,7 +5,7 @@
 
 #include "app_common.h"
 #include "command.h"
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/data/resample.h"
 #include "funphase/train/clip_codec.h"
 #include "funphase/viz/plots.h"

@@ -4,7 +4,7 @@
 
 #include "app_common.h"
 #include "command.h"
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/core/error.h"
 #include "funphase/data/resample.h"
 #include "funphase/train/clip_codec.h"

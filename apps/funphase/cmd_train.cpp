@@ -6,7 +6,7 @@
 
 #include "command.h"
 #include "funphase/core/error.h"
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/data/cache.h"
 #include "funphase/train/deepphase_run.h"
 #include "funphase/train/trainer.h"

@@ -5,7 +5,7 @@
 
 #include "command.h"
 #include "funphase/core/error.h"
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/data/cache.h"
 #include "funphase/eval/style_training.h"
 

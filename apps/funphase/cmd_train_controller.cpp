@@ -10,7 +10,7 @@
 #include "funphase/control/controller_run.h"
 #include "funphase/core/error.h"
 #include "funphase/core/progress.h"
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/data/cache.h"
 #include "funphase/data/resample.h"
 #include "funphase/train/clip_codec.h"

@@ -5,7 +5,7 @@
 #include "app_common.h"
 #include "command.h"
 #include "funphase/core/error.h"
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 #include "funphase/data/cache.h"
 #include "funphase/diffusion/trainer.h"
 

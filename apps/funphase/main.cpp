@@ -5,8 +5,8 @@
 
 #include "command.h"
 #include "funphase/core/error.h"
-#include "funphase/core/runtime.h"
-#include "funphase/core/torch_compat.h"
+#include "funphase/runtime/runtime.h"
+#include "funphase/runtime/torch_compat.h"
 #include "funphase/io/bvh.h"
 
 int main(int argc, char** argv) {

@@ -9,7 +9,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
-#include "funphase/core/tensor_values.h"
+#include "funphase/runtime/tensor_values.h"
 #include "funphase/train/run.h"
 #include "funphase/train/checkpoint.h"
 #include "funphase/train/schedule.h"

@@ -1,5 +1,6 @@
-funphase_add_module(core
-  SOURCES error.cpp atomic_file.cpp runtime.cpp progress.cpp preset_path.cpp)
+# The torch-free base (with io): errors, atomic files, progress, presets, JSON.
+funphase_add_module(core NO_TORCH
+  SOURCES error.cpp atomic_file.cpp progress.cpp preset_path.cpp)
 # find_preset_file() falls back to the source tree's presets (every module's
 # preset loader goes through it).
 target_compile_definitions(funphase_core PRIVATE FUNPHASE_CONFIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}/configs")

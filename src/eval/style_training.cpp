@@ -13,7 +13,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
-#include "funphase/core/torch_compat.h"
+#include "funphase/runtime/torch_compat.h"
 #include "funphase/data/canonical.h"
 #include "funphase/data/dataset.h"
 #include "funphase/data/resample.h"

@@ -7,7 +7,7 @@
 #include <torch/torch.h>
 
 #include "funphase/core/error.h"
-#include "funphase/core/tensor_values.h"
+#include "funphase/runtime/tensor_values.h"
 #include "funphase/data/canonical.h"
 #include "funphase/data/resample.h"
 #include "funphase/motion/kinematics.h"

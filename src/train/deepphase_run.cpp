@@ -10,7 +10,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
-#include "funphase/core/tensor_values.h"
+#include "funphase/runtime/tensor_values.h"
 #include "funphase/data/batch.h"
 #include "funphase/data/canonical.h"
 #include "funphase/data/resample.h"

@@ -2,7 +2,7 @@
 // and no silent conversions (a fraction is no integer, a number no boolean).
 #include "funphase/core/json_reader.h"
 
-#include "support/test_support.h"
+#include "support/test_paths.h"
 
 #include <gtest/gtest.h>
 

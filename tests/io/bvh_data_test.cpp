@@ -9,7 +9,7 @@
 #include "bvh_test_util.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/io/bvh.h"
-#include "support/test_support.h"
+#include "support/test_paths.h"
 
 namespace fs = std::filesystem;
 using namespace funphase;

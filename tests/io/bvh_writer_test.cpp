@@ -9,7 +9,7 @@
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
 #include "funphase/io/bvh.h"
-#include "support/test_support.h"
+#include "support/test_paths.h"
 
 using namespace funphase;
 using namespace funphase::io;

@@ -1,36 +1,15 @@
-// Helpers shared by the test suites: finite-difference gradient checks and
-// paths to the real data beside the checkout.
+// Helpers shared by the torch-linked test suites: finite-difference gradient
+// checks and parameter comparison, beside test_paths.h's data paths.
 #pragma once
 
-#include <filesystem>
 #include <functional>
-#include <string>
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
-#include "funphase/core/error.h"
+#include "support/test_paths.h"
 
 namespace funphase::testing {
-
-// ../shared/data (or FUNPHASE_SHARED_DATA from the environment).
-inline std::filesystem::path shared_data() {
-  if (const char* env = std::getenv("FUNPHASE_SHARED_DATA")) return env;
-#ifdef FUNPHASE_SHARED_DATA
-  return FUNPHASE_SHARED_DATA;
-#else
-  return "../shared/data";
-#endif
-}
-
-// A fresh, empty temporary folder for one test.
-inline std::filesystem::path temp_dir(const std::string& name) {
-  auto dir = std::filesystem::temp_directory_path() /
-             ("funphase_test_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
-}
 
 // Compares the autograd gradient of sum(f(x) * w) (w a fixed random weight)
 // against central finite differences in float64. Returns the largest
@@ -65,16 +44,6 @@ inline void expect_same_parameters(torch::nn::Module& a, torch::nn::Module& b) {
   auto pa = a.parameters(), pb = b.parameters();
   ASSERT_EQ(pa.size(), pb.size());
   for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::allclose(pa[i], pb[i], 1e-6, 1e-7)) << "parameter " << i;
-}
-
-// The message of the funphase::Error `f` throws ("" when it throws none).
-inline std::string error_message(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const funphase::Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace funphase::testing

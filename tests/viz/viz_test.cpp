@@ -322,7 +322,9 @@ TEST(Viewer, ServesPageFilesAndResults) {
   EXPECT_EQ(rebound->status, 403);
   EXPECT_EQ(client.Get("/api/files")->status, 200);
   httplib::Client by_name("localhost", port);
-  if (auto r = by_name.Get("/api/files")) EXPECT_EQ(r->status, 200);
+  if (auto r = by_name.Get("/api/files")) {
+    EXPECT_EQ(r->status, 200);
+  }
   auto page = client.Get("/");
   ASSERT_TRUE(page);
   EXPECT_NE(page->body.find("viewer.js"), std::string::npos);

@@ -1,4 +1,4 @@
-#include "funphase/core/runtime.h"
+#include "funphase/runtime/runtime.h"
 
 #include <dlfcn.h>
 #include <sched.h>

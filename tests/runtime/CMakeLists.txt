@@ -1,0 +1,3 @@
+funphase_add_test(runtime_test
+  SOURCES runtime_test.cpp
+  DEPENDS funphase_runtime)
