@@ -9,6 +9,12 @@
 
 namespace funphase::cli {
 
+train::Reporting command_reporting(const std::string& command) {
+  train::Reporting r;
+  r.note = [command](const std::string& line) { std::fprintf(stderr, "funphase %s: %s\n", command.c_str(), line.c_str()); };
+  return r;
+}
+
 data::Clip read_clip(const std::filesystem::path& file) {
   if (!std::filesystem::is_regular_file(file)) throw Error(file.string() + ": no such file");
   auto clips = data::load_clips(file, {});

@@ -10,6 +10,7 @@
 
 #include "funphase/data/clip.h"
 #include "funphase/motion/skeleton.h"
+#include "funphase/train/step_driver.h"
 
 namespace funphase::cli {
 
@@ -23,6 +24,11 @@ void write_clip(const std::filesystem::path& file, const data::Clip& clip);
 // "LeftLeg,RightLeg" or "3,4" -> joint indices (names and indices may mix);
 // throws funphase::Error naming the unknown joint.
 std::vector<int64_t> parse_joint_list(const std::string& list, const motion::Skeleton& skeleton);
+
+// How a training subcommand shows its run: the library's lines about the run
+// as "funphase COMMAND: line" on stderr, the progress bar and warnings as the
+// driver draws them.
+train::Reporting command_reporting(const std::string& command);
 
 // The training flags train-diffusion and train-controller share (--steps,
 // --batch-size, --lr, --seed, --checkpoint-every), copied from `args` into

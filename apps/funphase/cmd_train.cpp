@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "app_common.h"
 #include "command.h"
 #include "funphase/core/error.h"
 #include "funphase/runtime/runtime.h"
@@ -118,7 +119,7 @@ int run_deepphase(const TrainArgs& a, const CLI::App& sub) {
   auto device = parse_device(a.device);
   auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset,
                               kDefaultWindowSeconds);
-  print_result(a, train::train_deepphase(config, dataset, a.out, device, a.resume));
+  print_result(a, train::train_deepphase(config, dataset, a.out, device, a.resume, command_reporting("train")));
   return 0;
 }
 
@@ -147,7 +148,7 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
   auto device = parse_device(a.device);
   auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset,
                               config.model.window_seconds);
-  print_result(a, train::train_autoencoder(config, dataset, a.out, device, a.resume));
+  print_result(a, train::train_autoencoder(config, dataset, a.out, device, a.resume, command_reporting("train")));
   return 0;
 }
 

@@ -162,7 +162,7 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
     auto it = dataset.label_values().find("style");
     info.styles = it == dataset.label_values().end() ? std::vector<std::string>{} : it->second;
   }
-  auto result = control::train_controller(info, clips, a.out, a.resume);
+  auto result = control::train_controller(info, clips, a.out, a.resume, command_reporting("train-controller"));
   std::printf("trained %lld controller steps (%lld parameters, %s phases); mean loss of the last steps %.4f, "
               "validation loss %.4f\n",
               static_cast<long long>(result.steps_done), static_cast<long long>(result.parameters),

@@ -54,7 +54,7 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
   std::fprintf(stderr, "funphase train-diffusion: %zu clips from %s%s\n", loaded.clips.size(),
                config.data_path.c_str(), loaded.from_cache ? " (cache)" : "");
   data::MotionDataset dataset(std::move(loaded.clips), ae.meta.options, &ae.meta);
-  auto result = diffusion::train_diffusion(config, ae, dataset, a.out, device, a.resume);
+  auto result = diffusion::train_diffusion(config, ae, dataset, a.out, device, a.resume, command_reporting("train-diffusion"));
   std::printf("trained %lld diffusion steps (%lld parameters); mean loss of the last steps %.4f\n",
               static_cast<long long>(result.steps_done), static_cast<long long>(result.parameters), result.final_loss);
   std::printf("diffusion run folder: %s\n", a.out.c_str());

@@ -9,6 +9,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/text.h"
 #include "funphase/runtime/tensor_values.h"
 #include "funphase/train/run.h"
 #include "funphase/train/checkpoint.h"
@@ -239,7 +240,7 @@ ControllerData controller_data(const ControllerRunInfo& info, const std::vector<
 }  // namespace
 
 ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector<ControllerClip>& clips,
-                                       const fs::path& dir, bool resume) {
+                                       const fs::path& dir, bool resume, const train::Reporting& reporting) {
   auto& cfg = info.config;
   cfg.features.validate("controller features");
   const auto& opt = cfg.train;
@@ -270,6 +271,7 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   driver.seed = opt.seed;
   driver.checkpoint = dir / files::kCheckpoint;
   driver.log = dir / files::kLog;
+  driver.reporting = reporting;
   const int64_t first_step = train::open_run_state(driver, *net, optimizer, torch::kCPU, resume);
   if (!resume) {
     save_controller_run_info(dir, info);
@@ -280,14 +282,14 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   result.parameters = net->parameter_count();
   result.train_frames = train_m.frames();
   result.val_frames = val_m.frames();
-  std::fprintf(stderr,
-               "funphase train-controller: %s, %lld experts, gating on %s (%lld values), %lld parameters, "
-               "%lld train / %lld val frames at %g fps, %s\n",
+  reporting.say(format_text(
+               "%s, %lld experts, gating on %s (%lld values), %lld parameters, "
+               "%lld train / %lld val frames at %g fps, %s",
                cfg.preset.c_str(), static_cast<long long>(cfg.net.experts),
                info.phase == PhaseSource::None ? "joint velocities" : (std::string(phase_source_name(info.phase)) + " phases").c_str(),
                static_cast<long long>(L.gating_dim()), static_cast<long long>(result.parameters),
                static_cast<long long>(result.train_frames), static_cast<long long>(result.val_frames), info.fps,
-               first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
+               first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch"));
 
   torch::Tensor val_rows;
   if (val_m.frames() > 0) {

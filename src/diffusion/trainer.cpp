@@ -9,6 +9,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/text.h"
 #include "funphase/data/batch.h"
 #include "funphase/diffusion/schedule.h"
 #include "funphase/train/schedule.h"
@@ -229,7 +230,7 @@ torch::Tensor encode_window_tokens(train::TrainedModel& ae, const data::MotionDa
 
 DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedModel& ae,
                                      const data::MotionDataset& dataset, const fs::path& dir, torch::Device device,
-                                     bool resume) {
+                                     bool resume, const train::Reporting& reporting) {
   const auto& train_refs = dataset.windows(data::Split::Train);
   if (train_refs.empty()) {
     throw Error("no training windows: every train clip is shorter than " +
@@ -252,8 +253,7 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
 
   fs::create_directories(dir);
 
-  std::fprintf(stderr, "funphase train-diffusion: encoding %zu train windows with %s\n", train_refs.size(),
-               ae.dir.string().c_str());
+  reporting.say(format_text("encoding %zu train windows with %s", train_refs.size(), ae.dir.string().c_str()));
   auto raw = encode_window_tokens(ae, dataset, train_refs, transform);
   LatentStats stats = resume ? load_latent_stats(dir) : LatentStats::compute(raw);
   auto z_all = stats.standardize(raw);  // [n, C, D] CPU
@@ -270,9 +270,10 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
   torch::optim::AdamW optimizer(state->model->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
   // No validation: the diffusion loss on held-out windows says little; eval-gen scores samples.
-  const train::DriverOptions driver =
+  train::DriverOptions driver =
       train::driver_options_for(opt, 0, "train-diffusion", "diffusion training", dir / diffusion_files::kCheckpoint,
                                 dir / diffusion_files::kLog);
+  driver.reporting = reporting;
   const int64_t first_step = train::open_run_state(driver, *state, optimizer, device, resume);
   if (!resume) {
     save_diffusion_run_config(dir, config);
@@ -280,13 +281,13 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
   }
   DiffusionTrainResult result;
   result.parameters = state->model->parameter_count();
-  std::fprintf(stderr,
-               "funphase train-diffusion: %s on %s latents (%s), %lld parameters, %lld tokens x %lld, %lld classes, %s\n",
+  reporting.say(format_text(
+               "%s on %s latents (%s), %lld parameters, %lld tokens x %lld, %lld classes, %s",
                mc.preset.c_str(), use_phase ? "FunPhase" : "Function AE",
                transform ? "phase transform" : "no phase transform", static_cast<long long>(result.parameters),
                static_cast<long long>(mc.tokens), static_cast<long long>(mc.token_dim),
                static_cast<long long>(mc.classes),
-               first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
+               first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch"));
 
   const NoiseSchedule schedule(opt.timesteps, opt.beta_min, opt.beta_max);
   int64_t min_joints = dataset.max_joints();

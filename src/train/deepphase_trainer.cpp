@@ -9,6 +9,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/text.h"
 #include "funphase/data/batch.h"
 #include "funphase/train/deepphase_run.h"
 #include "funphase/train/schedule.h"
@@ -22,7 +23,7 @@ using nlohmann::json;
 
 
 TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset& dataset, const fs::path& dir,
-                            torch::Device device, bool resume) {
+                            torch::Device device, bool resume, const Reporting& reporting) {
   const TrainOptions& opt = config.train;
   validate(opt);
   const auto& train_refs = dataset.windows(data::Split::Train);
@@ -37,7 +38,8 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
   model->to(device);
   torch::optim::AdamW optimizer(model->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
-  const DriverOptions driver = driver_options(opt, dir, "train", "training");
+  DriverOptions driver = driver_options(opt, dir, "train", "training");
+  driver.reporting = reporting;
   if (resume) data::check_same_dataset(dir, dataset.meta(), config.data_path);
   const int64_t first_step = open_run_state(driver, *model, optimizer, device, resume);
   save_deepphase_run_config(dir, config);  // a resumed run keeps an extended step count
@@ -47,14 +49,14 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
     for (const auto& s : dataset.skeletons()) skeletons.push_back({s, torch::zeros({s.num_joints(), 0})});
     save_skeletons(dir, skeletons);
   }
-  std::fprintf(stderr,
-               "funphase train: %s (DeepPhase PAE, %lld channels, window %lld frames at %g fps), %lld parameters, "
-               "%zu train / %zu val windows, %s\n",
+  reporting.say(format_text(
+               "%s (DeepPhase PAE, %lld channels, window %lld frames at %g fps), %lld parameters, "
+               "%zu train / %zu val windows, %s",
                config.model.preset.c_str(), static_cast<long long>(config.model.channels),
                static_cast<long long>(config.model.frames), config.model.fps,
                static_cast<long long>(model->parameter_count()), train_refs.size(),
                dataset.windows(data::Split::Val).size(),
-               first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
+               first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch"));
 
   const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
   DriverHooks hooks;

@@ -73,20 +73,17 @@ std::string backward_unless_non_finite(const torch::Tensor& total, double loss, 
   return "gradient norm is not finite";
 }
 
-void warn(const DriverOptions& o, const std::string& message) {
-  if (o.warn) o.warn(message);
-  else std::fprintf(stderr, "\nfunphase: warning: %s\n", message.c_str());
-}
+void warn(const DriverOptions& o, const std::string& message) { o.reporting.warning(message); }
 
 // The display: the caller's callback, or a Progress bar on stderr.
 class Reporter {
  public:
   Reporter(const DriverOptions& o, int64_t first_step) : o_(o) {
-    if (!o.report && !o.quiet) bar_ = std::make_unique<Progress>(o.label, first_step, o.steps);
+    if (!o.reporting.progress && !o.reporting.quiet) bar_ = std::make_unique<Progress>(o.label, first_step, o.steps);
   }
   void operator()(const StepReport& r) {
-    if (o_.report) {
-      o_.report(r);
+    if (o_.reporting.progress) {
+      o_.reporting.progress(r);
       return;
     }
     if (!bar_) return;
@@ -105,6 +102,16 @@ class Reporter {
 };
 
 }  // namespace
+
+void Reporting::say(const std::string& line) const {
+  if (note) note(line);
+  else if (!quiet) std::fprintf(stderr, "%s\n", line.c_str());
+}
+
+void Reporting::warning(const std::string& message) const {
+  if (warn) warn(message);
+  else std::fprintf(stderr, "\nfunphase: warning: %s\n", message.c_str());
+}
 
 double DriverResult::items_per_second() const {
   return steps_done > 0 && busy_seconds > 0 ? static_cast<double>(steps_done) * items_per_step / busy_seconds : 0.0;

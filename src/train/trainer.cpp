@@ -10,6 +10,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/text.h"
 #include "funphase/motion/rotation.h"
 #include "funphase/train/query_targets.h"
 #include "funphase/train/schedule.h"
@@ -233,7 +234,7 @@ ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::M
 }
 
 TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset& dataset, const fs::path& dir,
-                              torch::Device device, bool resume) {
+                              torch::Device device, bool resume, const Reporting& reporting) {
   const TrainOptions& opt = config.train;
   validate(opt);
   const auto& train_refs = dataset.windows(data::Split::Train);
@@ -252,16 +253,17 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
   torch::optim::AdamW optimizer(model->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
   DriverOptions driver = driver_options(opt, dir, "train", "training");
+  driver.reporting = reporting;
   const int64_t first_step = open_run_state(driver, *model, optimizer, device, resume);
   save_run_config(dir, config);  // a resumed run records an extended step count
   if (!resume) {
     data::save_dataset_meta(dir, dataset.meta());
     save_skeletons(dir, skeletons);
   }
-  std::fprintf(stderr, "funphase train: %s (%s), %lld parameters, %zu train / %zu val windows, %s\n",
+  reporting.say(format_text("%s (%s), %lld parameters, %zu train / %zu val windows, %s",
                config.model.preset.c_str(), config.model.use_phase ? "FunPhase" : "Function AE",
                static_cast<long long>(model->parameter_count()), train_refs.size(),
-               dataset.windows(data::Split::Val).size(), first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch");
+               dataset.windows(data::Split::Val).size(), first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch"));
 
   const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
   DriverHooks hooks;

@@ -39,7 +39,7 @@ StepResult line_step(Line& m, std::mt19937_64& rng) {
 DriverOptions quiet_options(int64_t steps) {
   DriverOptions o;
   o.steps = steps;
-  o.quiet = true;
+  o.reporting.quiet = true;
   o.log_every = 1;
   return o;
 }
@@ -140,7 +140,7 @@ TEST(StepDriver, ANonFiniteStepIsSkippedWithoutTouchingTheWeights) {
   auto o = quiet_options(10);
   o.what = "toy training";
   o.log = dir / "log.jsonl";
-  o.warn = [&](const std::string& w) { warnings.push_back(w); };
+  o.reporting.warn = [&](const std::string& w) { warnings.push_back(w); };
   const DriverResult r = run_steps(o, h, m, sgd, 0);
   EXPECT_EQ(r.steps_done, 8);
   EXPECT_EQ(r.steps_skipped, 2);
@@ -169,7 +169,7 @@ TEST(StepDriver, NonFiniteStepsInARowStopTheRunAndKeepTheLastCheckpoint) {
   o.checkpoint = dir / "checkpoint.pt";
   o.checkpoint_every = 2;
   o.max_skipped_steps = 4;
-  o.warn = [](const std::string&) {};
+  o.reporting.warn = [](const std::string&) {};
   try {
     run_steps(o, h, m, sgd, 0);
     FAIL() << "a NaN loss on every step must stop the run";

@@ -127,6 +127,30 @@ TEST(Trainer, WritesTheRunFolderAndResumesExactly) {
   }
 }
 
+TEST(Trainer, ReportsThroughTheCallersCallbacksAndPrintsNothing) {
+  auto dataset = small_dataset();
+  auto dir = funphase::testing::temp_dir("train_reporting");
+  std::vector<std::string> notes;
+  std::vector<int64_t> steps;
+  bool finished = false;
+  Reporting reporting;
+  reporting.note = [&](const std::string& line) { notes.push_back(line); };
+  reporting.progress = [&](const StepReport& r) {
+    if (r.finished) finished = true;
+    else steps.push_back(r.step);
+  };
+  ::testing::internal::CaptureStderr();
+  train_autoencoder(tiny_config(3), dataset, dir, torch::kCPU, false, reporting);
+  const std::string printed = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(printed, "") << "the library printed instead of reporting";
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("parameters"), std::string::npos) << notes[0];
+  EXPECT_NE(notes[0].find("from scratch"), std::string::npos) << notes[0];
+  EXPECT_EQ(steps, (std::vector<int64_t>{0, 1, 2}));
+  EXPECT_TRUE(finished);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Trainer, RefusesTimeCodesAboveHalfTheNyquistRate) {
   auto dataset = small_dataset();  // 30 fps: at most 7.5 Hz
   auto config = tiny_config(1);

@@ -24,6 +24,7 @@
 
 #include "funphase/control/controller.h"
 #include "funphase/control/features.h"
+#include "funphase/train/step_driver.h"
 #include "funphase/data/clip.h"
 #include "funphase/motion/skeleton.h"
 
@@ -108,11 +109,13 @@ struct ControllerTrainResult {
 // info.fps) into `dir`. Fills info.layout and info.config.net's sizes from
 // the data; with `resume` continues the run's checkpoint at the next step,
 // drawing exactly what the uninterrupted run would have drawn (the same
-// rows and dropout masks). Progress goes to stderr. Throws funphase::Error for
-// clips of another topology, phase tracks whose length disagrees with their
-// clip, or no training frames.
+// rows and dropout masks). Progress, a line about the run and warnings go to
+// `reporting` (stderr by default). Throws funphase::Error for clips of another
+// topology, phase tracks whose length disagrees with their clip, or no
+// training frames.
 ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector<ControllerClip>& clips,
-                                       const std::filesystem::path& dir, bool resume);
+                                       const std::filesystem::path& dir, bool resume,
+                                       const train::Reporting& reporting = {});
 
 // A trained controller for generation (eval mode, CPU).
 struct TrainedController {

@@ -41,6 +41,7 @@
 #include "funphase/diffusion/config.h"
 #include "funphase/diffusion/phase_transform.h"
 #include "funphase/train/run.h"
+#include "funphase/train/step_driver.h"
 
 namespace funphase::diffusion {
 
@@ -86,9 +87,10 @@ torch::Tensor encode_window_tokens(train::TrainedModel& ae, const data::MotionDa
 // fresh run). `dataset` must have been built with the autoencoder's options
 // and statistics (MotionDataset(clips, ae.meta.options, &ae.meta)). With
 // `resume`, the run's config must be the one stored (only steps may grow).
-// Progress on stderr.
+// Progress, lines about the run and warnings go to `reporting` (stderr by
+// default).
 DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedModel& ae,
                                      const data::MotionDataset& dataset, const std::filesystem::path& dir,
-                                     torch::Device device, bool resume);
+                                     torch::Device device, bool resume, const train::Reporting& reporting = {});
 
 }  // namespace funphase::diffusion

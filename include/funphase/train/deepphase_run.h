@@ -81,10 +81,11 @@ ReconstructionMetrics evaluate_deepphase(nn::DeepPhase& model, const data::Motio
 // gradient clipping, log.jsonl, atomic checkpoints, metrics.json). With
 // `resume` the run's checkpoint is loaded and training continues at the next
 // step, drawing exactly what the uninterrupted run would have drawn. Sizes
-// left 0 in config.model are resolved from the dataset first. Progress goes
-// to stderr.
+// left 0 in config.model are resolved from the dataset first. Progress, a
+// line about the run and warnings go to `reporting` (stderr by default).
 TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset& dataset,
-                            const std::filesystem::path& dir, torch::Device device, bool resume);
+                            const std::filesystem::path& dir, torch::Device device, bool resume,
+                            const Reporting& reporting = {});
 
 // A trained PAE loaded for inference (eval mode).
 struct TrainedDeepPhase {

@@ -21,8 +21,8 @@
 //   resume     open_run_state() loads the checkpoint and cuts log.jsonl back
 //              to it, so a killed run resumed reproduces the uninterrupted
 //              one bit for bit
-//   progress   reported through a callback (DriverOptions::report); without
-//              one, a Progress bar on stderr
+//   progress   reported through DriverOptions::reporting (callbacks for
+//              progress, notes and warnings); without them, stderr
 //
 // Sketch (a model `net` with optimizer `opt`, a run folder `dir`):
 //
@@ -72,6 +72,20 @@ struct StepReport {
   bool finished = false;        // the last report of the run
 };
 
+// Where a run's messages go. Every trainer takes one from its caller (the
+// CLI passes callbacks that print with its own prefix) instead of printing;
+// a member left empty falls back to stderr, so a library user who passes
+// nothing still sees the run.
+struct Reporting {
+  std::function<void(const StepReport&)> progress;  // empty: a Progress bar on stderr
+  std::function<void(const std::string&)> note;     // one line about the run (model, data, resume); empty: stderr
+  std::function<void(const std::string&)> warn;     // empty: "funphase: warning: ..." on stderr
+  bool quiet = false;  // with progress / note empty: neither bar nor notes (warnings still go out)
+
+  void say(const std::string& line) const;        // a note, through `note` or to stderr
+  void warning(const std::string& message) const;  // through `warn` or to stderr
+};
+
 struct DriverOptions {
   std::string label = "train";  // progress label ("train", "train-diffusion", ...)
   std::string what = "training";  // names the run in errors ("diffusion training diverged at step 7")
@@ -84,12 +98,10 @@ struct DriverOptions {
   uint64_t seed = 0;            // with the step, seeds each step's generator
   std::filesystem::path checkpoint;  // empty: no checkpoints
   std::filesystem::path log;         // empty: no log.jsonl
-  std::function<void(const StepReport&)> report;  // empty: a Progress bar on stderr
-  bool quiet = false;           // no progress at all (with report empty)
+  Reporting reporting;          // where progress, notes and warnings go
   // Non-finite steps that may be skipped in a row; one more stops the run
   // (0: stop at the first).
   int64_t max_skipped_steps = 5;
-  std::function<void(const std::string&)> warn;  // empty: "funphase: warning: ..." on stderr
 };
 
 struct DriverHooks {

@@ -105,8 +105,10 @@ TrainResult run_autoencoder_steps(const DriverOptions& driver, DriverHooks hooks
 // Trains `config` on `dataset` into run folder `dir`. With `resume`, the
 // run's checkpoint is loaded and training continues at the next step (the
 // config must be the run's own). Writes config, dataset meta, skeletons,
-// log.jsonl and checkpoints. Progress goes to stderr.
+// log.jsonl and checkpoints. Progress, a line about the run and warnings go
+// to `reporting` (stderr where it has no callbacks).
 TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset& dataset,
-                              const std::filesystem::path& dir, torch::Device device, bool resume);
+                              const std::filesystem::path& dir, torch::Device device, bool resume,
+                              const Reporting& reporting = {});
 
 }  // namespace funphase::train
