@@ -205,6 +205,10 @@ std::function<int()> setup(CLI::App& sub) {
   sub.add_option("--w-velocity", a->train.weights.velocity,
                  "loss weight of the joint velocity error between consecutive queries ((m/s)^2; 0 = off)")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
+  sub.add_option("--w-phase", a->train.weights.phase,
+                 "loss weight of phase consistency: each channel's shift advances with its frequency between a "
+                 "window and the same clip moved by up to half a window (FunPhase; 0 = off)")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
   sub.add_option("--fps", a->dataset.fps, "resample clips to this rate (0 keeps each clip's)")->capture_default_str();
   sub.add_option("--window", a->dataset.window_frames, "frames per window (0: one second at the data's rate)")
       ->capture_default_str();

@@ -1,5 +1,7 @@
 #include "funphase/train/losses.h"
 
+#include <cmath>
+
 #include <torch/torch.h>
 
 #include "funphase/motion/kinematics.h"
@@ -101,6 +103,16 @@ LossTerms funphase_loss(const LossInputs& in, const LossWeights& w) {
   terms.total = w.rotation * terms.rotation + w.root * terms.root + w.fk * terms.fk + w.foot * terms.foot;
   if (w.velocity > 0) terms.total = terms.total + w.velocity * terms.velocity;
   return terms;
+}
+
+torch::Tensor phase_consistency_loss(const nn::PhaseParams& a, const nn::PhaseParams& b, const torch::Tensor& moved) {
+  TORCH_CHECK(a.shift.sizes() == b.shift.sizes() && moved.dim() == 1 && moved.size(0) == a.shift.size(0),
+              "phase_consistency_loss: parameters [B,C] of one shape and moved [B] expected");
+  auto per_window = 2.0 * M_PI * 0.5 * (a.frequency + b.frequency);                   // turns per window, [B,C]
+  auto mismatch = b.shift - a.shift + per_window * moved.to(per_window.dtype()).unsqueeze(-1);  // cycles
+  auto weight = (a.amplitude * b.amplitude).detach();
+  weight = weight / weight.sum(-1, true).clamp_min(1e-12);  // each window's channels sum to 1
+  return ((1.0 - torch::cos(2.0 * M_PI * mismatch)) * weight).sum(-1).mean();
 }
 
 }  // namespace funphase::train

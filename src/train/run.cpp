@@ -36,7 +36,7 @@ void to_json(json& j, const TrainOptions& o) {
            {"seed", o.seed},
            {"loss_weights",
             {{"rotation", o.weights.rotation}, {"root", o.weights.root}, {"fk", o.weights.fk}, {"foot", o.weights.foot},
-             {"velocity", o.weights.velocity}}}};
+             {"velocity", o.weights.velocity}, {"phase", o.weights.phase}}}};
 }
 
 void validate(const TrainOptions& o) {
@@ -70,7 +70,8 @@ void validate(const TrainOptions& o) {
   if (o.val_windows < 0) refuse("val_windows must be >= 0", static_cast<double>(o.val_windows));
   const auto& w = o.weights;
   const std::pair<const char*, double> weights[] = {
-      {"rotation", w.rotation}, {"root", w.root}, {"fk", w.fk}, {"foot", w.foot}, {"velocity", w.velocity}};
+      {"rotation", w.rotation}, {"root", w.root}, {"fk", w.fk}, {"foot", w.foot}, {"velocity", w.velocity},
+      {"phase", w.phase}};
   for (const auto& [name, v] : weights) {
     if (!(v >= 0) || !std::isfinite(v)) refuse(std::string("loss weight ") + name + " must be >= 0", v);
   }
@@ -113,6 +114,7 @@ void from_json(const json& j, TrainOptions& o) {
   w.optional("fk", o.weights.fk);
   w.optional("foot", o.weights.foot);
   w.optional("velocity", o.weights.velocity);
+  w.optional("phase", o.weights.phase);
   w.finish();
 }
 

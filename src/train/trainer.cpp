@@ -82,13 +82,36 @@ void check_window_seconds(const nn::FunPhaseConfig& model, const data::MotionDat
   }
 }
 
+// For each window, one of the same clip moved by up to half a window (later
+// where the clip allows, else earlier; unmoved when it is shorter than that),
+// and the move in window lengths (a window at speed v covers v source frames
+// per output frame).
+std::pair<std::vector<data::WindowRef>, torch::Tensor> moved_windows(const data::MotionDataset& dataset,
+                                                                      const std::vector<data::WindowRef>& refs,
+                                                                      std::mt19937_64& rng) {
+  const int64_t frames = dataset.options().window_frames;
+  std::uniform_int_distribution<int64_t> move(1, std::max<int64_t>(1, frames / 2));
+  std::vector<data::WindowRef> moved;
+  std::vector<double> shares;
+  for (const auto& ref : refs) {
+    const int64_t clip_frames = dataset.clips()[ref.clip].num_frames();
+    const auto last = [&](int64_t start) { return static_cast<double>(start) + (frames - 1) * ref.speed; };
+    int64_t m = move(rng);
+    if (last(ref.start + m) > clip_frames - 1) m = ref.start - m >= 0 ? -m : 0;
+    moved.push_back({ref.clip, ref.start + m, ref.speed});
+    shares.push_back(static_cast<double>(m) / (ref.speed * static_cast<double>(frames)));
+  }
+  return {moved, torch::tensor(shares, torch::kFloat64)};
+}
+
 // One training step's loss: a batch of windows, the encoder's input (the
 // whole window or a subset of its frames), the decoder's queries (times,
 // continuous or on the grid, and joints) and the loss against the truth there.
 StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const data::MotionDataset& dataset,
                             const std::vector<SkeletonCodes>& skeletons, const std::vector<data::WindowRef>& train_refs,
                             torch::Device device, std::mt19937_64& rng) {
-  auto batch = data::make_batch(dataset, draw_training_windows(dataset, train_refs, opt, rng), device);
+  const auto refs = draw_training_windows(dataset, train_refs, opt, rng);
+  auto batch = data::make_batch(dataset, refs, device);
   const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
   const int64_t Q = std::clamp<int64_t>(std::llround(opt.query_time_fraction * T), std::min<int64_t>(2, T), T);
   const int64_t Jq = std::clamp<int64_t>(std::llround(opt.query_joint_fraction * J), 1, J);
@@ -103,11 +126,19 @@ StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const 
     input.root = input.root.index_select(1, seen);
     input.times = input.times.index_select(1, seen);
   }
-  auto out = model->forward(input, query);
+  auto encoded = model->encode(input);
+  auto out = model->decode(encoded.decoder_latent, query);
   auto terms = funphase_loss(loss_inputs(batch, out, targets, joints, dataset), opt.weights);
   StepResult r{terms.total};
   r.terms = {{"rotation", terms.rotation}, {"root", terms.root}, {"fk", terms.fk},
              {"foot", terms.foot},         {"velocity", terms.velocity}};
+  if (opt.weights.phase > 0 && encoded.params) {
+    auto [moved, share] = moved_windows(dataset, refs, rng);
+    auto second = model->encode(model_input(data::make_batch(dataset, moved, device), skeletons));
+    auto phase = phase_consistency_loss(*encoded.params, *second.params, share.to(device));
+    r.loss = r.loss + opt.weights.phase * phase;
+    r.terms.push_back({"phase", phase});
+  }
   return r;
 }
 

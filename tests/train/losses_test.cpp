@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "funphase/motion/rotation.h"
+#include "support/test_support.h"
 
 using namespace funphase;
 using namespace funphase::train;
@@ -141,4 +142,74 @@ TEST(FunPhaseLoss, VelocityTermSkipsQueriesTooCloseInTime) {
   ASSERT_TRUE(std::isfinite(terms.velocity.item<double>()));
   const double rate = 0.01 / (1.0 / 60.0 - 1e-6);  // m/s on the kept pair, x only
   EXPECT_NEAR(terms.velocity.item<double>(), rate * rate / 3.0, 1e-3);  // mean over xyz
+}
+
+namespace {
+
+// Phase parameters [1, C] from per-channel shifts, amplitudes and
+// frequencies (cycles per unit τ; 2π f turns per window).
+nn::PhaseParams phases(std::vector<double> shift, std::vector<double> amplitude, std::vector<double> frequency) {
+  nn::PhaseParams p;
+  p.shift = torch::tensor(shift, torch::kFloat64).unsqueeze(0);
+  p.amplitude = torch::tensor(amplitude, torch::kFloat64).unsqueeze(0);
+  p.frequency = torch::tensor(frequency, torch::kFloat64).unsqueeze(0);
+  p.offset = torch::zeros_like(p.shift);
+  return p;
+}
+
+}  // namespace
+
+TEST(PhaseConsistency, ZeroWhenTheShiftAdvancesWithTheFrequency) {
+  // Two turns per window (f = 2/2π), moved a quarter window: s goes back by
+  // half a turn (and once more round the circle is the same phase).
+  const double f = 2.0 / (2.0 * M_PI);
+  auto a = phases({0.1, 0.3}, {1.0, 2.0}, {f, f});
+  auto b = phases({0.1 - 0.5, 0.3 - 0.5 + 1.0}, {1.0, 2.0}, {f, f});
+  auto moved = torch::tensor({0.25}, torch::kFloat64);
+  EXPECT_NEAR(phase_consistency_loss(a, b, moved).item<double>(), 0.0, 1e-12);
+  // Moved the other way (an earlier window) it advances the other way: the
+  // same shifts are then a full turn apart, also consistent; a quarter turn
+  // off costs 1 - cos(π/2) = 1 on every channel.
+  EXPECT_NEAR(phase_consistency_loss(a, b, -moved).item<double>(), 0.0, 1e-12);
+  auto off = phases({0.1 - 0.25, 0.3 - 0.25}, {1.0, 2.0}, {f, f});
+  EXPECT_NEAR(phase_consistency_loss(a, off, moved).item<double>(), 1.0, 1e-12);
+}
+
+TEST(PhaseConsistency, ChannelsCountByTheirShareOfAmplitude) {
+  // Channel 0 consistent (unmoved, same shift), channel 1 half a turn off
+  // (cost 2); amplitude products 3 and 1: the loss is 2 · 1/4.
+  auto a = phases({0.0, 0.0}, {3.0, 1.0}, {0.5, 0.5});
+  auto b = phases({0.0, 0.5}, {1.0, 1.0}, {0.5, 0.5});
+  EXPECT_NEAR(phase_consistency_loss(a, b, torch::zeros({1}, torch::kFloat64)).item<double>(), 0.5, 1e-12);
+  // Shrinking the off channel's amplitude does not lower the loss through
+  // the weights: they carry no gradient.
+  // (A quarter turn off, where the cost has its steepest slope.)
+  auto quarter = phases({0.0, 0.25}, {1.0, 1.0}, {0.5, 0.5});
+  a.amplitude.requires_grad_(true);
+  a.shift.requires_grad_(true);
+  phase_consistency_loss(a, quarter, torch::zeros({1}, torch::kFloat64)).backward();
+  EXPECT_FALSE(a.amplitude.grad().defined() && a.amplitude.grad().abs().sum().item<double>() > 0);
+  ASSERT_TRUE(a.shift.grad().defined());
+  // d/ds_a of 1/4 · (1 - cos 2π(0.25 - s_a)) at s_a = 0: -1/4 · 2π.
+  EXPECT_NEAR(a.shift.grad()[0][1].item<double>(), -0.25 * 2 * M_PI, 1e-9);
+}
+
+TEST(PhaseConsistency, GradientsMatchFiniteDifferences) {
+  auto a = phases({0.1, -0.2, 0.4}, {1.0, 0.5, 2.0}, {0.3, 0.6, 1.1});
+  auto b = phases({-0.3, 0.2, 0.1}, {0.7, 1.5, 1.0}, {0.35, 0.5, 1.0});
+  auto moved = torch::tensor({0.2}, torch::kFloat64);
+  funphase::testing::expect_gradient_matches(
+      [&](const torch::Tensor& s) {
+        nn::PhaseParams x = b;
+        x.shift = s;
+        return phase_consistency_loss(a, x, moved);
+      },
+      b.shift);
+  funphase::testing::expect_gradient_matches(
+      [&](const torch::Tensor& f) {
+        nn::PhaseParams x = a;
+        x.frequency = f;
+        return phase_consistency_loss(x, b, moved);
+      },
+      a.frequency);
 }

@@ -151,6 +151,36 @@ TEST(Trainer, ReportsThroughTheCallersCallbacksAndPrintsNothing) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Trainer, PhaseConsistencyIsLoggedAndResumesExactly) {
+  auto dataset = small_dataset();
+  auto config_of = [](int64_t steps) {
+    auto c = tiny_config(steps);
+    c.train.weights.phase = 1.0;
+    return c;
+  };
+  auto straight = funphase::testing::temp_dir("train_phase_straight");
+  auto resumed = funphase::testing::temp_dir("train_phase_resumed");
+  train_autoencoder(config_of(4), dataset, straight, torch::kCPU, false);
+  auto log = read_log(straight / run_files::kLog);
+  ASSERT_EQ(log.size(), 4u);
+  ASSERT_TRUE(log.back().contains("phase")) << log.back().dump();
+  const double phase = log.back()["phase"].get<double>();
+  EXPECT_TRUE(phase >= 0 && phase <= 2) << phase;
+  EXPECT_EQ(load_run_config(straight).train.weights.phase, 1.0);
+  // The second window is drawn from the step's generator: a resumed run
+  // draws what the uninterrupted one drew.
+  train_autoencoder(config_of(2), dataset, resumed, torch::kCPU, false);
+  auto config = load_run_config(resumed);
+  config.train.steps = 4;
+  train_autoencoder(config, dataset, resumed, torch::kCPU, true);
+  nn::FunPhase a(config_of(4).model), b(config_of(4).model);
+  load_checkpoint(straight / run_files::kCheckpoint, *a, nullptr, torch::kCPU);
+  load_checkpoint(resumed / run_files::kCheckpoint, *b, nullptr, torch::kCPU);
+  funphase::testing::expect_same_parameters(*a, *b);
+  std::filesystem::remove_all(straight);
+  std::filesystem::remove_all(resumed);
+}
+
 TEST(Trainer, RefusesTimeCodesAboveHalfTheNyquistRate) {
   auto dataset = small_dataset();  // 30 fps: at most 7.5 Hz
   auto config = tiny_config(1);

@@ -18,6 +18,8 @@
 
 #include <torch/types.h>
 
+#include "funphase/nn/phase_layer.h"
+
 namespace funphase::train {
 
 struct LossWeights {
@@ -32,6 +34,10 @@ struct LossWeights {
   // consecutive queries (m/s)², which ties neighbouring decoded times together
   // (queries otherwise never see each other). 0 = off.
   double velocity = 0.0;
+  // Not in the paper: phase consistency (phase_consistency_loss below) between
+  // each training window and a second window of its clip moved by Δt. 0 = off
+  // (the trainer then encodes no second window).
+  double phase = 0.0;
 };
 
 struct LossTerms {
@@ -68,5 +74,17 @@ struct LossInputs {
 // Joints that were not decoded keep their ground-truth rotation in the FK of
 // the prediction, so L_FK measures only the decoded joints' effect.
 LossTerms funphase_loss(const LossInputs& in, const LossWeights& weights = {});
+
+// Phase consistency of two encodings of one clip, window b starting
+// `moved` ([B], in window lengths) after window a. With the latent axis read
+// as the window's time (τ = 2π t / W for a window of W seconds), a channel
+// a·sin(2π(f·τ − s)) + b turns 2π·f times per window (2π f / W Hz), and the
+// same motion seen a share x of a window later has its shift at s − 2π f x.
+// Per channel the mismatch m = s_b − s_a + 2π f̄ x (f̄ the two windows' mean)
+// costs 1 − cos 2πm (0 when the phase advanced as the frequency says, 2 at
+// half a turn off), weighted by the channel's share of a_a·a_b in its window
+// (held constant, so shrinking an amplitude does not escape it). Returns the
+// mean over windows: a scalar in [0, 2].
+torch::Tensor phase_consistency_loss(const nn::PhaseParams& a, const nn::PhaseParams& b, const torch::Tensor& moved);
 
 }  // namespace funphase::train
