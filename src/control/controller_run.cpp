@@ -272,6 +272,7 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   driver.checkpoint = dir / files::kCheckpoint;
   driver.log = dir / files::kLog;
   driver.reporting = reporting;
+  driver.model_config = cfg.net;
   const int64_t first_step = train::open_run_state(driver, *net, optimizer, torch::kCPU, resume);
   if (!resume) {
     save_controller_run_info(dir, info);
@@ -344,7 +345,7 @@ TrainedController load_trained_controller(const fs::path& dir) {
   const fs::path starts = dir / files::kStarts;
   if (!fs::exists(dir / files::kCheckpoint)) throw Error(dir.string() + ": no checkpoint.pt (training never saved one)");
   t.net = ControllerNet(t.info.config.net);
-  t.step = train::load_checkpoint(dir / files::kCheckpoint, *t.net, nullptr, torch::kCPU);
+  t.step = train::load_checkpoint(dir / files::kCheckpoint, *t.net, nullptr, torch::kCPU, json(t.info.config.net));
   t.net->eval();
   try {
     auto j = json::parse(read_file(starts));

@@ -274,6 +274,7 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
       train::driver_options_for(opt, 0, "train-diffusion", "diffusion training", dir / diffusion_files::kCheckpoint,
                                 dir / diffusion_files::kLog);
   driver.reporting = reporting;
+  driver.model_config = mc;
   const int64_t first_step = train::open_run_state(driver, *state, optimizer, device, resume);
   if (!resume) {
     save_diffusion_run_config(dir, config);

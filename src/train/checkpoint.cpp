@@ -1,5 +1,6 @@
 #include "funphase/train/checkpoint.h"
 
+#include <algorithm>
 #include <set>
 #include <string>
 
@@ -54,10 +55,42 @@ void check_module_archive(torch::serialize::InputArchive& archive, const torch::
   }
 }
 
+// JSON text as a uint8 tensor (archives hold tensors) and back.
+torch::Tensor text_tensor(const std::string& text) {
+  auto t = torch::empty({static_cast<int64_t>(text.size())}, torch::kUInt8);
+  std::copy(text.begin(), text.end(), t.data_ptr<uint8_t>());
+  return t;
+}
+
+std::string tensor_text(const torch::Tensor& t) {
+  auto c = t.to(torch::kCPU, torch::kUInt8).contiguous();
+  return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()), static_cast<size_t>(c.numel()));
+}
+
+// "key: A in the checkpoint, B in the run's config" for every key whose
+// values differ (keys on one side only included).
+std::string config_differences(const nlohmann::json& stored, const nlohmann::json& now) {
+  std::string out;
+  auto side = [](const nlohmann::json& j, const std::string& key) {
+    return j.is_object() && j.contains(key) ? j.at(key).dump() : std::string("(absent)");
+  };
+  std::set<std::string> keys;
+  for (const auto* j : {&stored, &now}) {
+    if (j->is_object()) {
+      for (const auto& item : j->items()) keys.insert(item.key());
+    }
+  }
+  for (const auto& key : keys) {
+    const std::string a = side(stored, key), b = side(now, key);
+    if (a != b) out += (out.empty() ? "" : "; ") + key + ": " + a + " in the checkpoint, " + b + " now";
+  }
+  return out.empty() ? stored.dump() + " in the checkpoint, " + now.dump() + " now" : out;
+}
+
 }  // namespace
 
 void save_checkpoint(const std::filesystem::path& path, torch::nn::Module& model,
-                     torch::optim::Optimizer* optimizer, int64_t step) {
+                     torch::optim::Optimizer* optimizer, int64_t step, const nlohmann::json& model_config) {
   torch::serialize::OutputArchive archive;
   torch::serialize::OutputArchive model_archive;
   model.save(model_archive);
@@ -69,6 +102,7 @@ void save_checkpoint(const std::filesystem::path& path, torch::nn::Module& model
   }
   archive.write("step", torch::tensor(step, torch::kInt64));
   archive.write("format_version", torch::tensor(kFormatVersion, torch::kInt64));
+  if (!model_config.is_null()) archive.write("model_config", text_tensor(model_config.dump()));
   // Read back before it replaces the previous checkpoint: a file that does not
   // load (a short write the stream did not report) never takes its place.
   auto verify = [&](const std::filesystem::path& written) {
@@ -87,7 +121,8 @@ void save_checkpoint(const std::filesystem::path& path, torch::nn::Module& model
 }
 
 int64_t load_checkpoint(const std::filesystem::path& path, torch::nn::Module& model,
-                        torch::optim::Optimizer* optimizer, const torch::Device& device) {
+                        torch::optim::Optimizer* optimizer, const torch::Device& device,
+                        const nlohmann::json& model_config) {
   if (!std::filesystem::exists(path)) throw Error(path.string() + ": checkpoint not found");
   try {
     torch::serialize::InputArchive archive;
@@ -96,6 +131,13 @@ int64_t load_checkpoint(const std::filesystem::path& path, torch::nn::Module& mo
     if (archive.try_read("format_version", version) && version.item<int64_t>() != kFormatVersion)
       throw Error(path.string() + ": checkpoint format version " + std::to_string(version.item<int64_t>()) +
                   ", this funphase reads version " + std::to_string(kFormatVersion));
+    torch::Tensor stored_config;
+    if (!model_config.is_null() && archive.try_read("model_config", stored_config)) {
+      const auto stored = nlohmann::json::parse(tensor_text(stored_config), nullptr, /*allow_exceptions=*/false);
+      if (stored != model_config)
+        throw Error(path.string() + ": the checkpoint was trained with another model config than the run's " +
+                    "config.json now holds (edited after training?): " + config_differences(stored, model_config));
+    }
     torch::serialize::InputArchive model_archive;
     archive.read("model", model_archive);
     check_module_archive(model_archive, model, "", path.string());

@@ -40,6 +40,7 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
   DriverOptions driver = driver_options(opt, dir, "train", "training");
   driver.reporting = reporting;
+  driver.model_config = config.model;
   if (resume) data::check_same_dataset(dir, dataset.meta(), config.data_path);
   const int64_t first_step = open_run_state(driver, *model, optimizer, device, resume);
   save_deepphase_run_config(dir, config);  // a resumed run keeps an extended step count

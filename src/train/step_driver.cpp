@@ -133,7 +133,7 @@ int64_t open_run_state(const DriverOptions& o, torch::nn::Module& model, torch::
     if (!o.log.empty()) write_text_atomically(o.log, "");
     return 0;
   }
-  const int64_t step = load_checkpoint(o.checkpoint, model, &optimizer, device);
+  const int64_t step = load_checkpoint(o.checkpoint, model, &optimizer, device, o.model_config);
   if (!o.log.empty()) truncate_log(o.log, step);
   return step;
 }
@@ -160,7 +160,7 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
       diverged(o, done - 1, bad + " is not finite; " + o.checkpoint.string() + " keeps the last finite weights");
     // The log up to here goes to disk with the checkpoint it will be cut back to.
     if (log.is_open()) sync_file(o.log);
-    save_checkpoint(o.checkpoint, model, &optimizer, done);
+    save_checkpoint(o.checkpoint, model, &optimizer, done, o.model_config);
   };
   model.train();
   for (int64_t step = first_step; step < o.steps; ++step) {

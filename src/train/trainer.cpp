@@ -285,6 +285,7 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
   DriverOptions driver = driver_options(opt, dir, "train", "training");
   driver.reporting = reporting;
+  driver.model_config = config.model;
   const int64_t first_step = open_run_state(driver, *model, optimizer, device, resume);
   save_run_config(dir, config);  // a resumed run records an extended step count
   if (!resume) {

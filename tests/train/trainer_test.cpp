@@ -181,6 +181,32 @@ TEST(Trainer, PhaseConsistencyIsLoggedAndResumesExactly) {
   std::filesystem::remove_all(resumed);
 }
 
+TEST(Trainer, RefusesACheckpointWhoseModelConfigWasEditedSince) {
+  auto dataset = small_dataset();
+  auto dir = funphase::testing::temp_dir("train_edited_config");
+  train_autoencoder(tiny_config(2), dataset, dir, torch::kCPU, false);
+  EXPECT_NO_THROW(load_trained_model(dir, torch::kCPU));
+  // A change that leaves every tensor's shape as it was: the time code's
+  // highest frequency. The weights would load and decode wrongly.
+  auto config = read_run_json(dir / run_files::kConfig);
+  const double trained = config["model"]["time_max_freq"].get<double>();
+  config["model"]["time_max_freq"] = trained / 2;
+  write_text_atomically(dir / run_files::kConfig, config.dump(2));
+  const std::string message = funphase::testing::error_message([&] { load_trained_model(dir, torch::kCPU); });
+  EXPECT_NE(message.find("another model config"), std::string::npos) << message;
+  EXPECT_NE(message.find("time_max_freq: " + nlohmann::json(trained).dump() + " in the checkpoint, " +
+                         nlohmann::json(trained / 2).dump() + " now"),
+            std::string::npos)
+      << message;
+  // Resuming it is refused the same way.
+  auto edited = load_run_config(dir);
+  edited.train.steps = 3;
+  const std::string resume = funphase::testing::error_message(
+      [&] { train_autoencoder(edited, dataset, dir, torch::kCPU, true); });
+  EXPECT_NE(resume.find("time_max_freq"), std::string::npos) << resume;
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Trainer, RefusesTimeCodesAboveHalfTheNyquistRate) {
   auto dataset = small_dataset();  // 30 fps: at most 7.5 Hz
   auto config = tiny_config(1);

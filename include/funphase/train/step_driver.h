@@ -99,6 +99,9 @@ struct DriverOptions {
   std::filesystem::path checkpoint;  // empty: no checkpoints
   std::filesystem::path log;         // empty: no log.jsonl
   Reporting reporting;          // where progress, notes and warnings go
+  // The JSON the model was built from, stored in every checkpoint and
+  // compared on resume (checkpoint.h); null: none.
+  nlohmann::json model_config;
   // Non-finite steps that may be skipped in a row; one more stops the run
   // (0: stop at the first).
   int64_t max_skipped_steps = 5;
