@@ -10,7 +10,9 @@ endif()
 
 option(FUNPHASE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(FUNPHASE_BUILD_BENCH "Define the Google Benchmark targets (built by make bench, not by default)" ON)
-option(FUNPHASE_WERROR "Treat warnings as errors" OFF)
+# The project's own code builds without a warning (-Wall -Wextra); keep it so.
+# Turn off for a compiler newer than the one the tree is checked with.
+option(FUNPHASE_WERROR "Treat warnings as errors" ON)
 # A unity build compiles each target's sources in batches, so the ~600 MB
 # torch precompiled header is loaded once per batch instead of once per file
 # (docs/building.md has the measured build times). Turn it off for
