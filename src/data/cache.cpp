@@ -223,15 +223,18 @@ CachedClips load_clips_cached(const fs::path& path, const LoadOptions& options, 
   }
   const Rejection& why = std::get<Rejection>(cached);
   result.rebuild_reason = why.reason;
-  if (why.corrupt && cache.warnings)
-    std::cerr << "funphase: warning: rejected cache " << result.cache_file.string() << ": " << why.reason
-              << "; rebuilding it\n";
+  auto warn = [&](const std::string& message) {
+    if (!cache.warnings) return;
+    if (cache.warn) cache.warn(message);
+    else std::cerr << "funphase: warning: " << message << "\n";
+  };
+  if (why.corrupt) warn("rejected cache " + result.cache_file.string() + ": " + why.reason + "; rebuilding it");
 
   result.clips = load_clips(path, options);
   try {
     write_text_atomically(result.cache_file, build_file(key, current, result.clips));
   } catch (const Error& e) {
-    if (cache.warnings) std::cerr << "funphase: warning: could not write the clip cache: " << e.what() << "\n";
+    warn(std::string("could not write the clip cache: ") + e.what());
   }
   return result;
 }

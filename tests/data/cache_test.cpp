@@ -48,10 +48,11 @@ struct Fixture {
       fs::copy_file(shared_data() / "mann_dog" / list, data / list);
   }
   ~Fixture() { fs::remove_all(root); }
-  data::CachedClips load() {
+  data::CachedClips load(std::vector<std::string>* warnings = nullptr) {
     data::CacheOptions o;
     o.dir = cache;
-    o.warnings = false;
+    o.warnings = warnings != nullptr;
+    if (warnings) o.warn = [warnings](const std::string& w) { warnings->push_back(w); };
     return data::load_clips_cached(data, {}, o);
   }
 };
@@ -132,7 +133,12 @@ TEST(ClipCache, CorruptBytesAreRejectedAndRebuilt) {
   std::string bytes = read_file(first.cache_file);
   bytes[bytes.size() / 2] ^= 0x5a;
   write_text_atomically(first.cache_file, bytes);
-  auto corrupt = f.load();
+  std::vector<std::string> warnings;
+  ::testing::internal::CaptureStderr();
+  auto corrupt = f.load(&warnings);
+  EXPECT_EQ(::testing::internal::GetCapturedStderr(), "") << "the warning went to stderr, not to the callback";
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0].rfind("rejected cache " + corrupt.cache_file.string(), 0), 0u) << warnings[0];
   EXPECT_FALSE(corrupt.from_cache);
   EXPECT_NE(corrupt.rebuild_reason.find("checksum"), std::string::npos) << corrupt.rebuild_reason;
   expect_same_clips(corrupt.clips, first.clips);

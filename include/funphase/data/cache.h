@@ -16,6 +16,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -27,7 +28,10 @@ namespace funphase::data {
 struct CacheOptions {
   std::filesystem::path dir;  // empty: default_cache_dir()
   bool enabled = true;        // false: always parse, never read or write a cache
-  bool warnings = true;       // print rejected-cache warnings to stderr
+  bool warnings = true;       // false: no warnings at all
+  // Where a warning goes (a rejected cache, a cache that could not be
+  // written); empty: "funphase: warning: ..." on stderr.
+  std::function<void(const std::string&)> warn;
 };
 
 // $FUNPHASE_CACHE_DIR, else $XDG_CACHE_HOME/funphase, else $HOME/.cache/funphase,
