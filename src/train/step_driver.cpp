@@ -73,8 +73,6 @@ std::string backward_unless_non_finite(const torch::Tensor& total, double loss, 
   return "gradient norm is not finite";
 }
 
-void warn(const DriverOptions& o, const std::string& message) { o.reporting.warning(message); }
-
 // The display: the caller's callback, or a Progress bar on stderr.
 class Reporter {
  public:
@@ -180,7 +178,7 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
       if (++skipped_in_a_row > o.max_skipped_steps) {
         diverged(o, step, bad + (skipped_in_a_row > 1 ? " on " + std::to_string(skipped_in_a_row) + " steps in a row" : ""));
       }
-      warn(o, o.what + ": step " + std::to_string(step) + " skipped (" + bad + ")");
+      o.reporting.warning(o.what + ": step " + std::to_string(step) + " skipped (" + bad + ")");
     } else {
       skipped_in_a_row = 0;
       optimizer.step();

@@ -1,0 +1,59 @@
+// Shared by the train tests: a small synthetic dataset, the tiny preset's
+// run config for it and log.jsonl read back, so each test runs in seconds.
+#pragma once
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "funphase/data/dataset.h"
+#include "funphase/data/synthetic.h"
+#include "funphase/nn/config.h"
+#include "funphase/train/run.h"
+
+namespace funphase::train::testing {
+
+// Two clips per synthetic style, 3 s at 30 fps, 30-frame windows every 15.
+inline data::MotionDataset small_dataset() {
+  data::SyntheticOptions s;
+  s.clips_per_style = 2;
+  s.seconds = 3.0;
+  s.fps = 30.0;
+  data::DatasetOptions d;
+  d.window_frames = 30;
+  d.stride = 15;
+  return data::MotionDataset(data::synthetic_dataset(s), d);
+}
+
+// The tiny preset, `steps` steps of 8 windows, a checkpoint every 5 steps,
+// a log line every step.
+inline RunConfig tiny_config(int64_t steps) {
+  RunConfig c;
+  c.model = nn::load_preset("tiny");
+  c.train.steps = steps;
+  c.train.batch_size = 8;
+  c.train.lr = 3e-3;
+  c.train.warmup_steps = 5;
+  c.train.val_every = 0;
+  c.train.val_windows = 8;
+  c.train.checkpoint_every = 5;
+  c.train.log_every = 1;
+  c.data_path = "synthetic";
+  c.dataset.window_frames = 30;
+  c.dataset.stride = 15;
+  return c;
+}
+
+// log.jsonl, one object per line.
+inline std::vector<nlohmann::json> read_log(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  std::vector<nlohmann::json> lines;
+  std::string line;
+  while (std::getline(in, line)) lines.push_back(nlohmann::json::parse(line));
+  return lines;
+}
+
+}  // namespace funphase::train::testing
