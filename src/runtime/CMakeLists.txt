@@ -1,5 +1,5 @@
 # What the process asks of LibTorch: threads, device, the version it was built
 # against, tensor values as plain numbers. The first module that links torch.
 funphase_add_module(runtime
-  SOURCES runtime.cpp
+  SOURCES runtime.cpp safetensors.cpp
   DEPENDS funphase_core)

@@ -1,3 +1,3 @@
 funphase_add_test(runtime_test
-  SOURCES runtime_test.cpp
+  SOURCES runtime_test.cpp safetensors_test.cpp
   DEPENDS funphase_runtime)
