@@ -9,6 +9,9 @@
 #include "funphase/nn/attention.h"
 #include "funphase/nn/funphase_model.h"
 #include "funphase/nn/graph_encoding.h"
+#include "funphase/motion/kinematics.h"
+#include "funphase/motion/rotation.h"
+#include "funphase/train/losses.h"
 
 namespace {
 
@@ -18,17 +21,73 @@ constexpr int64_t kFrames = 60, kJoints = 21;
 
 void set_threads(benchmark::State& state) { funphase::configure_threads(static_cast<int>(state.range(0))); }
 
-MotionInput make_input(const FunPhaseConfig& c, int64_t batch) {
+// Joint j hangs off (j-1)/2: a binary tree, as bench/python_peer/bench_peer.py builds it.
+std::vector<int64_t> tree_parents(int64_t joints) {
+  std::vector<int64_t> parents(static_cast<size_t>(joints), -1);
+  for (int64_t j = 1; j < joints; ++j) parents[static_cast<size_t>(j)] = (j - 1) / 2;
+  return parents;
+}
+
+MotionInput make_input(const FunPhaseConfig& c, int64_t batch, int64_t joints = kJoints) {
   torch::manual_seed(0);
-  torch::Tensor a = torch::zeros({kJoints, kJoints});
-  for (int64_t j = 1; j < kJoints; ++j) a[j][(j - 1) / 2] = a[(j - 1) / 2][j] = 1;  // a binary tree
+  torch::Tensor a = torch::zeros({joints, joints});
+  const auto parents = tree_parents(joints);
+  for (int64_t j = 1; j < joints; ++j) a[j][parents[j]] = a[parents[j]][j] = 1;
   MotionInput in;
-  in.rot6d = torch::randn({batch, kFrames, kJoints, 6});
+  in.rot6d = torch::randn({batch, kFrames, joints, 6});
   in.root = torch::randn({batch, kFrames, 3});
   in.times = (torch::arange(kFrames, torch::kFloat32) / 60.0).expand({batch, kFrames}).contiguous();
-  in.joint_codes = joint_codes_for(c, a).to(torch::kFloat32).expand({batch, kJoints, c.joint_code_dim}).contiguous();
-  in.joint_mask = torch::ones({batch, kJoints}, torch::kBool);
+  in.joint_codes = joint_codes_for(c, a).to(torch::kFloat32).expand({batch, joints, c.joint_code_dim}).contiguous();
+  in.joint_mask = torch::ones({batch, joints}, torch::kBool);
   return in;
+}
+
+// One training step as funphase train takes it, on random windows: encode,
+// decode every frame and joint, the full loss (rotation, root, FK, feet),
+// backward, gradient clipping, AdamW. range(0): 0 = small preset at 16 x 60 x
+// 21, 1 = paper preset at 32 x 60 x 23 (the Python peer's sizes);
+// range(1): threads. bench_peer.py times the same step in PyTorch.
+void BM_TrainStepFullLoss(benchmark::State& state) {
+  funphase::configure_threads(static_cast<int>(state.range(1)));
+  const bool paper = state.range(0) != 0;
+  const int64_t batch = paper ? 32 : 16, joints = paper ? 23 : kJoints;
+  FunPhaseConfig c = load_preset(paper ? "paper" : "small");
+  FunPhase model(c);
+  MotionInput in = make_input(c, batch, joints);
+  funphase::train::LossInputs li;
+  li.target_rot6d = in.rot6d;
+  li.target_root = in.root;
+  li.query_joints = torch::arange(joints, torch::kInt64);
+  li.query_times = in.times;
+  li.joint_mask = in.joint_mask;
+  li.offsets = torch::randn({batch, joints, 3}) * 10.0;
+  li.root_mean = torch::zeros({3});
+  li.root_std = torch::full({3}, 30.0f);
+  li.skeleton_index = torch::zeros({batch}, torch::kInt64);
+  li.parents = {tree_parents(joints)};
+  li.feet = {{joints - 2, joints - 1}};
+  {
+    torch::NoGradGuard no_grad;
+    li.target_positions = funphase::motion::forward_kinematics(funphase::motion::sixd_to_matrix(in.rot6d),
+                                                               in.root * li.root_std, li.offsets.unsqueeze(1),
+                                                               li.parents[0])
+                              .positions;
+  }
+  torch::optim::AdamW optimizer(model->parameters(), torch::optim::AdamWOptions(1e-4).weight_decay(0.0));
+  DecodeQuery q{in.times, in.joint_codes};
+  for (auto _ : state) {
+    optimizer.zero_grad();
+    DecodeOutput out = model->forward(in, q);
+    li.pred_rot6d = out.rot6d;
+    li.pred_root = out.root;
+    torch::Tensor loss = funphase::train::funphase_loss(li).total;
+    loss.backward();
+    torch::nn::utils::clip_grad_norm_(model->parameters(), 1.0);
+    optimizer.step();
+    benchmark::DoNotOptimize(loss.item<float>());
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+  state.counters["params"] = static_cast<double>(model->parameter_count());
 }
 
 void BM_SmallTrainStep(benchmark::State& state) {
@@ -114,6 +173,8 @@ void BM_TorchMultiheadAttention(benchmark::State& state) {
 }  // namespace
 
 // Arguments: torch intra-op threads[, variant].
+BENCHMARK(BM_TrainStepFullLoss)->Args({0, 1})->Args({0, 2})->MinTime(3.0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_TrainStepFullLoss)->Args({1, 2})->Iterations(3)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SmallTrainStep)->Args({2, 1})->Args({2, 0})->Args({1, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SmallDecodeOneWindow)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SmallEncodeOneWindow)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();

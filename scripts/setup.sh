@@ -10,6 +10,7 @@ packages=(
   libjemalloc-dev         # allocator that keeps freed tensor pages: 2-3x faster training steps here
   nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  python3-torch           # the Python peer (bench/python_peer): same network in PyTorch, checked and timed beside ours
   # Seeing results (docs/viewer.md, docs/plots.md): the viewer's server,
   # stick-figure videos, plots, and the headless browser test.
   libcpp-httplib-dev libcairo2-dev ffmpeg gnuplot-nox chromium

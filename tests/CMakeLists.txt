@@ -1,4 +1,4 @@
-foreach(module core io runtime motion data nn train diffusion eval viz control apps cli faults)
+foreach(module core io runtime motion data nn train diffusion eval viz control apps cli faults peer)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

@@ -1,0 +1,36 @@
+# The Python peer (bench/python_peer) against the C++ network: peer_fixture
+# writes a model's weights, inputs and every C++ result to a safetensors file;
+# check_peer.py rebuilds the network in PyTorch eager from it and must get the
+# same encoding, decoding, loss and gradients. Where the Python has no torch
+# (Debian: python3-torch) the check exits 77 and ctest counts it as skipped.
+if(NOT FUNPHASE_PEER_PYTHON)
+  # Debian's python3-torch installs for /usr/bin/python3, which may not be the
+  # python3 first on PATH (pyenv, a venv).
+  if(EXISTS /usr/bin/python3)
+    set(FUNPHASE_PEER_PYTHON /usr/bin/python3)
+  else()
+    find_program(FUNPHASE_PEER_PYTHON python3)
+  endif()
+endif()
+set(FUNPHASE_PEER_PYTHON "${FUNPHASE_PEER_PYTHON}" CACHE FILEPATH "Python with torch for the Python peer")
+
+add_executable(peer_fixture peer_fixture.cpp)
+target_link_libraries(peer_fixture PRIVATE funphase_train)
+funphase_target_settings(peer_fixture)
+
+set(PEER_OUT ${CMAKE_CURRENT_BINARY_DIR}/peer_out)
+file(MAKE_DIRECTORY ${PEER_OUT})
+foreach(variant small small:function_ae small:at_query_time tiny)
+  string(REPLACE ":" "_" id ${variant})
+  string(REPLACE "small" "${PROJECT_SOURCE_DIR}/configs/small.json" preset ${variant})
+  string(REPLACE "tiny" "${PROJECT_SOURCE_DIR}/configs/tiny.json" preset ${preset})
+  add_test(NAME peer_fixture_${id} COMMAND peer_fixture ${preset} ${PEER_OUT}/${id}.safetensors)
+  set_tests_properties(peer_fixture_${id} PROPERTIES LABELS peer TIMEOUT 120 FIXTURES_SETUP peer_${id})
+  if(FUNPHASE_PEER_PYTHON)
+    add_test(NAME python_peer_${id}
+             COMMAND ${FUNPHASE_PEER_PYTHON} ${PROJECT_SOURCE_DIR}/bench/python_peer/check_peer.py
+                     ${PEER_OUT}/${id}.safetensors)
+    set_tests_properties(python_peer_${id} PROPERTIES LABELS peer TIMEOUT 120 SKIP_RETURN_CODE 77
+                         FIXTURES_REQUIRED peer_${id})
+  endif()
+endforeach()
