@@ -123,6 +123,31 @@ void BM_SmallDecodeOneWindow(benchmark::State& state) {
   }
 }
 
+// One frame (21 joints) of a window already encoded, as a controller or a
+// viewer asks for it. range(1): 0 = decode(latent, query), which redoes the
+// unbottleneck and the decoders' context every call; 1 = decode(state,
+// query) from prepare_decode, done once per window.
+void BM_SmallDecodeOneFrame(benchmark::State& state) {
+  set_threads(state);
+  FunPhaseConfig c = load_preset("small");
+  FunPhase model(c);
+  model->eval();
+  torch::NoGradGuard no_grad;
+  MotionInput in = make_input(c, 1);
+  torch::Tensor latent = model->encode(in).decoder_latent;
+  DecoderState prepared = model->prepare_decode(latent);
+  DecodeQuery q{in.times.slice(1, 30, 31), in.joint_codes};
+  const bool reuse = state.range(1) != 0;
+  // range(1) = 2: the prepared state under InferenceMode (no autograd
+  // bookkeeping at all, beyond NoGradGuard's).
+  std::optional<c10::InferenceMode> inference;
+  if (state.range(1) == 2) inference.emplace();
+  for (auto _ : state) {
+    DecodeOutput out = reuse ? model->decode(prepared, q) : model->decode(latent, q);
+    benchmark::DoNotOptimize(out.rot6d.data_ptr<float>());
+  }
+}
+
 void BM_SmallEncodeOneWindow(benchmark::State& state) {
   set_threads(state);
   FunPhaseConfig c = load_preset("small");
@@ -177,6 +202,7 @@ BENCHMARK(BM_TrainStepFullLoss)->Args({0, 1})->Args({0, 2})->MinTime(3.0)->Unit(
 BENCHMARK(BM_TrainStepFullLoss)->Args({1, 2})->Iterations(3)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SmallTrainStep)->Args({2, 1})->Args({2, 0})->Args({1, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SmallDecodeOneWindow)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SmallDecodeOneFrame)->Args({1, 0})->Args({1, 1})->Args({1, 2})->Unit(benchmark::kMicrosecond)->UseRealTime();
 BENCHMARK(BM_SmallEncodeOneWindow)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_OurAttention)->Args({1, 0})->Args({1, 1})->Args({2, 0})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_TorchMultiheadAttention)->Args({1, 0})->Args({1, 1})->Args({2, 0})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();

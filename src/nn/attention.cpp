@@ -38,6 +38,37 @@ torch::Tensor AttentionImpl::forward(const torch::Tensor& query, const torch::Te
   return to_out(out);
 }
 
+PreparedContext AttentionImpl::prepare(const torch::Tensor& context) {
+  TORCH_CHECK(context.dim() == 3, "Attention: context [B,Nk,d] expected");
+  const int64_t batch = context.size(0), nk = context.size(1), dim = context.size(2);
+  const int64_t head_dim = dim / heads_;
+  torch::Tensor kv = to_key_value(context).view({batch, nk, 2, heads_, head_dim});
+  torch::Tensor k = kv.select(2, 0), v = kv.select(2, 1);                   // [B,Nk,h,e]
+  const double scale = 1.0 / std::sqrt(static_cast<double>(head_dim));
+  torch::Tensor wq = to_query->weight.view({heads_, head_dim, dim});        // [h,e,i]: head h's rows
+  torch::Tensor bq = to_query->bias.view({heads_, head_dim});               // [h,e]
+  torch::Tensor wo = to_out->weight.view({dim, heads_, head_dim});          // [o,h,e]: head h's columns
+  PreparedContext prepared;
+  prepared.keys = nk;
+  // score[b,q,h,n] = Σ_i x[b,q,i] Σ_e wq[h,e,i] k[b,n,h,e] + Σ_e bq[h,e] k[b,n,h,e]
+  prepared.query_key = torch::einsum("hei,bnhe->bihn", {wq, k}).reshape({batch, dim, heads_ * nk}) * scale;
+  prepared.query_key_bias = torch::einsum("he,bnhe->bhn", {bq, k}).reshape({batch, 1, heads_ * nk}) * scale;
+  // out[b,q,o] = Σ_h,n w[b,q,h,n] Σ_e v[b,n,h,e] wo[o,h,e] + b_o[o]
+  prepared.value_out = torch::einsum("bnhe,ohe->bhno", {v, wo}).reshape({batch, heads_ * nk, dim});
+  return prepared;
+}
+
+torch::Tensor AttentionImpl::attend(const torch::Tensor& query, const PreparedContext& context) {
+  TORCH_CHECK(query.dim() == 3 && query.size(0) == context.query_key.size(0) &&
+                  query.size(2) == context.query_key.size(1),
+              "Attention: query [B,Nq,d] of the prepared context's batch and width expected");
+  const int64_t batch = query.size(0), nq = query.size(1), dim = query.size(2);
+  torch::Tensor scores = torch::baddbmm(context.query_key_bias, query, context.query_key);  // [B,Nq,h·Nk]
+  torch::Tensor weights = torch::softmax(scores.view({batch, nq, heads_, context.keys}), -1)
+                              .view({batch, nq, heads_ * context.keys});
+  return torch::baddbmm(to_out->bias.view({1, 1, dim}), weights, context.value_out);  // [B,Nq,d]
+}
+
 MlpImpl::MlpImpl(int64_t in, int64_t hidden, int64_t out) {
   fc1 = register_module("fc1", torch::nn::Linear(in, hidden));
   fc2 = register_module("fc2", torch::nn::Linear(hidden, out));
@@ -66,6 +97,16 @@ torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, const torch:
   } else {
     h = x + attention(h, h);
   }
+  return h + mlp(norm_mlp(h));
+}
+
+PreparedContext TransformerBlockImpl::prepare(const torch::Tensor& context) {
+  TORCH_CHECK(cross_, "TransformerBlock: only a cross block has a context");
+  return attention->prepare(norm_context(context));
+}
+
+torch::Tensor TransformerBlockImpl::forward_prepared(const torch::Tensor& x, const PreparedContext& context) {
+  torch::Tensor h = x + attention->attend(norm_query(x), context);
   return h + mlp(norm_mlp(h));
 }
 

@@ -15,6 +15,29 @@ torch::Tensor circular_conv(torch::nn::Conv1d& conv, const torch::Tensor& x) {
   return conv(F::pad(x, F::PadFuncOptions({left, right}).mode(torch::kCircular)));
 }
 
+// linear(cat(parts, -1)) without the concatenation: each part times its own
+// columns of the weight, the products summed by broadcasting. Parts may
+// broadcast against each other (a per-joint code [B,1,J,c] beside a
+// per-frame time code [B,T,1,k]), so a part shared by many tokens is
+// multiplied once, not once per token. The same function as the
+// concatenation, up to float rounding of the sum.
+torch::Tensor linear_of_concat(const torch::nn::Linear& linear, const std::vector<torch::Tensor>& parts) {
+  const torch::Tensor& weight = linear->weight;  // [out, sum of part widths]
+  torch::Tensor sum;
+  int64_t column = 0;
+  for (size_t i = 0; i < parts.size(); ++i) {
+    const int64_t width = parts[i].size(-1);
+    torch::Tensor w = weight.narrow(1, column, width);
+    torch::Tensor product = i == 0 ? torch::nn::functional::linear(parts[i], w, linear->bias)
+                                   : torch::nn::functional::linear(parts[i], w);
+    sum = i == 0 ? product : sum + product;
+    column += width;
+  }
+  TORCH_CHECK(column == weight.size(1), "linear_of_concat: parts of ", column, " features for a Linear of ",
+              weight.size(1));
+  return sum;
+}
+
 }  // namespace
 
 torch::Tensor root_velocity(const torch::Tensor& root, const torch::Tensor& times) {
@@ -101,11 +124,11 @@ EncodeResult FunPhaseImpl::encode(const MotionInput& input) {
   torch::Tensor codes = model_tensor(input.joint_codes);
 
   // Joint tokens, one per (frame, joint), flattened frame-major: index t*J + j.
-  torch::Tensor joint_features = torch::cat(
-      {rot6d, codes.unsqueeze(1).expand({batch, frames, joints, c.joint_code_dim}),
-       time_code.unsqueeze(2).expand({batch, frames, joints, time_code.size(-1)})},
-      -1);
-  torch::Tensor joint_tokens = joint_embed(joint_features).reshape({batch, frames * joints, c.joint_dim});
+  // Embedded as Linear([6D, joint code, time code]); the code and time parts
+  // are multiplied once per joint and once per frame.
+  torch::Tensor joint_tokens =
+      linear_of_concat(joint_embed, {rot6d, codes.unsqueeze(1), time_code.unsqueeze(2)})
+          .reshape({batch, frames * joints, c.joint_dim});
   std::optional<torch::Tensor> key_mask;
   if (input.joint_mask.defined()) {
     TORCH_CHECK(input.joint_mask.dim() == 2 && input.joint_mask.size(0) == batch && input.joint_mask.size(1) == joints,
@@ -139,13 +162,32 @@ torch::Tensor FunPhaseImpl::latent_from_params(const PhaseParams& params) {
   return PhaseLayerImpl::rebuild(cast, config_.latent_length);
 }
 
-DecodeOutput FunPhaseImpl::decode(const torch::Tensor& decoder_latent, const DecodeQuery& query) {
+DecoderState FunPhaseImpl::prepare_decode(const torch::Tensor& decoder_latent) {
   const auto& c = config_;
   TORCH_CHECK(decoder_latent.dim() == 3 && decoder_latent.size(1) == c.channels &&
                   decoder_latent.size(2) == c.latent_length,
               "FunPhase::decode: latent [B,", c.channels, ",", c.latent_length, "] expected, got ",
               decoder_latent.sizes());
-  const int64_t batch = decoder_latent.size(0);
+  DecoderState state;
+  state.decoder_latent = model_tensor(decoder_latent);
+  torch::Tensor tokens = circular_conv(unbottleneck, state.decoder_latent);  // [B,Lj+Lr,N]
+  auto parts = tokens.split_with_sizes({c.joint_latents, c.root_latents}, 1);
+  torch::Tensor root_latents = latent_to_root(parts[1]);  // [B,Lr,dr]
+  state.joint = joint_decoder->prepare(latent_to_joint(parts[0]));  // from [B,Lj,dj]
+  state.root = root_decoder->prepare(root_latents);
+  if (c.root_trend) state.root_velocity = root_trend(root_latents.mean(1));  // [B,3]
+  return state;
+}
+
+DecodeOutput FunPhaseImpl::decode(const torch::Tensor& decoder_latent, const DecodeQuery& query) {
+  return decode(prepare_decode(decoder_latent), query);
+}
+
+DecodeOutput FunPhaseImpl::decode(const DecoderState& state, const DecodeQuery& query) {
+  const auto& c = config_;
+  TORCH_CHECK(state.decoder_latent.defined() && state.joint.size() == static_cast<size_t>(c.joint_decoder_blocks),
+              "FunPhase::decode: the state was not prepared by this model's prepare_decode");
+  const int64_t batch = state.decoder_latent.size(0);
   TORCH_CHECK(query.times.dim() == 2 && query.times.size(0) == batch, "FunPhase::decode: times [B,Q] expected, got ",
               query.times.sizes());
   TORCH_CHECK(query.joint_codes.dim() == 3 && query.joint_codes.size(0) == batch &&
@@ -153,31 +195,24 @@ DecodeOutput FunPhaseImpl::decode(const torch::Tensor& decoder_latent, const Dec
               "FunPhase::decode: joint_codes [B,Jq,", c.joint_code_dim, "] expected, got ", query.joint_codes.sizes());
   const int64_t q_count = query.times.size(1), jq = query.joint_codes.size(1);
 
-  torch::Tensor tokens = circular_conv(unbottleneck, model_tensor(decoder_latent));  // [B,Lj+Lr,N]
-  auto parts = tokens.split_with_sizes({c.joint_latents, c.root_latents}, 1);
-  torch::Tensor joint_latents = latent_to_joint(parts[0]);  // [B,Lj,dj]
-  torch::Tensor root_latents = latent_to_root(parts[1]);    // [B,Lr,dr]
-
-  torch::Tensor time_code = time_encoding_(model_tensor(query.times));  // [B,Q,2K]
+  torch::Tensor times = model_tensor(query.times);
+  torch::Tensor time_code = time_encoding_(times);  // [B,Q,2K]
   if (c.latent_at_query_time) {
-    auto at_time = latent_at_times(model_tensor(decoder_latent), model_tensor(query.times), c.window_seconds);
-    time_code = torch::cat({time_code, at_time}, -1);
+    time_code = torch::cat({time_code, latent_at_times(state.decoder_latent, times, c.window_seconds)}, -1);
   }
-  torch::Tensor codes = model_tensor(query.joint_codes);
-  torch::Tensor joint_features =
-      torch::cat({codes.unsqueeze(1).expand({batch, q_count, jq, c.joint_code_dim}),
-                  time_code.unsqueeze(2).expand({batch, q_count, jq, time_code.size(-1)})},
-                 -1)
-          .reshape({batch, q_count * jq, -1});
+  // Query (t', j') = MLP([joint code, time code]): the first layer's code
+  // part once per joint, its time part once per time.
+  torch::Tensor hidden = linear_of_concat(joint_query->fc1, {model_tensor(query.joint_codes).unsqueeze(1),
+                                                             time_code.unsqueeze(2)});  // [B,Q,Jq,dj]
+  torch::Tensor joint_queries = joint_query->fc2(torch::gelu(hidden)).reshape({batch, q_count * jq, c.joint_dim});
   DecodeOutput out;
-  out.rot6d = joint_decoder(joint_query(joint_features), joint_latents).view({batch, q_count, jq, 6});
-  out.root = root_decoder(root_query(time_code), root_latents);  // [B,Q,3]
+  out.rot6d = joint_decoder->forward_prepared(joint_queries, state.joint).view({batch, q_count, jq, 6});
+  out.root = root_decoder->forward_prepared(root_query(time_code), state.root);  // [B,Q,3]
   if (c.root_trend) {
     // The window's travel as a line through its centre: velocity (root
     // units per window) times the query's time from the centre.
-    torch::Tensor velocity = root_trend(root_latents.mean(1));                         // [B,3]
-    torch::Tensor from_centre = model_tensor(query.times) / c.window_seconds - 0.5;    // [B,Q]
-    out.root = out.root + from_centre.unsqueeze(-1) * velocity.unsqueeze(1);
+    torch::Tensor from_centre = times / c.window_seconds - 0.5;  // [B,Q]
+    out.root = out.root + from_centre.unsqueeze(-1) * state.root_velocity.unsqueeze(1);
   }
   return out;
 }

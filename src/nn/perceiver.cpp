@@ -40,8 +40,20 @@ torch::Tensor PerceiverDecoderImpl::forward(const torch::Tensor& queries, const 
   TORCH_CHECK(queries.dim() == 3 && latents.dim() == 3 && queries.size(0) == latents.size(0) &&
                   queries.size(2) == latents.size(2),
               "PerceiverDecoder: queries [B,Nq,d] and latents [B,L,d] expected");
+  return forward_prepared(queries, prepare(latents));
+}
+
+std::vector<PreparedContext> PerceiverDecoderImpl::prepare(const torch::Tensor& latents) {
+  std::vector<PreparedContext> prepared;
+  for (const auto& layer : *layers) prepared.push_back(layer->as<TransformerBlock>()->prepare(latents));
+  return prepared;
+}
+
+torch::Tensor PerceiverDecoderImpl::forward_prepared(const torch::Tensor& queries,
+                                                     const std::vector<PreparedContext>& prepared) {
+  TORCH_CHECK(prepared.size() == layers->size(), "PerceiverDecoder: one prepared context per block expected");
   torch::Tensor x = queries;
-  for (const auto& layer : *layers) x = layer->as<TransformerBlock>()->forward(x, latents);
+  for (size_t b = 0; b < prepared.size(); ++b) x = (*layers)[b]->as<TransformerBlock>()->forward_prepared(x, prepared[b]);
   return head(final_norm(x));
 }
 

@@ -33,6 +33,33 @@ TEST(Attention, MatchesTorchMultiheadAttention) {
   EXPECT_TRUE(torch::allclose(ours, theirs.transpose(0, 1), 1e-5, 1e-6));
 }
 
+TEST(Attention, APreparedContextGivesTheSameAttentionAndGradients) {
+  torch::manual_seed(1);
+  const int64_t dim = 16, heads = 4;
+  Attention attention(dim, heads);
+  {
+    torch::NoGradGuard no_grad;  // non-zero biases, so the folded bias terms count
+    for (auto& p : attention->parameters()) p.uniform_(-0.5, 0.5);
+  }
+  torch::Tensor q = torch::randn({3, 11, dim}, torch::kFloat64), kv = torch::randn({3, 5, dim}, torch::kFloat64);
+  attention->to(torch::kFloat64);
+  auto grads = [&](const torch::Tensor& out) {
+    attention->zero_grad();
+    (out * out).sum().backward();
+    std::vector<torch::Tensor> g;
+    for (auto& p : attention->parameters()) g.push_back(p.grad().clone());
+    return g;
+  };
+  torch::Tensor direct = attention(q, kv);
+  auto direct_grads = grads(direct);
+  torch::Tensor prepared = attention->attend(q, attention->prepare(kv));
+  auto prepared_grads = grads(prepared);
+  EXPECT_TRUE(torch::allclose(prepared, direct, 1e-10, 1e-12));
+  for (size_t i = 0; i < direct_grads.size(); ++i) {
+    EXPECT_TRUE(torch::allclose(prepared_grads[i], direct_grads[i], 1e-9, 1e-11)) << "parameter " << i;
+  }
+}
+
 TEST(Attention, MaskedKeysHaveNoInfluence) {
   torch::manual_seed(1);
   Attention attention(8, 2);

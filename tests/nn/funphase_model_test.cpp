@@ -131,6 +131,26 @@ TEST(FunPhase, DecodingIsPerQueryAndDeterministic) {
   EXPECT_TRUE(torch::allclose(subset.root, full.root, 1e-5, 1e-6));
 }
 
+TEST(FunPhase, APreparedWindowDecodesFrameByFrameAsAWhole) {
+  FunPhaseConfig c = load_preset("small");
+  c.root_trend = true;
+  FunPhase model(c);
+  model->eval();
+  torch::NoGradGuard no_grad;
+  MotionInput in = random_input(c, 2, 10, 7, 9);
+  torch::Tensor latent = model->encode(in).decoder_latent;
+  DecodeOutput whole = model->decode(latent, query_of(in));
+  DecoderState state = model->prepare_decode(latent);
+  DecodeOutput same = model->decode(state, query_of(in));
+  EXPECT_TRUE(torch::equal(same.rot6d, whole.rot6d));  // one code path
+  EXPECT_TRUE(torch::equal(same.root, whole.root));
+  for (int64_t t = 0; t < 10; ++t) {
+    DecodeOutput frame = model->decode(state, DecodeQuery{in.times.slice(1, t, t + 1), in.joint_codes});
+    EXPECT_TRUE(torch::allclose(frame.rot6d, whole.rot6d.slice(1, t, t + 1), 1e-5, 1e-6)) << "frame " << t;
+    EXPECT_TRUE(torch::allclose(frame.root, whole.root.slice(1, t, t + 1), 1e-5, 1e-6)) << "frame " << t;
+  }
+}
+
 TEST(FunPhase, OverfitsOneTinyBatch) {
   torch::manual_seed(6);
   FunPhaseConfig c = load_preset("tiny");

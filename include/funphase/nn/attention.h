@@ -22,12 +22,30 @@ namespace funphase::nn {
 // Written out (instead of torch::nn::MultiheadAttention) for batch-first
 // shapes without transposes and one fused key/value projection; bench_nn
 // compares the two, and a test checks they agree given the same weights.
+// One context prepared for many queries (a decoder's latents, read by every
+// (time, joint) query of a window): the keys folded into the query
+// projection and the values into the output projection. With Nk keys and h
+// heads, attention then costs two [Nq, d] x [d, h·Nk] products and a
+// softmax, instead of the projections, per-head products and the transposes
+// between them; when h·Nk <= d (16 latents x 4 heads at width 64) that is
+// less work, and it is the same function up to float rounding.
+struct PreparedContext {
+  torch::Tensor query_key;       // [B, d, h·Nk]: W_q,hᵀ K_hᵀ / sqrt(d/h), heads side by side
+  torch::Tensor query_key_bias;  // [B, 1, h·Nk]: b_q,h K_hᵀ / sqrt(d/h)
+  torch::Tensor value_out;       // [B, h·Nk, d]: V_h W_o,hᵀ, heads stacked
+  int64_t keys = 0;              // Nk
+};
+
 class AttentionImpl : public torch::nn::Module {
  public:
   AttentionImpl(int64_t dim, int64_t heads);
   // query [B,Nq,d], context [B,Nk,d], key_mask [B,Nk] bool (optional) -> [B,Nq,d]
   torch::Tensor forward(const torch::Tensor& query, const torch::Tensor& context,
                         const std::optional<torch::Tensor>& key_mask = std::nullopt);
+  // context [B,Nk,d] -> prepared; then attend(q, prepare(c)) equals forward(q, c)
+  // to float rounding (no key mask: a prepared context's keys are all real).
+  PreparedContext prepare(const torch::Tensor& context);
+  torch::Tensor attend(const torch::Tensor& query, const PreparedContext& context);
 
   int64_t heads() const { return heads_; }
   torch::nn::Linear to_query{nullptr}, to_key_value{nullptr}, to_out{nullptr};
@@ -55,6 +73,11 @@ class TransformerBlockImpl : public torch::nn::Module {
   // context/key_mask are used by cross blocks only; a self block ignores them.
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& context = {},
                         const std::optional<torch::Tensor>& key_mask = std::nullopt);
+  // Cross blocks: LN_kv(context) prepared for attention, and the block
+  // applied to x with it (forward(x, c) == forward_prepared(x, prepare(c))
+  // to float rounding).
+  PreparedContext prepare(const torch::Tensor& context);
+  torch::Tensor forward_prepared(const torch::Tensor& x, const PreparedContext& context);
   bool is_cross() const { return cross_; }
 
  private:

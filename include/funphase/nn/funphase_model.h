@@ -18,6 +18,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <vector>
 
 #include <torch/nn/module.h>
 #include <torch/nn/modules/conv.h>
@@ -51,6 +52,16 @@ struct DecodeQuery {
   torch::Tensor joint_codes;  // [B,Jq,joint_code_dim] the joints wanted (any subset, any order)
 };
 
+// What decoding depends on besides the queries, computed once per window by
+// prepare_decode and read by every later decode of that window (a controller
+// or viewer asking for one frame at a time pays the unbottleneck and the
+// decoders' key/value projections once).
+struct DecoderState {
+  torch::Tensor decoder_latent;           // [B,C,N]
+  std::vector<PreparedContext> joint, root;  // per decoder block: the latents prepared for attention
+  torch::Tensor root_velocity;            // [B,3] root_trend only: travel per window
+};
+
 struct DecodeOutput {
   torch::Tensor rot6d;  // [B,Q,Jq,6] (raw 6D, not orthonormalised)
   torch::Tensor root;   // [B,Q,3]
@@ -77,7 +88,10 @@ class FunPhaseImpl : public torch::nn::Module {
   // [B,C,N]: a·sin(2π(f·τ − s)) + b on τ_n = 2π n / N. Works for both
   // variants (e.g. to decode sampled parameters).
   torch::Tensor latent_from_params(const PhaseParams& params);
+  // decode(latent, q) == decode(prepare_decode(latent), q) for every query.
   DecodeOutput decode(const torch::Tensor& decoder_latent, const DecodeQuery& query);
+  DecoderState prepare_decode(const torch::Tensor& decoder_latent);
+  DecodeOutput decode(const DecoderState& state, const DecodeQuery& query);
   DecodeOutput forward(const MotionInput& input, const DecodeQuery& query);
 
   const FunPhaseConfig& config() const { return config_; }

@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <vector>
 
 #include <torch/nn/module.h>
 #include <torch/nn/modules/container/modulelist.h>
@@ -40,6 +41,10 @@ class PerceiverDecoderImpl : public torch::nn::Module {
  public:
   PerceiverDecoderImpl(int64_t dim, int64_t blocks, int64_t heads, double mlp_ratio, int64_t out_dim);
   torch::Tensor forward(const torch::Tensor& queries, const torch::Tensor& latents);
+  // What depends on the latents only, once: each block's prepared context
+  // (attention.h). forward(q, latents) is forward_prepared(q, prepare(latents)).
+  std::vector<PreparedContext> prepare(const torch::Tensor& latents);
+  torch::Tensor forward_prepared(const torch::Tensor& queries, const std::vector<PreparedContext>& prepared);
 
  private:
   torch::nn::ModuleList layers{nullptr};
