@@ -35,6 +35,15 @@ def main(path):
     model = peer.FunPhase(config).double()
 
     stored = {k[len("param."):]: v for k, v in t.items() if k.startswith("param.")}
+    if "weights" in meta:  # a trained run's fixture: the weights are the run's own file
+        weights, weights_meta = peer.load_safetensors(meta["weights"])
+        if weights_meta.get("format") != "funphase-weights":
+            print("check_peer: %s: not funphase weights" % meta["weights"])
+            return 1
+        if json.loads(weights_meta["model_config"]) != config:
+            print("check_peer: %s: its model_config is not the fixture's" % meta["weights"])
+            return 1
+        stored = weights
     ours = dict(model.named_parameters())
     missing, extra = sorted(set(ours) - set(stored)), sorted(set(stored) - set(ours))
     if missing or extra:

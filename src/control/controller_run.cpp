@@ -345,7 +345,7 @@ TrainedController load_trained_controller(const fs::path& dir) {
   const fs::path starts = dir / files::kStarts;
   if (!fs::exists(dir / files::kCheckpoint)) throw Error(dir.string() + ": no checkpoint.pt (training never saved one)");
   t.net = ControllerNet(t.info.config.net);
-  t.step = train::load_checkpoint(dir / files::kCheckpoint, *t.net, nullptr, torch::kCPU, json(t.info.config.net));
+  t.step = train::load_inference_weights(dir / files::kCheckpoint, *t.net, torch::kCPU, json(t.info.config.net));
   t.net->eval();
   try {
     auto j = json::parse(read_file(starts));

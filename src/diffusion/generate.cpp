@@ -47,7 +47,7 @@ DiffusionRun load_diffusion_run(const fs::path& dir, torch::Device device) {
   }
   detail::DiffusionState state(mc);
   state->to(device);
-  run.step = train::load_checkpoint(checkpoint, *state, nullptr, device, nlohmann::json(mc));
+  run.step = train::load_inference_weights(checkpoint, *state, device, nlohmann::json(mc));
   run.model = state->ema;
   run.model->eval();
   const auto& opt = run.config.diffusion.train;

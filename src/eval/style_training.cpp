@@ -386,7 +386,7 @@ TrainedStyleClassifier load_style_classifier(const fs::path& dir, torch::Device 
   }
   validate_style_classifier_config(t.config);
   t.model = StyleClassifier(t.config);
-  train::load_checkpoint(dir / kWeightsFile, *t.model, nullptr, device);
+  train::load_inference_weights(dir / kWeightsFile, *t.model, device);
   t.model->to(device);
   t.model->eval();
   return t;

@@ -1,6 +1,7 @@
 #include "funphase/train/checkpoint.h"
 
 #include <algorithm>
+#include <map>
 #include <set>
 #include <string>
 
@@ -9,6 +10,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/runtime/safetensors.h"
 
 namespace funphase::train {
 namespace {
@@ -118,6 +120,82 @@ void save_checkpoint(const std::filesystem::path& path, torch::nn::Module& model
   };
   write_file_atomically(
       path, [&](std::ostream& out) { archive.save_to(out); }, verify);
+  save_weights(weights_path(path), model, step, model_config);
+}
+
+std::filesystem::path weights_path(const std::filesystem::path& checkpoint) {
+  return std::filesystem::path(checkpoint).replace_extension(".safetensors");
+}
+
+namespace {
+constexpr const char* kWeightsFormat = "funphase-weights";
+constexpr const char* kWeightsVersion = "1";
+
+NamedTensors model_tensors(const torch::nn::Module& model) {
+  NamedTensors tensors;
+  for (const auto& p : model.named_parameters()) tensors.emplace_back(p.key(), p.value());
+  for (const auto& b : model.named_buffers()) tensors.emplace_back(b.key(), b.value());
+  return tensors;
+}
+}  // namespace
+
+void save_weights(const std::filesystem::path& path, const torch::nn::Module& model, int64_t step,
+                  const nlohmann::json& model_config) {
+  std::map<std::string, std::string> metadata = {
+      {"format", kWeightsFormat}, {"format_version", kWeightsVersion}, {"step", std::to_string(step)}};
+  if (!model_config.is_null()) metadata["model_config"] = model_config.dump();
+  write_safetensors(path, model_tensors(model), metadata);
+}
+
+int64_t load_weights(const std::filesystem::path& path, torch::nn::Module& model,
+                     const nlohmann::json& model_config) {
+  const std::string file = path.string();
+  SafetensorsFile stored = read_safetensors(path);
+  auto meta = [&](const char* key) {
+    auto it = stored.metadata.find(key);
+    return it == stored.metadata.end() ? std::string() : it->second;
+  };
+  if (meta("format") != kWeightsFormat || meta("format_version") != kWeightsVersion)
+    throw Error(file + ": not funphase weights of format version " + kWeightsVersion + " (format '" +
+                meta("format") + "', version '" + meta("format_version") + "')");
+  if (!model_config.is_null() && !meta("model_config").empty()) {
+    const auto config = nlohmann::json::parse(meta("model_config"), nullptr, /*allow_exceptions=*/false);
+    if (config != model_config)
+      throw Error(file + ": the weights were trained with another model config than the run's config.json now " +
+                  "holds (edited after training?): " + config_differences(config, model_config));
+  }
+  // Every name, shape and dtype is checked before anything is copied, so a
+  // refused file leaves the model as it was.
+  std::map<std::string, torch::Tensor> by_name(stored.tensors.begin(), stored.tensors.end());
+  NamedTensors targets = model_tensors(model);
+  for (const auto& [name, target] : targets) {
+    auto it = by_name.find(name);
+    if (it == by_name.end()) throw Error(file + ": no tensor '" + name + "' (another architecture or config)");
+    const torch::Tensor& value = it->second;
+    if (value.sizes() != target.sizes() || value.scalar_type() != target.scalar_type())
+      throw Error(file + ": tensor '" + name + "' is " + std::string(c10::toString(value.scalar_type())) + " " +
+                  shape_text(value.sizes()) + ", the model expects " +
+                  std::string(c10::toString(target.scalar_type())) + " " + shape_text(target.sizes()));
+  }
+  if (by_name.size() != targets.size()) {
+    for (const auto& [name, value] : targets) by_name.erase(name);
+    throw Error(file + ": holds '" + by_name.begin()->first + "', which the model built from the run's config " +
+                "does not have (another architecture or config)");
+  }
+  torch::NoGradGuard no_grad;
+  for (auto& [name, target] : targets) target.copy_(by_name.at(name));
+  try {
+    return std::stoll(meta("step"));
+  } catch (const std::exception&) {
+    throw Error(file + ": metadata step '" + meta("step") + "' is not a number");
+  }
+}
+
+int64_t load_inference_weights(const std::filesystem::path& checkpoint, torch::nn::Module& model,
+                               const torch::Device& device, const nlohmann::json& model_config) {
+  const auto weights = weights_path(checkpoint);
+  if (std::filesystem::exists(weights)) return load_weights(weights, model, model_config);
+  return load_checkpoint(checkpoint, model, nullptr, device, model_config);
 }
 
 int64_t load_checkpoint(const std::filesystem::path& path, torch::nn::Module& model,

@@ -267,7 +267,7 @@ TrainedDeepPhase load_trained_deepphase(const fs::path& dir, torch::Device devic
   t.device = device;
   t.model = nn::DeepPhase(t.config.model);
   t.model->to(device);
-  t.step = load_checkpoint(dir / run_files::kCheckpoint, *t.model, nullptr, device, json(t.config.model));
+  t.step = load_inference_weights(dir / run_files::kCheckpoint, *t.model, device, json(t.config.model));
   t.model->eval();
   return t;
 }

@@ -279,7 +279,7 @@ TrainedModel load_trained_model(const fs::path& dir, torch::Device device) {
   t.device = device;
   t.model = nn::FunPhase(t.config.model);
   t.model->to(device);
-  t.step = load_checkpoint(dir / run_files::kCheckpoint, *t.model, nullptr, device, json(t.config.model));
+  t.step = load_inference_weights(dir / run_files::kCheckpoint, *t.model, device, json(t.config.model));
   t.model->eval();
   return t;
 }

@@ -34,3 +34,17 @@ foreach(variant small small:function_ae small:at_query_time tiny)
                          FIXTURES_REQUIRED peer_${id})
   endif()
 endforeach()
+
+# A trained run (the CLI tests' tiny model on synthetic data): the peer reads
+# the weights file training wrote and must compute what funphase computes.
+set(CLI_RUN ${PROJECT_BINARY_DIR}/tests/cli/cli_out/run)
+add_test(NAME peer_fixture_trained_run COMMAND peer_fixture run:${CLI_RUN} ${PEER_OUT}/trained_run.safetensors)
+set_tests_properties(peer_fixture_trained_run PROPERTIES LABELS peer TIMEOUT 120 FIXTURES_REQUIRED cli_run
+                     FIXTURES_SETUP peer_trained_run)
+if(FUNPHASE_PEER_PYTHON)
+  add_test(NAME python_peer_trained_run
+           COMMAND ${FUNPHASE_PEER_PYTHON} ${PROJECT_SOURCE_DIR}/bench/python_peer/check_peer.py
+                   ${PEER_OUT}/trained_run.safetensors)
+  set_tests_properties(python_peer_trained_run PROPERTIES LABELS peer TIMEOUT 120 SKIP_RETURN_CODE 77
+                       FIXTURES_REQUIRED peer_trained_run)
+endif()

@@ -7,6 +7,11 @@
 // network from the stored config and weights and must reproduce all of it.
 //
 //   peer_fixture PRESET[:function_ae|:at_query_time] OUT.safetensors
+//   peer_fixture run:RUN_DIR OUT.safetensors
+//
+// With run:RUN_DIR the model is a trained run's, loaded as every funphase
+// command loads it (its checkpoint.safetensors), and the fixture holds no
+// weights: the peer must read them from that file itself.
 #include <cstdio>
 #include <string>
 
@@ -21,6 +26,8 @@
 #include "funphase/nn/graph_encoding.h"
 #include "funphase/runtime/safetensors.h"
 #include "funphase/train/losses.h"
+#include "funphase/train/checkpoint.h"
+#include "funphase/train/run.h"
 
 namespace {
 
@@ -47,8 +54,18 @@ nn::FunPhaseConfig config_from_argument(const std::string& argument) {
 
 int run(const std::string& argument, const std::string& out_path) {
   torch::manual_seed(0);
-  nn::FunPhaseConfig config = config_from_argument(argument);
-  nn::FunPhase model(config);
+  const bool trained_run = argument.rfind("run:", 0) == 0;
+  nn::FunPhase model{nullptr};
+  std::string weights_file;
+  if (trained_run) {
+    train::TrainedModel trained = train::load_trained_model(argument.substr(4), torch::kCPU);
+    model = trained.model;
+    model->train();  // as the other fixtures: the model has no dropout, so this changes nothing
+    weights_file = train::weights_path(trained.dir / train::run_files::kCheckpoint).string();
+  } else {
+    model = nn::FunPhase(config_from_argument(argument));
+  }
+  const nn::FunPhaseConfig config = model->config();
   // float64 on both sides: the two implementations then agree to ~1e-12, so
   // any difference in what they compute stands out (float32 rounding alone,
   // amplified by the phase layer's ratios, reaches 1e-4 in some gradients).
@@ -108,7 +125,7 @@ int run(const std::string& argument, const std::string& out_path) {
 
   NamedTensors out;
   for (const auto& p : model->named_parameters()) {
-    out.emplace_back("param." + p.key(), p.value());
+    if (!trained_run) out.emplace_back("param." + p.key(), p.value());
     out.emplace_back("grad." + p.key(), p.value().grad());
   }
   auto add = [&](const std::string& name, const torch::Tensor& t) { out.emplace_back(name, t.detach()); };
@@ -151,7 +168,9 @@ int run(const std::string& argument, const std::string& out_path) {
                                 {"fk", weights.fk},
                                 {"foot", weights.foot},
                                 {"velocity", weights.velocity}}}};
-  write_safetensors(out_path, out, {{"config", config_json.dump()}, {"loss", loss_json.dump()}});
+  std::map<std::string, std::string> metadata = {{"config", config_json.dump()}, {"loss", loss_json.dump()}};
+  if (trained_run) metadata["weights"] = weights_file;
+  write_safetensors(out_path, out, metadata);
   std::printf("peer_fixture: %s, %lld parameters -> %s\n", argument.c_str(),
               static_cast<long long>(model->parameter_count()), out_path.c_str());
   return 0;
@@ -161,7 +180,7 @@ int run(const std::string& argument, const std::string& out_path) {
 
 int main(int argc, char** argv) {
   if (argc != 3) {
-    std::fprintf(stderr, "usage: peer_fixture PRESET[:function_ae|:at_query_time] OUT.safetensors\n");
+    std::fprintf(stderr, "usage: peer_fixture PRESET[:function_ae|:at_query_time]|run:RUN_DIR OUT.safetensors\n");
     return 2;
   }
   try {

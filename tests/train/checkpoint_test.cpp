@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "funphase/core/error.h"
+#include "funphase/runtime/safetensors.h"
 #include "support/test_support.h"
 
 using namespace funphase;
@@ -96,5 +97,63 @@ TEST(Checkpoint, ShapesAndNamesAreCheckedBeforeAnythingLoads) {
   EXPECT_NE(load_error(dir / "extra.pt", small).find("the checkpoint holds 'scale', which the model"),
             std::string::npos)
       << load_error(dir / "extra.pt", small);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Checkpoint, PortableWeightsBesideEveryCheckpoint) {
+  auto dir = funphase::testing::temp_dir("checkpoint_weights");
+  torch::manual_seed(0);
+  Net a;
+  const nlohmann::json config = {{"width", 3}};
+  train::save_checkpoint(dir / "ckpt.pt", a, nullptr, 12, config);
+  ASSERT_EQ(train::weights_path(dir / "ckpt.pt"), dir / "ckpt.safetensors");
+  SafetensorsFile file = read_safetensors(dir / "ckpt.safetensors");
+  ASSERT_EQ(file.tensors.size(), 2u);
+  EXPECT_EQ(file.tensors[0].first, "fc.weight");
+  EXPECT_TRUE(torch::equal(file.tensors[0].second, a.fc->weight));
+  EXPECT_EQ(file.metadata.at("step"), "12");
+  EXPECT_EQ(file.metadata.at("format"), "funphase-weights");
+
+  torch::manual_seed(5);
+  Net b;
+  EXPECT_EQ(train::load_weights(dir / "ckpt.safetensors", b, config), 12);
+  EXPECT_TRUE(torch::equal(a.fc->weight, b.fc->weight));
+  EXPECT_TRUE(torch::equal(a.fc->bias, b.fc->bias));
+
+  // Inference reads the weights, not the checkpoint: a checkpoint cut in half
+  // still serves, and without the weights file the checkpoint is read (and fails).
+  std::filesystem::resize_file(dir / "ckpt.pt", std::filesystem::file_size(dir / "ckpt.pt") / 2);
+  Net c;
+  EXPECT_EQ(train::load_inference_weights(dir / "ckpt.pt", c, torch::kCPU, config), 12);
+  EXPECT_TRUE(torch::equal(a.fc->weight, c.fc->weight));
+  std::filesystem::remove(dir / "ckpt.safetensors");
+  EXPECT_NE(funphase::testing::error_message([&] { train::load_inference_weights(dir / "ckpt.pt", c, torch::kCPU); })
+                .find("cannot load checkpoint"),
+            std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Checkpoint, PortableWeightsAreCheckedBeforeAnythingLoads) {
+  auto dir = funphase::testing::temp_dir("checkpoint_weights_bad");
+  Net small;
+  train::save_weights(dir / "w.safetensors", small, 3, nlohmann::json{{"width", 3}});
+  auto error = [&](torch::nn::Module& m, const nlohmann::json& config = nlohmann::json()) {
+    return funphase::testing::error_message([&] { train::load_weights(dir / "w.safetensors", m, config); });
+  };
+  WiderNet wide;
+  const torch::Tensor before = wide.fc->weight.clone();
+  EXPECT_EQ(error(wide), (dir / "w.safetensors").string() +
+                             ": tensor 'fc.weight' is Float [3, 4], the model expects Float [5, 4]");
+  EXPECT_TRUE(torch::equal(wide.fc->weight, before));
+  NetWithExtra extra;
+  EXPECT_NE(error(extra).find("no tensor 'scale'"), std::string::npos);
+  Net doubled;
+  doubled.to(torch::kFloat64);
+  EXPECT_NE(error(doubled).find("is Float [3, 4], the model expects Double [3, 4]"), std::string::npos);
+  EXPECT_NE(error(small, nlohmann::json{{"width", 4}}).find("width: 3 in the checkpoint, 4 now"), std::string::npos);
+  train::save_weights(dir / "w.safetensors", extra, 3);
+  EXPECT_NE(error(small).find("holds 'scale', which the model"), std::string::npos);
+  write_safetensors(dir / "w.safetensors", {{"fc.weight", torch::zeros({3, 4})}, {"fc.bias", torch::zeros({3})}});
+  EXPECT_NE(error(small).find("not funphase weights of format version 1"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
