@@ -20,9 +20,26 @@ option(FUNPHASE_WERROR "Treat warnings as errors" ON)
 option(FUNPHASE_UNITY_BUILD "Compile each target's sources in batches of FUNPHASE_UNITY_BATCH" ON)
 set(FUNPHASE_UNITY_BATCH 8 CACHE STRING "Source files per unity batch")
 
-# LibTorch: Debian's libtorch-dev 1.13 by default; point CMAKE_PREFIX_PATH at a
-# PyTorch 2.x wheel's torch.utils.cmake_prefix_path to build against 2.x.
-find_package(Torch REQUIRED)
+# LibTorch: Debian's libtorch-dev 1.13 by default. Against a PyTorch 2.x
+# wheel: -DFUNPHASE_TORCH_WHEEL=<its torch package folder> (cmake/torch_wheel.cmake
+# says why not its CMake config); `make test-torch2` does it all.
+set(FUNPHASE_TORCH_WHEEL "" CACHE PATH "torch package folder of a PyTorch wheel to build against")
+if(FUNPHASE_TORCH_WHEEL)
+  include(cmake/torch_wheel.cmake)
+else()
+  find_package(Torch REQUIRED)
+endif()
+# Newer LibTorch headers stop at "#error C++20 or later ... is required";
+# take the standard the LibTorch found asks for (1.13: C++17).
+foreach(dir ${TORCH_INCLUDE_DIRS} "${FUNPHASE_TORCH_WHEEL}/include")
+  if(EXISTS "${dir}/ATen/ATen.h")
+    file(STRINGS "${dir}/ATen/ATen.h" _needs_cxx20 REGEX "C\\+\\+20 or later")
+    if(_needs_cxx20)
+      set(CMAKE_CXX_STANDARD 20)
+    endif()
+  endif()
+endforeach()
+message(STATUS "funphase: LibTorch ${Torch_VERSION}, C++${CMAKE_CXX_STANDARD}")
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)

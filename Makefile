@@ -5,7 +5,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all setup configure build test test-fast bench fuzz demo clean
+.PHONY: all setup configure build test test-fast test-torch2 bench fuzz demo clean
 
 all: build
 
@@ -32,6 +32,12 @@ test: build
 # Everything but the tests labelled "slow".
 test-fast: build
 	cd $(BUILD) && ctest --output-on-failure -j$(JOBS) -LE slow
+
+# The same suite against the current PyTorch 2.x wheel (PyPI, into a venv
+# under the build folder), in a second tree: docs/building.md.
+TORCH2_BUILD ?= build-torch2
+test-torch2:
+	JOBS=$(JOBS) scripts/test-torch2.sh $(TORCH2_BUILD)
 
 # The benchmarks are not in the default build (so not in test or demo):
 # scripts/bench.sh builds them in the same build folder, then runs them.

@@ -15,6 +15,12 @@ target_precompile_headers(funphase_pch PRIVATE ${PROJECT_SOURCE_DIR}/src/pch.h)
 function(funphase_target_settings target)
   cmake_parse_arguments(ARG "NO_TORCH" "" "" ${ARGN})
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  if(CMAKE_CXX_STANDARD GREATER_EQUAL 20 AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND
+     CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    # GCC 12 in C++20 mode warns -Wrestrict inside libstdc++'s own
+    # std::string operator+ (GCC bug 105329, fixed in 13): not our code.
+    target_compile_options(${target} PRIVATE -Wno-restrict)
+  endif()
   if(FUNPHASE_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
@@ -74,7 +80,13 @@ function(funphase_add_test name)
   # Run a binary with --gtest_filter to pick single tests.
   add_test(NAME ${name} COMMAND ${name} --gtest_brief=1
            WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
+  # ctest runs one test process per core (-j): a process that also spread
+  # its tensor ops over every core would oversubscribe them, and OpenMP's
+  # spinning threads then wait on each other (measured: nn_test 12.6 s with
+  # two threads beside one busy core, 2.4 s with one, on the 2.x wheel's
+  # OpenMP). One thread each, as the funphase CLI's own default.
+  set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+                       ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;MKL_NUM_THREADS=1")
 endfunction()
 
 # Real motion capture lives beside the checkout and is never committed.

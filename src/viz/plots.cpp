@@ -41,7 +41,7 @@ Pca pca(const torch::Tensor& x_in, int64_t k, bool standardize) {
   // Eigen-decomposition of the D x D covariance (symmetric: eigh is exact and
   // identical in LibTorch 1.13 and 2.x).
   auto cov = centred.t().matmul(centred) / static_cast<double>(T - 1);
-  auto eig = torch::linalg::eigh(cov, "L");
+  auto eig = torch::linalg_eigh(cov, "L");  // ATen's name: torch::linalg:: left the C++ API in 2.x
   auto values = std::get<0>(eig).flip(0).clamp_min(0);   // descending
   auto vectors = std::get<1>(eig).flip(1);                // columns match
   auto comps = vectors.slice(1, 0, k).t().contiguous();   // [k, D]

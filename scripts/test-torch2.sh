@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Builds and tests funphase against the current PyTorch 2.x wheel from PyPI,
+# in its own build folder $1 (default build-torch2), beside the Debian 1.13
+# tree: the wheel goes into a virtual environment $1/venv (never
+# system-wide), the tree is configured with FUNPHASE_TORCH_WHEEL pointing at
+# the wheel's torch package (cmake/torch_wheel.cmake), and the whole suite
+# runs on the CPU. TORCH_SPEC picks another wheel ("torch==2.9.1"); PYTHON
+# the interpreter that makes the venv (python3 on PATH; Debian's needs
+# python3-venv). The Python peer tests (label peer) use the venv's torch.
+set -euo pipefail
+build=${1:-build-torch2}
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+python=${PYTHON:-python3}
+spec=${TORCH_SPEC:-torch}
+mkdir -p "$build"
+build="$(cd "$build" && pwd)"
+"$here/scripts/setup.sh"
+if [ ! -x "$build/venv/bin/python" ]; then
+  echo "test-torch2: creating $build/venv with $("$python" --version 2>&1)"
+  "$python" -m venv "$build/venv"
+fi
+if ! "$build/venv/bin/python" -c "import torch" >/dev/null 2>&1; then
+  echo "test-torch2: pip install $spec (the CUDA wheel and its runtime libraries, a few GB)"
+  "$build/venv/bin/pip" install -q "$spec" numpy
+fi
+wheel=$("$build/venv/bin/python" -c "import os, torch; print(os.path.dirname(torch.__file__))")
+echo "test-torch2: LibTorch $("$build/venv/bin/python" -c "import torch; print(torch.__version__)") at $wheel"
+generator=Ninja
+command -v ninja >/dev/null 2>&1 || generator="Unix Makefiles"
+[ -f "$build/CMakeCache.txt" ] || cmake -S "$here" -B "$build" -G "$generator" -DCMAKE_BUILD_TYPE=Release \
+  -DFUNPHASE_TORCH_WHEEL="$wheel" -DFUNPHASE_PEER_PYTHON="$build/venv/bin/python" ${CMAKE_FLAGS:-}
+cmake --build "$build" -j"${JOBS:-$(nproc)}"
+cd "$build" && ctest --output-on-failure -j"${JOBS:-$(nproc)}"
