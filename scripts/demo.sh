@@ -34,4 +34,4 @@ echo "Done. Open these in Blender (File > Import > Motion Capture (.bvh)) or any
 echo "  input:          $out/walk_30fps.bvh"
 echo "  reconstruction: $out/walk_reconstructed_60fps.bvh"
 echo "  phases:         $out/walk_phases.json"
-echo "  run folder:     $out/run (config.json, log.jsonl, checkpoint.pt, metrics)"
+echo "  run folder:     $out/run (config.json, log.jsonl, checkpoint.pt, checkpoint.safetensors, metrics)"
