@@ -43,7 +43,12 @@ endif()
 list(APPEND _libs "${_wheel}/lib/libtorch.so")
 target_link_libraries(funphase_torch_wheel INTERFACE ${_libs})
 # Wheels since PyTorch 2.7 are built with the C++11 ABI, as Debian's
-# GoogleTest and Google Benchmark are.
+# GoogleTest and Google Benchmark are; older ones used the old ABI, which
+# does not link with them.
+if(Torch_VERSION VERSION_LESS 2.7)
+  message(FATAL_ERROR "FUNPHASE_TORCH_WHEEL: LibTorch ${Torch_VERSION} is older than 2.7; wheels before 2.7 use the "
+                      "pre-C++11 ABI, which does not link with Debian's GoogleTest. Use a 2.7 or newer wheel.")
+endif()
 set(TORCH_CXX_FLAGS "-D_GLIBCXX_USE_CXX11_ABI=1")
 target_compile_options(funphase_torch_wheel INTERFACE ${TORCH_CXX_FLAGS})
 set(TORCH_LIBRARIES funphase_torch_wheel)

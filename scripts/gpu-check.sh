@@ -46,6 +46,7 @@ echo "gpu-check: ctest took $(( $(date +%s) - start )) s"
 fp="$build/bin/funphase"
 runs="$build/gpu-check-runs"
 rm -rf "$runs"
+mkdir -p "$runs"
 median_step() {
   "$python" - "$1/log.jsonl" <<'PY'
 import json, statistics, sys

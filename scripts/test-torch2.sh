@@ -4,7 +4,8 @@
 # tree: the wheel goes into a virtual environment $1/venv (never
 # system-wide), the tree is configured with FUNPHASE_TORCH_WHEEL pointing at
 # the wheel's torch package (cmake/torch_wheel.cmake), and the whole suite
-# runs on the CPU. TORCH_SPEC picks another wheel ("torch==2.9.1"); PYTHON
+# runs on the CPU. TORCH_SPEC picks another wheel ("torch==2.9.1") for a new
+# build folder (an existing one keeps its wheel and configuration); PYTHON
 # the interpreter that makes the venv (python3 on PATH; Debian's needs
 # python3-venv). The Python peer tests (label peer) use the venv's torch.
 set -euo pipefail

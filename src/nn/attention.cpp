@@ -14,6 +14,27 @@ AttentionImpl::AttentionImpl(int64_t dim, int64_t heads) : heads_(heads) {
   to_out = register_module("to_out", torch::nn::Linear(dim, dim));
 }
 
+namespace {
+
+// softmax(q kᵀ / sqrt(d/h) + mask) v over heads, q [B,h,Nq,e], k and v
+// [B,h,Nk,e] -> [B,Nq,h·e].
+torch::Tensor attend_heads(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
+                           const std::optional<torch::Tensor>& key_mask) {
+  const int64_t batch = q.size(0), heads = q.size(1), nq = q.size(2), nk = k.size(2), head_dim = q.size(3);
+  torch::Tensor scores = torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(head_dim)));
+  if (key_mask && key_mask->defined()) {
+    TORCH_CHECK(key_mask->dim() == 2 && key_mask->size(0) == batch && key_mask->size(1) == nk,
+                "Attention: key_mask must be [B,Nk]");
+    // -inf makes the softmax weight of a padded key exactly zero.
+    torch::Tensor blocked = key_mask->logical_not().view({batch, 1, 1, nk});
+    scores = scores.masked_fill(blocked, -std::numeric_limits<double>::infinity());
+  }
+  torch::Tensor weights = torch::softmax(scores, -1);
+  return torch::matmul(weights, v).transpose(1, 2).reshape({batch, nq, heads * head_dim});
+}
+
+}  // namespace
+
 torch::Tensor AttentionImpl::forward(const torch::Tensor& query, const torch::Tensor& context,
                                      const std::optional<torch::Tensor>& key_mask) {
   TORCH_CHECK(query.dim() == 3 && context.dim() == 3 && query.size(0) == context.size(0),
@@ -25,17 +46,7 @@ torch::Tensor AttentionImpl::forward(const torch::Tensor& query, const torch::Te
   torch::Tensor kv = to_key_value(context).view({batch, nk, 2, heads_, head_dim});
   torch::Tensor k = kv.select(2, 0).transpose(1, 2);
   torch::Tensor v = kv.select(2, 1).transpose(1, 2);
-  torch::Tensor scores = torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(head_dim)));
-  if (key_mask && key_mask->defined()) {
-    TORCH_CHECK(key_mask->dim() == 2 && key_mask->size(0) == batch && key_mask->size(1) == nk,
-                "Attention: key_mask must be [B,Nk]");
-    // -inf makes the softmax weight of a padded key exactly zero.
-    torch::Tensor blocked = key_mask->logical_not().view({batch, 1, 1, nk});
-    scores = scores.masked_fill(blocked, -std::numeric_limits<double>::infinity());
-  }
-  torch::Tensor weights = torch::softmax(scores, -1);
-  torch::Tensor out = torch::matmul(weights, v).transpose(1, 2).reshape({batch, nq, dim});
-  return to_out(out);
+  return to_out(attend_heads(q, k, v, key_mask));
 }
 
 PreparedContext AttentionImpl::prepare(const torch::Tensor& context) {
@@ -44,12 +55,17 @@ PreparedContext AttentionImpl::prepare(const torch::Tensor& context) {
   const int64_t head_dim = dim / heads_;
   torch::Tensor kv = to_key_value(context).view({batch, nk, 2, heads_, head_dim});
   torch::Tensor k = kv.select(2, 0), v = kv.select(2, 1);                   // [B,Nk,h,e]
+  PreparedContext prepared;
+  prepared.keys = nk;
+  if (heads_ * nk > dim) {
+    prepared.key = k.transpose(1, 2);  // [B,h,Nk,e]
+    prepared.value = v.transpose(1, 2);
+    return prepared;
+  }
   const double scale = 1.0 / std::sqrt(static_cast<double>(head_dim));
   torch::Tensor wq = to_query->weight.view({heads_, head_dim, dim});        // [h,e,i]: head h's rows
   torch::Tensor bq = to_query->bias.view({heads_, head_dim});               // [h,e]
   torch::Tensor wo = to_out->weight.view({dim, heads_, head_dim});          // [o,h,e]: head h's columns
-  PreparedContext prepared;
-  prepared.keys = nk;
   // score[b,q,h,n] = Σ_i x[b,q,i] Σ_e wq[h,e,i] k[b,n,h,e] + Σ_e bq[h,e] k[b,n,h,e]
   prepared.query_key = torch::einsum("hei,bnhe->bihn", {wq, k}).reshape({batch, dim, heads_ * nk}) * scale;
   prepared.query_key_bias = torch::einsum("he,bnhe->bhn", {bq, k}).reshape({batch, 1, heads_ * nk}) * scale;
@@ -59,10 +75,16 @@ PreparedContext AttentionImpl::prepare(const torch::Tensor& context) {
 }
 
 torch::Tensor AttentionImpl::attend(const torch::Tensor& query, const PreparedContext& context) {
-  TORCH_CHECK(query.dim() == 3 && query.size(0) == context.query_key.size(0) &&
-                  query.size(2) == context.query_key.size(1),
-              "Attention: query [B,Nq,d] of the prepared context's batch and width expected");
+  const torch::Tensor& reference = context.folded() ? context.query_key : context.key;
+  TORCH_CHECK(query.dim() == 3 && reference.defined() && query.size(0) == reference.size(0),
+              "Attention: query [B,Nq,d] of the prepared context's batch expected");
   const int64_t batch = query.size(0), nq = query.size(1), dim = query.size(2);
+  if (!context.folded()) {
+    torch::Tensor q = to_query(query).view({batch, nq, heads_, dim / heads_}).transpose(1, 2);
+    return to_out(attend_heads(q, context.key, context.value, std::nullopt));
+  }
+  TORCH_CHECK(query.size(2) == context.query_key.size(1), "Attention: query width ", query.size(2),
+              " against a context prepared at width ", context.query_key.size(1));
   torch::Tensor scores = torch::baddbmm(context.query_key_bias, query, context.query_key);  // [B,Nq,h·Nk]
   torch::Tensor weights = torch::softmax(scores.view({batch, nq, heads_, context.keys}), -1)
                               .view({batch, nq, heads_ * context.keys});

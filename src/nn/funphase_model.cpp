@@ -185,7 +185,9 @@ DecodeOutput FunPhaseImpl::decode(const torch::Tensor& decoder_latent, const Dec
 
 DecodeOutput FunPhaseImpl::decode(const DecoderState& state, const DecodeQuery& query) {
   const auto& c = config_;
-  TORCH_CHECK(state.decoder_latent.defined() && state.joint.size() == static_cast<size_t>(c.joint_decoder_blocks),
+  TORCH_CHECK(state.decoder_latent.defined() && state.joint.size() == static_cast<size_t>(c.joint_decoder_blocks) &&
+                  state.root.size() == static_cast<size_t>(c.root_decoder_blocks) &&
+                  state.root_velocity.defined() == c.root_trend,
               "FunPhase::decode: the state was not prepared by this model's prepare_decode");
   const int64_t batch = state.decoder_latent.size(0);
   TORCH_CHECK(query.times.dim() == 2 && query.times.size(0) == batch, "FunPhase::decode: times [B,Q] expected, got ",

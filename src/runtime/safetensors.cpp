@@ -132,7 +132,12 @@ void write_safetensors(const std::filesystem::path& path, const NamedTensors& te
     data.push_back(flat);
   }
   if (!metadata.empty()) header["__metadata__"] = metadata;
-  std::string text = header.dump();
+  std::string text;
+  try {
+    text = header.dump();
+  } catch (const nlohmann::json::exception& e) {  // a name or metadata that is not UTF-8
+    throw Error(where + ": tensor names and metadata must be UTF-8 text: " + e.what());
+  }
   // Pad with spaces so the data starts 8-byte aligned, as the reference writer does.
   text.append((8 - text.size() % 8) % 8, ' ');
   std::string prefix;

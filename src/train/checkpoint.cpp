@@ -93,6 +93,10 @@ std::string config_differences(const nlohmann::json& stored, const nlohmann::jso
 
 void save_checkpoint(const std::filesystem::path& path, torch::nn::Module& model,
                      torch::optim::Optimizer* optimizer, int64_t step, const nlohmann::json& model_config) {
+  // The weights inference reads go first: if this checkpoint then fails to
+  // write (a full disk), they are newer than the checkpoint, never older, and
+  // a resume from the older checkpoint rewrites both.
+  save_weights(weights_path(path), model, step, model_config);
   torch::serialize::OutputArchive archive;
   torch::serialize::OutputArchive model_archive;
   model.save(model_archive);
@@ -120,7 +124,6 @@ void save_checkpoint(const std::filesystem::path& path, torch::nn::Module& model
   };
   write_file_atomically(
       path, [&](std::ostream& out) { archive.save_to(out); }, verify);
-  save_weights(weights_path(path), model, step, model_config);
 }
 
 std::filesystem::path weights_path(const std::filesystem::path& checkpoint) {
@@ -158,8 +161,20 @@ int64_t load_weights(const std::filesystem::path& path, torch::nn::Module& model
   if (meta("format") != kWeightsFormat || meta("format_version") != kWeightsVersion)
     throw Error(file + ": not funphase weights of format version " + kWeightsVersion + " (format '" +
                 meta("format") + "', version '" + meta("format_version") + "')");
+  int64_t step = 0;
+  {
+    const std::string text = meta("step");
+    size_t used = 0;
+    try {
+      step = std::stoll(text, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (text.empty() || used != text.size()) throw Error(file + ": metadata step '" + text + "' is not a number");
+  }
   if (!model_config.is_null() && !meta("model_config").empty()) {
     const auto config = nlohmann::json::parse(meta("model_config"), nullptr, /*allow_exceptions=*/false);
+    if (config.is_discarded()) throw Error(file + ": metadata model_config is not valid JSON");
     if (config != model_config)
       throw Error(file + ": the weights were trained with another model config than the run's config.json now " +
                   "holds (edited after training?): " + config_differences(config, model_config));
@@ -184,11 +199,7 @@ int64_t load_weights(const std::filesystem::path& path, torch::nn::Module& model
   }
   torch::NoGradGuard no_grad;
   for (auto& [name, target] : targets) target.copy_(by_name.at(name));
-  try {
-    return std::stoll(meta("step"));
-  } catch (const std::exception&) {
-    throw Error(file + ": metadata step '" + meta("step") + "' is not a number");
-  }
+  return step;
 }
 
 int64_t load_inference_weights(const std::filesystem::path& checkpoint, torch::nn::Module& model,

@@ -41,7 +41,6 @@ TEST(Attention, APreparedContextGivesTheSameAttentionAndGradients) {
     torch::NoGradGuard no_grad;  // non-zero biases, so the folded bias terms count
     for (auto& p : attention->parameters()) p.uniform_(-0.5, 0.5);
   }
-  torch::Tensor q = torch::randn({3, 11, dim}, torch::kFloat64), kv = torch::randn({3, 5, dim}, torch::kFloat64);
   attention->to(torch::kFloat64);
   auto grads = [&](const torch::Tensor& out) {
     attention->zero_grad();
@@ -50,13 +49,20 @@ TEST(Attention, APreparedContextGivesTheSameAttentionAndGradients) {
     for (auto& p : attention->parameters()) g.push_back(p.grad().clone());
     return g;
   };
-  torch::Tensor direct = attention(q, kv);
-  auto direct_grads = grads(direct);
-  torch::Tensor prepared = attention->attend(q, attention->prepare(kv));
-  auto prepared_grads = grads(prepared);
-  EXPECT_TRUE(torch::allclose(prepared, direct, 1e-10, 1e-12));
-  for (size_t i = 0; i < direct_grads.size(); ++i) {
-    EXPECT_TRUE(torch::allclose(prepared_grads[i], direct_grads[i], 1e-9, 1e-11)) << "parameter " << i;
+  // 3 keys x 4 heads <= 16: folded into the projections; 5 x 4 > 16: keys and values kept.
+  for (const int64_t keys : {3, 5}) {
+    SCOPED_TRACE(keys);
+    torch::Tensor q = torch::randn({3, 11, dim}, torch::kFloat64), kv = torch::randn({3, keys, dim}, torch::kFloat64);
+    torch::Tensor direct = attention(q, kv);
+    auto direct_grads = grads(direct);
+    PreparedContext context = attention->prepare(kv);
+    EXPECT_EQ(context.folded(), keys == 3);
+    torch::Tensor prepared = attention->attend(q, context);
+    auto prepared_grads = grads(prepared);
+    EXPECT_TRUE(torch::allclose(prepared, direct, 1e-10, 1e-12));
+    for (size_t i = 0; i < direct_grads.size(); ++i) {
+      EXPECT_TRUE(torch::allclose(prepared_grads[i], direct_grads[i], 1e-9, 1e-11)) << "parameter " << i;
+    }
   }
 }
 

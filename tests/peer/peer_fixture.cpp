@@ -11,8 +11,10 @@
 //
 // With run:RUN_DIR the model is a trained run's, loaded as every funphase
 // command loads it (its checkpoint.safetensors), and the fixture holds no
-// weights: the peer must read them from that file itself.
+// weights: the peer must read them from that file (copied to
+// OUT.safetensors.weights.safetensors) itself.
 #include <cstdio>
+#include <filesystem>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -61,7 +63,11 @@ int run(const std::string& argument, const std::string& out_path) {
     train::TrainedModel trained = train::load_trained_model(argument.substr(4), torch::kCPU);
     model = trained.model;
     model->train();  // as the other fixtures: the model has no dropout, so this changes nothing
-    weights_file = train::weights_path(trained.dir / train::run_files::kCheckpoint).string();
+    // A copy beside the fixture: the CLI tests resume this run later, which
+    // rewrites its weights file, and the peer must read the weights used here.
+    weights_file = out_path + ".weights.safetensors";
+    std::filesystem::copy_file(train::weights_path(trained.dir / train::run_files::kCheckpoint), weights_file,
+                               std::filesystem::copy_options::overwrite_existing);
   } else {
     model = nn::FunPhase(config_from_argument(argument));
   }

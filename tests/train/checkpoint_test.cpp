@@ -155,5 +155,27 @@ TEST(Checkpoint, PortableWeightsAreCheckedBeforeAnythingLoads) {
   EXPECT_NE(error(small).find("holds 'scale', which the model"), std::string::npos);
   write_safetensors(dir / "w.safetensors", {{"fc.weight", torch::zeros({3, 4})}, {"fc.bias", torch::zeros({3})}});
   EXPECT_NE(error(small).find("not funphase weights of format version 1"), std::string::npos);
+  const std::map<std::string, std::string> meta = {{"format", "funphase-weights"}, {"format_version", "1"}};
+  auto with = [&](const std::string& key, const std::string& value) {
+    auto m = meta;
+    m[key] = value;
+    write_safetensors(dir / "w.safetensors", {{"fc.weight", torch::zeros({3, 4})}, {"fc.bias", torch::zeros({3})}}, m);
+  };
+  const torch::Tensor kept = small.fc->weight.clone();
+  with("step", "12abc");
+  EXPECT_NE(error(small).find("metadata step '12abc' is not a number"), std::string::npos);
+  EXPECT_TRUE(torch::equal(small.fc->weight, kept));  // refused before any copy
+  with("step", "4");
+  EXPECT_EQ(train::load_weights(dir / "w.safetensors", small), 4);
+  EXPECT_FALSE(torch::equal(small.fc->weight, kept));  // zeros now
+  {
+    auto m = meta;
+    m["step"] = "4";
+    m["model_config"] = "{not json";
+    write_safetensors(dir / "w.safetensors", {{"fc.weight", torch::ones({3, 4})}, {"fc.bias", torch::ones({3})}}, m);
+  }
+  EXPECT_NE(error(small, nlohmann::json{{"width", 3}}).find("metadata model_config is not valid JSON"),
+            std::string::npos);
+  EXPECT_EQ(small.fc->weight.sum().item<float>(), 0.0f);  // the refused file changed nothing
   std::filesystem::remove_all(dir);
 }

@@ -23,17 +23,22 @@ namespace funphase::nn {
 // shapes without transposes and one fused key/value projection; bench_nn
 // compares the two, and a test checks they agree given the same weights.
 // One context prepared for many queries (a decoder's latents, read by every
-// (time, joint) query of a window): the keys folded into the query
-// projection and the values into the output projection. With Nk keys and h
-// heads, attention then costs two [Nq, d] x [d, h·Nk] products and a
-// softmax, instead of the projections, per-head products and the transposes
-// between them; when h·Nk <= d (16 latents x 4 heads at width 64) that is
-// less work, and it is the same function up to float rounding.
+// (time, joint) query of a window). With Nk keys, h heads and width d:
+// - h·Nk <= d (the small presets: 16 latents x 4 heads at width 64): the keys
+//   are folded into the query projection and the values into the output
+//   projection, so attention is two [Nq, d] x [d, h·Nk] products and a
+//   softmax, with no per-head products and no transposes between them;
+// - otherwise (the paper preset: 64 latents x 8 heads at width 256, where
+//   the folded products would be larger than the projections they replace):
+//   the projected keys and values, computed once.
+// Either way the same function as AttentionImpl::forward, up to float rounding.
 struct PreparedContext {
-  torch::Tensor query_key;       // [B, d, h·Nk]: W_q,hᵀ K_hᵀ / sqrt(d/h), heads side by side
-  torch::Tensor query_key_bias;  // [B, 1, h·Nk]: b_q,h K_hᵀ / sqrt(d/h)
-  torch::Tensor value_out;       // [B, h·Nk, d]: V_h W_o,hᵀ, heads stacked
+  torch::Tensor query_key;       // folded: [B, d, h·Nk], W_q,hᵀ K_hᵀ / sqrt(d/h), heads side by side
+  torch::Tensor query_key_bias;  // folded: [B, 1, h·Nk], b_q,h K_hᵀ / sqrt(d/h)
+  torch::Tensor value_out;       // folded: [B, h·Nk, d], V_h W_o,hᵀ, heads stacked
+  torch::Tensor key, value;      // not folded: [B, h, Nk, d/h] each
   int64_t keys = 0;              // Nk
+  bool folded() const { return query_key.defined(); }
 };
 
 class AttentionImpl : public torch::nn::Module {

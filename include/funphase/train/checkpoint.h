@@ -12,8 +12,8 @@
 
 namespace funphase::train {
 
-// Writes model + optimizer + step to `path` atomically, then the model's
-// weights alone to weights_path(path) (see save_weights). A `model_config`
+// Writes the model's weights alone to weights_path(path) (see save_weights),
+// then model + optimizer + step to `path`, each atomically. A `model_config`
 // (the JSON object the model was built from; null: none) is stored with
 // both, so that a config edited after training is caught where the shapes
 // alone would not show it (a time code's frequencies, a graph code's kind).
