@@ -108,14 +108,24 @@ void BM_SmallTrainStep(benchmark::State& state) {
   state.counters["params"] = static_cast<double>(model->parameter_count());
 }
 
+// One window of the small preset, batch 1, in eval mode, and its encoding.
+struct SmallWindow {
+  FunPhase model{load_preset("small")};
+  MotionInput in;
+  torch::Tensor latent;
+  SmallWindow() {
+    model->eval();
+    torch::NoGradGuard no_grad;
+    in = make_input(model->config(), 1);
+    latent = model->encode(in).decoder_latent;
+  }
+};
+
 void BM_SmallDecodeOneWindow(benchmark::State& state) {
   set_threads(state);
-  FunPhaseConfig c = load_preset("small");
-  FunPhase model(c);
-  model->eval();
+  SmallWindow w;
+  auto& [model, in, latent] = w;
   torch::NoGradGuard no_grad;
-  MotionInput in = make_input(c, 1);
-  torch::Tensor latent = model->encode(in).decoder_latent;
   DecodeQuery q{in.times, in.joint_codes};
   for (auto _ : state) {
     DecodeOutput out = model->decode(latent, q);
@@ -129,12 +139,9 @@ void BM_SmallDecodeOneWindow(benchmark::State& state) {
 // query) from prepare_decode, done once per window.
 void BM_SmallDecodeOneFrame(benchmark::State& state) {
   set_threads(state);
-  FunPhaseConfig c = load_preset("small");
-  FunPhase model(c);
-  model->eval();
+  SmallWindow w;
+  auto& [model, in, latent] = w;
   torch::NoGradGuard no_grad;
-  MotionInput in = make_input(c, 1);
-  torch::Tensor latent = model->encode(in).decoder_latent;
   DecoderState prepared = model->prepare_decode(latent);
   DecodeQuery q{in.times.slice(1, 30, 31), in.joint_codes};
   const bool reuse = state.range(1) != 0;
@@ -150,13 +157,10 @@ void BM_SmallDecodeOneFrame(benchmark::State& state) {
 
 void BM_SmallEncodeOneWindow(benchmark::State& state) {
   set_threads(state);
-  FunPhaseConfig c = load_preset("small");
-  FunPhase model(c);
-  model->eval();
+  SmallWindow w;
   torch::NoGradGuard no_grad;
-  MotionInput in = make_input(c, 1);
   for (auto _ : state) {
-    EncodeResult enc = model->encode(in);
+    EncodeResult enc = w.model->encode(w.in);
     benchmark::DoNotOptimize(enc.decoder_latent.data_ptr<float>());
   }
 }

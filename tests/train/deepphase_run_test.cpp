@@ -16,47 +16,13 @@
 #include "funphase/motion/rotation.h"
 #include "funphase/train/checkpoint.h"
 #include "support/test_support.h"
+#include "train_fixtures.h"
 
 using namespace funphase;
 using namespace funphase::train;
+using namespace funphase::train::testing;
 
 namespace {
-
-data::MotionDataset small_dataset() {
-  data::SyntheticOptions s;
-  s.clips_per_style = 2;
-  s.seconds = 3.0;
-  s.fps = 30.0;
-  data::DatasetOptions d;
-  d.window_frames = 30;
-  d.stride = 15;
-  return data::MotionDataset(data::synthetic_dataset(s), d);
-}
-
-DeepPhaseRunConfig tiny_config(int64_t steps) {
-  DeepPhaseRunConfig c;
-  c.model = nn::load_deepphase_preset("tiny");
-  c.train.steps = steps;
-  c.train.batch_size = 8;
-  c.train.lr = 3e-3;
-  c.train.warmup_steps = 5;
-  c.train.val_every = 0;
-  c.train.val_windows = 8;
-  c.train.checkpoint_every = 5;
-  c.train.log_every = 1;
-  c.data_path = "synthetic";
-  c.dataset.window_frames = 30;
-  c.dataset.stride = 15;
-  return c;
-}
-
-std::vector<nlohmann::json> read_log(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  std::vector<nlohmann::json> lines;
-  std::string line;
-  while (std::getline(in, line)) lines.push_back(nlohmann::json::parse(line));
-  return lines;
-}
 
 data::Clip test_clip(double seconds = 2.5) {
   data::SyntheticOptions s;
@@ -101,7 +67,7 @@ TEST(DeepPhaseRun, WritesTheRunFolderAndResumesExactly) {
   auto dataset = small_dataset();
   auto straight = funphase::testing::temp_dir("deepphase_straight");
   auto resumed = funphase::testing::temp_dir("deepphase_resumed");
-  auto full = train_deepphase(tiny_config(10), dataset, straight, torch::kCPU, false);
+  auto full = train_deepphase(tiny_deepphase_config(10), dataset, straight, torch::kCPU, false);
   EXPECT_EQ(full.steps_done, 10);
   for (const char* f : {run_files::kConfig, run_files::kSkeletons, run_files::kLog, run_files::kCheckpoint,
                         run_files::kMetrics, "dataset_meta.json"}) {
@@ -118,7 +84,7 @@ TEST(DeepPhaseRun, WritesTheRunFolderAndResumesExactly) {
   EXPECT_GT(metrics["val"]["windows"].get<int64_t>(), 0);
 
   // Five steps, "killed", then resumed to ten: same weights and log as ten straight.
-  train_deepphase(tiny_config(5), dataset, resumed, torch::kCPU, false);
+  train_deepphase(tiny_deepphase_config(5), dataset, resumed, torch::kCPU, false);
   auto config = load_deepphase_run_config(resumed);
   config.train.steps = 10;
   auto result = train_deepphase(config, dataset, resumed, torch::kCPU, true);
@@ -141,7 +107,7 @@ class TrainedTinyPae : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new std::filesystem::path(funphase::testing::temp_dir("trained_tiny_pae"));
     auto dataset = small_dataset();
-    auto config = tiny_config(40);
+    auto config = tiny_deepphase_config(40);
     config.train.val_every = 20;
     train_deepphase(config, dataset, *dir_, torch::kCPU, false);
   }

@@ -1,5 +1,5 @@
-// Shared by the train tests: a small synthetic dataset, the tiny preset's
-// run config for it and log.jsonl read back, so each test runs in seconds.
+// Shared by the train tests: a small synthetic dataset, the tiny presets'
+// run configs for it and log.jsonl read back, so each test runs in seconds.
 #pragma once
 
 #include <filesystem>
@@ -12,6 +12,8 @@
 #include "funphase/data/dataset.h"
 #include "funphase/data/synthetic.h"
 #include "funphase/nn/config.h"
+#include "funphase/nn/deepphase.h"
+#include "funphase/train/deepphase_run.h"
 #include "funphase/train/run.h"
 
 namespace funphase::train::testing {
@@ -28,11 +30,11 @@ inline data::MotionDataset small_dataset() {
   return data::MotionDataset(data::synthetic_dataset(s), d);
 }
 
-// The tiny preset, `steps` steps of 8 windows, a checkpoint every 5 steps,
-// a log line every step.
-inline RunConfig tiny_config(int64_t steps) {
-  RunConfig c;
-  c.model = nn::load_preset("tiny");
+// The tiny recipe for any run config with `train`, `data_path` and `dataset`
+// (RunConfig, DeepPhaseRunConfig): `steps` steps of 8 windows, a checkpoint
+// every 5 steps, a log line every step, the synthetic set in 30-frame windows.
+template <class Config>
+Config with_tiny_recipe(Config c, int64_t steps) {
   c.train.steps = steps;
   c.train.batch_size = 8;
   c.train.lr = 3e-3;
@@ -45,6 +47,20 @@ inline RunConfig tiny_config(int64_t steps) {
   c.dataset.window_frames = 30;
   c.dataset.stride = 15;
   return c;
+}
+
+// The tiny FunPhase preset with the tiny recipe.
+inline RunConfig tiny_config(int64_t steps) {
+  RunConfig c;
+  c.model = nn::load_preset("tiny");
+  return with_tiny_recipe(c, steps);
+}
+
+// The tiny DeepPhase (PAE) preset with the tiny recipe.
+inline DeepPhaseRunConfig tiny_deepphase_config(int64_t steps) {
+  DeepPhaseRunConfig c;
+  c.model = nn::load_deepphase_preset("tiny");
+  return with_tiny_recipe(c, steps);
 }
 
 // log.jsonl, one object per line.
