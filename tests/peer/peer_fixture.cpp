@@ -90,8 +90,11 @@ int run(const std::string& argument, const std::string& out_path) {
   in.joint_mask[2][joints - 1] = false;  // one window with a padded joint: the encoder's key mask
 
   nn::EncodeResult enc = model->encode(in);
-  // Between frames and past the window's end, joints in another order.
-  torch::Tensor off_times = (torch::arange(5, torch::kFloat64) * 0.093 + 0.011).expand({kBatch, 5}).contiguous();
+  // Between frames, past the input frames and past window_seconds (where a
+  // latent read at query time wraps around), other times for each window,
+  // joints in another order.
+  torch::Tensor off_times = torch::arange(5, torch::kFloat64).unsqueeze(0) * 0.29 + 0.011 +
+                            torch::arange(kBatch, torch::kFloat64).unsqueeze(1) * 0.05;
   torch::Tensor off_joints = torch::tensor({5, 0, 2}, torch::kInt64);
   nn::DecodeQuery off{off_times, in.joint_codes.index_select(1, off_joints)};
   nn::DecodeOutput off_out = model->decode(enc.decoder_latent, off);
@@ -120,10 +123,12 @@ int run(const std::string& argument, const std::string& out_path) {
   li.skeleton_index = torch::zeros({kBatch}, torch::kInt64);
   li.parents = {kParents};
   li.feet = {kFeet};
-  // Random poses move feet fast and far: thresholds this wide put every frame in contact, so the
-  // sliding term counts in the total.
-  li.contact_height_cm = 1000.0;
-  li.contact_speed_cm_s = 1e5;
+  // Random poses move feet far and fast (feet 19-50 cm above their ground,
+  // 1,600-2,900 cm/s, quartiles): thresholds near the medians put some
+  // frame pairs in contact and leave others out, so both the contact test
+  // and the sliding term are compared.
+  li.contact_height_cm = 40.0;
+  li.contact_speed_cm_s = 2300.0;
   train::LossWeights weights;
   weights.velocity = 0.1;  // every term in the total
   train::LossTerms terms = train::funphase_loss(li, weights);
