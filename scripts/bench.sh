@@ -34,3 +34,8 @@ if [ "$status" -eq 0 ]; then
 elif [ "$status" -ne 77 ]; then
   exit "$status"
 fi
+
+# Data-parallel training on this machine (funphase --nproc) against one
+# process, same windows per step, in this one run.
+echo "== data-parallel training (scripts/bench-data-parallel.sh)"
+"$here/scripts/bench-data-parallel.sh" "$build" 200 | tee "$build/bench-results/data_parallel.md"

@@ -8,6 +8,7 @@ packages=(
   libtorch-dev            # LibTorch 1.13 (C++ API)
   libopenblas0-pthread    # without it libtorch falls back to the reference BLAS (~25x slower matmul)
   libjemalloc-dev         # allocator that keeps freed tensor pages: 2-3x faster training steps here
+  libgloo-dev             # headers of the gloo Debian's libtorch links: c10d process groups (funphase --nproc, torchrun)
   nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-torch           # the Python peer (bench/python_peer): same network in PyTorch, checked and timed beside ours

@@ -1,7 +1,7 @@
 # One file per subcommand (cmd_*.cpp); each registers itself with the
 # registry in command.h, so adding a command touches no other file.
 file(GLOB FUNPHASE_COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
-add_executable(funphase main.cpp command.cpp app_common.cpp ${FUNPHASE_COMMAND_SOURCES})
+add_executable(funphase main.cpp command.cpp app_common.cpp launch.cpp ${FUNPHASE_COMMAND_SOURCES})
 set(FUNPHASE_APP_LIBS funphase_core)
 foreach(lib funphase_io funphase_runtime funphase_motion funphase_data funphase_nn funphase_train funphase_diffusion funphase_eval funphase_viz funphase_control)
   if(TARGET ${lib})

@@ -6,11 +6,32 @@
 #include "funphase/core/error.h"
 #include "funphase/data/loaders.h"
 #include "funphase/io/bvh.h"
+#include "funphase/runtime/process_group.h"
+#include "funphase/runtime/runtime.h"
 
 namespace funphase::cli {
 
+bool primary_process() {
+  const auto group = default_process_group();
+  return !group || group->primary();
+}
+
+c10::Device training_device(const std::string& spec) {
+  c10::Device device = parse_device(spec);
+  const auto group = default_process_group();
+  if (group && device.is_cuda() && !device.has_index()) {
+    device.set_index(static_cast<c10::DeviceIndex>(group->options().local_rank));
+  }
+  return device;
+}
+
 train::Reporting command_reporting(const std::string& command) {
   train::Reporting r;
+  if (!primary_process()) {
+    r.quiet = true;
+    r.note = [](const std::string&) {};
+    return r;
+  }
   r.note = [command](const std::string& line) { std::fprintf(stderr, "funphase %s: %s\n", command.c_str(), line.c_str()); };
   return r;
 }

@@ -25,9 +25,17 @@ void write_clip(const std::filesystem::path& file, const data::Clip& clip);
 // throws funphase::Error naming the unknown joint.
 std::vector<int64_t> parse_joint_list(const std::string& list, const motion::Skeleton& skeleton);
 
+// Whether this process speaks for the run: true in a single process and on
+// the primary of a data-parallel group (the other ranks train silently).
+bool primary_process();
+
+// --device for a training process: parse_device(spec), and in a group whose
+// processes share a machine's GPUs, "cuda" means cuda:LOCAL_RANK.
+c10::Device training_device(const std::string& spec);
+
 // How a training subcommand shows its run: the library's lines about the run
 // as "funphase COMMAND: line" on stderr, the progress bar and warnings as the
-// driver draws them.
+// driver draws them. On a rank other than the primary, only warnings.
 train::Reporting command_reporting(const std::string& command);
 
 // The training flags train-diffusion and train-controller share (--steps,

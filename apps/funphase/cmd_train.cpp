@@ -7,6 +7,7 @@
 #include "app_common.h"
 #include "command.h"
 #include "funphase/core/error.h"
+#include "funphase/runtime/process_group.h"
 #include "funphase/runtime/runtime.h"
 #include "funphase/data/cache.h"
 #include "funphase/train/deepphase_run.h"
@@ -61,17 +62,25 @@ data::MotionDataset load_dataset(const TrainArgs& a, const std::string& path, co
   cache.dir = a.cache_dir;
   cache.enabled = !a.no_cache;
   auto loaded = data::load_clips_cached(path, load, cache);
-  std::fprintf(stderr, "funphase train: %zu clips from %s%s\n", loaded.clips.size(), path.c_str(),
-               loaded.from_cache ? " (cache)" : "");
+  const bool speak = primary_process();
+  if (speak) {
+    std::fprintf(stderr, "funphase train: %zu clips from %s%s\n", loaded.clips.size(), path.c_str(),
+                 loaded.from_cache ? " (cache)" : "");
+  }
+  if (const auto group = default_process_group(); group && speak) {
+    std::fprintf(stderr, "funphase train: %d processes, data-parallel (c10d Gloo), %lld windows a step each\n",
+                 group->world_size(), static_cast<long long>(a.train.batch_size));
+  }
   if (options.window_frames == 0) {
     options.window_frames = one_window(window_seconds, options, loaded.clips);
-    std::fprintf(stderr, "funphase train: windows of %lld frames (%.2g s)\n",
+    if (speak) std::fprintf(stderr, "funphase train: windows of %lld frames (%.2g s)\n",
                  static_cast<long long>(options.window_frames), window_seconds);
   }
   return data::MotionDataset(std::move(loaded.clips), options);
 }
 
 void print_result(const TrainArgs& a, const train::TrainResult& result) {
+  if (!primary_process()) return;
   std::printf("trained %lld steps (%.1f windows/s); validation: position %.2f cm, rotation %.4f rad\n",
               static_cast<long long>(result.steps_done), result.windows_per_second, result.val.position_error_cm,
               result.val.rotation_error_rad);
@@ -89,7 +98,7 @@ void refuse_existing(const TrainArgs& a) {
 // trainer; the cosine schedule is stretched to it, so say so.
 void extend_steps(const TrainArgs& a, train::TrainOptions& saved) {
   if (a.train.steps == saved.steps) return;
-  std::fprintf(stderr,
+  if (primary_process()) std::fprintf(stderr,
                "funphase train: --steps %lld on resume: the schedule now ends at step %lld instead of %lld, so the "
                "learning rates from the checkpoint on differ from the original run's (recorded in config.json)\n",
                static_cast<long long>(a.train.steps), static_cast<long long>(a.train.steps),
@@ -116,7 +125,7 @@ int run_deepphase(const TrainArgs& a, const CLI::App& sub) {
       throw Error("--window must be at least 4 frames for the DeepPhase FFT layer");
     }
   }
-  auto device = parse_device(a.device);
+  auto device = training_device(a.device);
   auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset,
                               kDefaultWindowSeconds);
   print_result(a, train::train_deepphase(config, dataset, a.out, device, a.resume, command_reporting("train")));
@@ -145,7 +154,7 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
       throw Error("--window must be at least 2 frames");
     }
   }
-  auto device = parse_device(a.device);
+  auto device = training_device(a.device);
   auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset,
                               config.model.window_seconds);
   print_result(a, train::train_autoencoder(config, dataset, a.out, device, a.resume, command_reporting("train")));
@@ -227,6 +236,6 @@ std::function<int()> setup(CLI::App& sub) {
 
 }  // namespace
 
-FUNPHASE_COMMAND("train", "Train a FunPhase autoencoder (or the Function AE / DeepPhase baselines)", 30, setup);
+FUNPHASE_DATA_PARALLEL_COMMAND("train", "Train a FunPhase autoencoder (or the Function AE / DeepPhase baselines)", 30, setup);
 
 }  // namespace funphase::cli::cmd_train

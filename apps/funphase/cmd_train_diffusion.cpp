@@ -37,7 +37,8 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
     config.ae_run = fs::absolute(a.ae).lexically_normal().string();
     config.ae_fingerprint = train::run_fingerprint(config.ae_run);
   }
-  auto device = parse_device(a.device);
+  auto device = training_device(a.device);
+  const bool speak = primary_process();
   auto ae = train::load_trained_model(config.ae_run, device);
   if (!a.resume) {
     config.data_path = a.data.empty() ? ae.config.data_path : a.data;
@@ -51,10 +52,13 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
   cache.dir = a.cache_dir;
   cache.enabled = !a.no_cache;
   auto loaded = data::load_clips_cached(config.data_path, load, cache);
-  std::fprintf(stderr, "funphase train-diffusion: %zu clips from %s%s\n", loaded.clips.size(),
-               config.data_path.c_str(), loaded.from_cache ? " (cache)" : "");
+  if (speak) {
+    std::fprintf(stderr, "funphase train-diffusion: %zu clips from %s%s\n", loaded.clips.size(),
+                 config.data_path.c_str(), loaded.from_cache ? " (cache)" : "");
+  }
   data::MotionDataset dataset(std::move(loaded.clips), ae.meta.options, &ae.meta);
   auto result = diffusion::train_diffusion(config, ae, dataset, a.out, device, a.resume, command_reporting("train-diffusion"));
+  if (!speak) return 0;
   std::printf("trained %lld diffusion steps (%lld parameters); mean loss of the last steps %.4f\n",
               static_cast<long long>(result.steps_done), static_cast<long long>(result.parameters), result.final_loss);
   std::printf("diffusion run folder: %s\n", a.out.c_str());
@@ -83,6 +87,6 @@ std::function<int()> setup(CLI::App& sub) {
 
 }  // namespace
 
-FUNPHASE_COMMAND("train-diffusion", "Train the phase-manifold diffusion model on an autoencoder run", 50, setup);
+FUNPHASE_DATA_PARALLEL_COMMAND("train-diffusion", "Train the phase-manifold diffusion model on an autoencoder run", 50, setup);
 
 }  // namespace funphase::cli::cmd_train_diffusion

@@ -23,6 +23,9 @@ struct CommandInfo {
   std::string description;
   int order;  // position in --help
   CommandSetup setup;
+  // Whether the command trains data-parallel in a process group
+  // (`funphase --nproc N`, or under torchrun); the others refuse to.
+  bool data_parallel = false;
 };
 
 bool register_command(CommandInfo info);
@@ -36,3 +39,7 @@ const std::vector<CommandInfo>& registered_commands();
 #define FUNPHASE_COMMAND(name, description, order, setup) \
   static const bool FUNPHASE_CONCAT(funphase_command_registered_, __LINE__) = \
       ::funphase::cli::register_command({name, description, order, setup})
+// The same for a command that trains data-parallel (CommandInfo::data_parallel).
+#define FUNPHASE_DATA_PARALLEL_COMMAND(name, description, order, setup) \
+  static const bool FUNPHASE_CONCAT(funphase_command_registered_, __LINE__) = \
+      ::funphase::cli::register_command({name, description, order, setup, true})

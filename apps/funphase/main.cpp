@@ -1,13 +1,51 @@
 // funphase: the command-line tool. Subcommands live in cmd_*.cpp.
+#include <cstdlib>
 #include <iostream>
 
 #include <CLI/CLI.hpp>
 
 #include "command.h"
 #include "funphase/core/error.h"
+#include "funphase/runtime/process_group.h"
 #include "funphase/runtime/runtime.h"
 #include "funphase/runtime/torch_compat.h"
 #include "funphase/io/bvh.h"
+#include "launch.h"
+
+namespace {
+
+// Data-parallel training (runtime/process_group.h): `--nproc N` on this
+// machine starts N ranks and waits for them (returns their code); under
+// torchrun (WORLD_SIZE > 1) this process joins its group. Only commands that
+// train data-parallel accept either. Returns -1 when this process goes on to
+// run the command.
+int start_process_group(const funphase::cli::CommandInfo& command, int nproc, char** argv) {
+  using namespace funphase;
+  const auto env = process_group_from_environment();
+  const bool in_group = env && env->world_size > 1;
+  if ((nproc > 1 || in_group) && !command.data_parallel) {
+    throw Error("funphase " + command.name + " does not train data-parallel: --nproc and torchrun's WORLD_SIZE apply "
+                "to train");
+  }
+  // The launcher marks the ranks it starts, which see the same --nproc.
+  const char* launched = std::getenv("FUNPHASE_LAUNCHED_NPROC");
+  const bool started_by_launcher = launched && std::to_string(nproc) == launched;
+  if (nproc > 1 && env && !started_by_launcher) {
+    throw Error("--nproc " + std::to_string(nproc) + " inside a process group (WORLD_SIZE is set): the launcher "
+                "already started the ranks");
+  }
+  if (nproc > 1 && !started_by_launcher) {
+    if (!process_groups_available()) {
+      throw Error("--nproc: this funphase was built without c10d's Gloo backend (install libgloo-dev and "
+                  "reconfigure: docs/training.md, 'Many processes')");
+    }
+    return cli::launch_local_group(nproc, argv);
+  }
+  if (in_group) set_default_process_group(std::make_shared<ProcessGroup>(*env));
+  return -1;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace funphase;
@@ -34,11 +72,24 @@ int main(int argc, char** argv) {
   add_limit("--bvh-max-values", bvh_limits.max_values, "largest frames x channels of a BVH file");
   add_limit("--bvh-max-frame-time", bvh_limits.max_frame_time, "longest Frame Time of a BVH file (seconds)");
 
+  // Data-parallel training: how many processes train together on this
+  // machine (each with --threads threads).
+  int nproc = 1;
+  app.add_option("--nproc", nproc,
+                 "processes that train together on this machine, data-parallel over c10d (train); torchrun starts "
+                 "them across machines")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+
   std::function<int()> action;
+  const cli::CommandInfo* chosen = nullptr;
   for (const auto& command : cli::registered_commands()) {
     CLI::App* sub = app.add_subcommand(command.name, command.description);
     auto run = command.setup(*sub);
-    sub->final_callback([&action, run] { action = run; });
+    sub->final_callback([&action, &chosen, &command, run] {
+      action = run;
+      chosen = &command;
+    });
   }
   try {
     app.parse(argc, argv);
@@ -50,6 +101,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   try {
+    if (chosen) {
+      const int launched = start_process_group(*chosen, nproc, argv);
+      if (launched >= 0) return launched;
+    }
     configure_threads(threads);
     io::set_default_bvh_limits(bvh_limits);
     return action ? action() : 0;

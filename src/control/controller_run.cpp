@@ -273,8 +273,10 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   driver.log = dir / files::kLog;
   driver.reporting = reporting;
   driver.model_config = cfg.net;
+  driver.group = default_process_group();
   const int64_t first_step = train::open_run_state(driver, *net, optimizer, torch::kCPU, resume);
-  if (!resume) {
+  const bool writer = train::writes_run_files(driver);
+  if (!resume && writer) {
     save_controller_run_info(dir, info);
     save_start_states(dir / files::kStarts, data.starts);
   }
@@ -283,7 +285,7 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   result.parameters = net->parameter_count();
   result.train_frames = train_m.frames();
   result.val_frames = val_m.frames();
-  reporting.say(format_text(
+  if (writer) reporting.say(format_text(
                "%s, %lld experts, gating on %s (%lld values), %lld parameters, "
                "%lld train / %lld val frames at %g fps, %s",
                cfg.preset.c_str(), static_cast<long long>(cfg.net.experts),
@@ -325,6 +327,7 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   result.first_step = run.first_step;
   result.steps_done = run.steps_done;
   result.final_loss = run.recent_loss;
+  if (!writer) return result;  // the primary scores and writes the run
   if (val_rows.defined() && std::isnan(val_loss)) val_loss = mean_loss(net, val_m, val_rows);
   result.val_loss = val_loss;
   auto finite_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };

@@ -276,13 +276,14 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
   driver.reporting = reporting;
   driver.model_config = mc;
   const int64_t first_step = train::open_run_state(driver, *state, optimizer, device, resume);
-  if (!resume) {
+  const bool writer = train::writes_run_files(driver);
+  if (!resume && writer) {
     save_diffusion_run_config(dir, config);
     save_latent_stats(dir, stats);
   }
   DiffusionTrainResult result;
   result.parameters = state->model->parameter_count();
-  reporting.say(format_text(
+  if (writer) reporting.say(format_text(
                "%s on %s latents (%s), %lld parameters, %lld tokens x %lld, %lld classes, %s",
                mc.preset.c_str(), use_phase ? "FunPhase" : "Function AE",
                transform ? "phase transform" : "no phase transform", static_cast<long long>(result.parameters),
@@ -308,6 +309,7 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
   result.first_step = run.first_step;
   result.steps_done = run.steps_done;
   result.final_loss = run.recent_loss;
+  if (!writer) return result;
   write_text_atomically(dir / diffusion_files::kMetrics,
                         json{{"step", opt.steps},
                              {"final_loss", std::isfinite(result.final_loss) ? json(result.final_loss) : json(nullptr)},

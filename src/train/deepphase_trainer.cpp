@@ -43,14 +43,15 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
   driver.model_config = config.model;
   if (resume) data::check_same_dataset(dir, dataset.meta(), config.data_path);
   const int64_t first_step = open_run_state(driver, *model, optimizer, device, resume);
-  save_deepphase_run_config(dir, config);  // a resumed run keeps an extended step count
-  if (!resume) {
+  const bool writer = writes_run_files(driver);
+  if (writer) save_deepphase_run_config(dir, config);  // a resumed run keeps an extended step count
+  if (!resume && writer) {
     data::save_dataset_meta(dir, dataset.meta());
     std::vector<SkeletonCodes> skeletons;  // the PAE has no joint codes: [J, 0]
     for (const auto& s : dataset.skeletons()) skeletons.push_back({s, torch::zeros({s.num_joints(), 0})});
     save_skeletons(dir, skeletons);
   }
-  reporting.say(format_text(
+  if (writer) reporting.say(format_text(
                "%s (DeepPhase PAE, %lld channels, window %lld frames at %g fps), %lld parameters, "
                "%zu train / %zu val windows, %s",
                config.model.preset.c_str(), static_cast<long long>(config.model.channels),

@@ -59,27 +59,51 @@ std::string first_non_finite(torch::nn::Module& model) {
   return "";
 }
 
-// zero_grad, then backward and the gradient norm (clipped when grad_clip > 0)
-// unless the loss is already non-finite. Returns why the step must be skipped
-// ("" when it may be taken); the gradients are zeroed again in that case.
+// zero_grad, backward (unless the loss is already non-finite), the average
+// over the group's processes, and the gradient norm (clipped when grad_clip >
+// 0). Returns why the step must be skipped ("" when it may be taken); the
+// gradients are zeroed again in that case. In a group a process whose loss is
+// not finite sends NaN gradients, so that every process skips the step.
 std::string backward_unless_non_finite(const torch::Tensor& total, double loss, const std::vector<torch::Tensor>& params,
-                                       double grad_clip, torch::optim::Optimizer& optimizer, double& grad_norm) {
+                                       const DriverOptions& o, torch::optim::Optimizer& optimizer, double& grad_norm) {
   optimizer.zero_grad();
-  if (!std::isfinite(loss)) return "loss is not finite";
-  total.backward();
-  grad_norm = gradient_norm(params, grad_clip);
+  const bool finite_loss = std::isfinite(loss);
+  if (finite_loss) total.backward();
+  if (o.group) {
+    if (!finite_loss) ProcessGroup::poison_gradients(params);
+    o.group->average_gradients(params);
+  } else if (!finite_loss) {
+    return "loss is not finite";
+  }
+  grad_norm = gradient_norm(params, o.grad_clip);
   if (std::isfinite(grad_norm)) return "";
   optimizer.zero_grad();
-  return "gradient norm is not finite";
+  if (!finite_loss) return "loss is not finite";
+  return o.group ? "gradient norm, averaged over the processes, is not finite" : "gradient norm is not finite";
+}
+
+// In a group, every process compares its weights with the others' before the
+// primary writes them: replicas that drifted apart would make a checkpoint
+// that no process computed.
+void check_replicas_agree(const DriverOptions& o, torch::nn::Module& model, int64_t done) {
+  if (!o.group) return;
+  const double mine = weights_checksum(model);
+  const double lo = o.group->min(mine), hi = o.group->max(mine);
+  if (lo != hi) {
+    throw Error(o.what + ": after step " + std::to_string(done) + " the processes' weights differ (checksums " +
+                std::to_string(lo) + " .. " + std::to_string(hi) + "): the replicas diverged");
+  }
 }
 
 // The display: the caller's callback, or a Progress bar on stderr.
 class Reporter {
  public:
-  Reporter(const DriverOptions& o, int64_t first_step) : o_(o) {
-    if (!o.reporting.progress && !o.reporting.quiet) bar_ = std::make_unique<Progress>(o.label, first_step, o.steps);
+  Reporter(const DriverOptions& o, int64_t first_step) : o_(o), shown_(writes_run_files(o)) {
+    if (shown_ && !o.reporting.progress && !o.reporting.quiet)
+      bar_ = std::make_unique<Progress>(o.label, first_step, o.steps);
   }
   void operator()(const StepReport& r) {
+    if (!shown_) return;
     if (o_.reporting.progress) {
       o_.reporting.progress(r);
       return;
@@ -96,6 +120,7 @@ class Reporter {
 
  private:
   const DriverOptions& o_;
+  bool shown_;  // only the primary of a group shows progress
   std::unique_ptr<Progress> bar_;
 };
 
@@ -109,6 +134,17 @@ void Reporting::say(const std::string& line) const {
 void Reporting::warning(const std::string& message) const {
   if (warn) warn(message);
   else std::fprintf(stderr, "\nfunphase: warning: %s\n", message.c_str());
+}
+
+bool writes_run_files(const DriverOptions& o) { return !o.group || o.group->primary(); }
+
+uint64_t rank_seed(uint64_t seed, int rank) {
+  if (rank == 0) return seed;
+  // splitmix64's finaliser of (seed, rank): neighbouring ranks and seeds far apart.
+  uint64_t z = seed + 0x9E3779B97F4A7C15ull * static_cast<uint64_t>(rank);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
 }
 
 double DriverResult::items_per_second() const {
@@ -127,12 +163,13 @@ void validate(const DriverOptions& o) {
 
 int64_t open_run_state(const DriverOptions& o, torch::nn::Module& model, torch::optim::Optimizer& optimizer,
                        const torch::Device& device, bool resume) {
+  const bool writer = writes_run_files(o);
   if (!resume) {
-    if (!o.log.empty()) write_text_atomically(o.log, "");
+    if (!o.log.empty() && writer) write_text_atomically(o.log, "");
     return 0;
   }
   const int64_t step = load_checkpoint(o.checkpoint, model, &optimizer, device, o.model_config);
-  if (!o.log.empty()) truncate_log(o.log, step);
+  if (!o.log.empty() && writer) truncate_log(o.log, step);
   return step;
 }
 
@@ -140,19 +177,27 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
                        torch::optim::Optimizer& optimizer, int64_t first_step) {
   validate(o);
   if (!hooks.step || !hooks.learning_rate) throw Error(o.what + ": the driver needs a step and a learning rate");
+  const bool writer = writes_run_files(o);
+  const int world = o.group ? o.group->world_size() : 1;
+  const uint64_t seed = rank_seed(o.seed, o.group ? o.group->rank() : 0);
   DriverResult result;
   result.first_step = first_step;
-  result.items_per_step = o.items_per_step;
+  result.items_per_step = o.items_per_step * world;
   result.recent_loss = result.last_loss = std::nan("");
   const auto params = optimized_parameters(optimizer);
+  // Every replica starts from the primary's weights (a fresh run's are equal
+  // by seed already; this makes it so whatever a trainer did).
+  if (o.group) o.group->broadcast_from_primary(model);
   std::ofstream log;
-  if (!o.log.empty()) log.open(o.log, std::ios::app);
+  if (!o.log.empty() && writer) log.open(o.log, std::ios::app);
   Reporter report(o, first_step);
   std::deque<double> recent;
   double last_val = std::nan("");
   int64_t skipped_in_a_row = 0;
   auto checkpoint_if_due = [&](int64_t done) {
     if (o.checkpoint.empty() || !due(done, o.checkpoint_every, o.steps)) return;
+    check_replicas_agree(o, model, done);
+    if (!writer) return;
     const std::string bad = first_non_finite(model);
     if (!bad.empty())
       diverged(o, done - 1, bad + " is not finite; " + o.checkpoint.string() + " keeps the last finite weights");
@@ -163,13 +208,13 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
   model.train();
   for (int64_t step = first_step; step < o.steps; ++step) {
     const auto t0 = std::chrono::steady_clock::now();
-    auto rng = step_rng(o.seed, step);
+    auto rng = step_rng(seed, step);
     StepResult out = hooks.step(step, rng);
     const double loss = out.loss.item<double>();
     const double lr = hooks.learning_rate(step);
     set_learning_rate(optimizer, lr);
     double grad_norm = std::nan("");
-    const std::string bad = backward_unless_non_finite(out.loss, loss, params, o.grad_clip, optimizer, grad_norm);
+    const std::string bad = backward_unless_non_finite(out.loss, loss, params, o, optimizer, grad_norm);
     json extra = json::object();
     double dt = 0;
     if (!bad.empty()) {
@@ -178,7 +223,7 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
       if (++skipped_in_a_row > o.max_skipped_steps) {
         diverged(o, step, bad + (skipped_in_a_row > 1 ? " on " + std::to_string(skipped_in_a_row) + " steps in a row" : ""));
       }
-      o.reporting.warning(o.what + ": step " + std::to_string(step) + " skipped (" + bad + ")");
+      if (writer) o.reporting.warning(o.what + ": step " + std::to_string(step) + " skipped (" + bad + ")");
     } else {
       skipped_in_a_row = 0;
       optimizer.step();
@@ -194,8 +239,9 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
 
     // A skipped step always gets its line; validation and checkpoints keep
     // their cadence either way (the last step's included).
-    const bool log_now = !bad.empty() || due(done, o.log_every, o.steps);
-    const bool val_now = hooks.validate && due(done, o.val_every, o.steps);
+    // Only the primary validates and logs (its own windows' loss and terms).
+    const bool log_now = writer && (!bad.empty() || due(done, o.log_every, o.steps));
+    const bool val_now = writer && hooks.validate && due(done, o.val_every, o.steps);
     json line;
     if (log_now || val_now) {
       line = {{"step", done}, {"lr", lr}};
@@ -208,7 +254,8 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
         line.update(extra);
         line["grad_norm"] = grad_norm;
         line["step_time_s"] = dt;
-        line["windows_per_s"] = static_cast<double>(o.items_per_step) / dt;
+        line["windows_per_s"] = static_cast<double>(o.items_per_step * world) / dt;
+        if (o.group) line["processes"] = world;
       }
     }
     if (val_now) {

@@ -287,12 +287,13 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
   driver.reporting = reporting;
   driver.model_config = config.model;
   const int64_t first_step = open_run_state(driver, *model, optimizer, device, resume);
-  save_run_config(dir, config);  // a resumed run records an extended step count
-  if (!resume) {
+  const bool writer = writes_run_files(driver);
+  if (writer) save_run_config(dir, config);  // a resumed run records an extended step count
+  if (!resume && writer) {
     data::save_dataset_meta(dir, dataset.meta());
     save_skeletons(dir, skeletons);
   }
-  reporting.say(format_text("%s (%s), %lld parameters, %zu train / %zu val windows, %s",
+  if (writer) reporting.say(format_text("%s (%s), %lld parameters, %zu train / %zu val windows, %s",
                config.model.preset.c_str(), config.model.use_phase ? "FunPhase" : "Function AE",
                static_cast<long long>(model->parameter_count()), train_refs.size(),
                dataset.windows(data::Split::Val).size(), first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch"));
@@ -327,6 +328,7 @@ TrainResult run_autoencoder_steps(const DriverOptions& driver, DriverHooks hooks
   result.first_step = run.first_step;
   result.steps_done = run.steps_done;
   result.windows_per_second = run.items_per_second();
+  if (!writes_run_files(driver)) return result;  // the primary scores and writes the run
   if (val_refs.empty() || result.steps_done == 0) result.val = evaluate(val_refs);
   // Held-out quality of the final model, beside the run (more windows than
   // the periodic validation, spread over the whole test split).

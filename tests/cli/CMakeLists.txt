@@ -40,6 +40,27 @@ cli_test(train_unknown_preset 1 "huge" COMMAND train --config huge --data synthe
 # record its checkpoint's fingerprint and refuse it once it changes.
 cli_test(train_resume 0 "trained 5 steps" SETUP cli_run_resumed REQUIRES "cli_run;cli_refused"
   COMMAND train --out ${OUT}/run --resume --steps 25)
+# Data-parallel training on this machine: two ranks over c10d Gloo
+# (runtime/process_group.h), resumed, then read by a single process; a
+# command that does not train refuses --nproc.
+# (Only where this build has process groups: runtime/CMakeLists.txt.)
+if(FUNPHASE_PROCESS_GROUPS)
+  cli_test(train_nproc 0 "trained 20 steps.*2 processes, data-parallel" SETUP cli_run_dp REQUIRES cli_clean
+    COMMAND --nproc 2 train --config tiny --data synthetic --out ${OUT}/run_dp --fps 30 --window 30 --stride 10
+            --steps 20 --batch-size 4 --val-every 10 --checkpoint-every 10)
+  cli_test(train_nproc_resume 0 "trained 10 steps" SETUP cli_run_dp_resumed REQUIRES cli_run_dp
+    COMMAND --nproc 2 train --out ${OUT}/run_dp --resume --steps 30)
+  cli_test(encode_data_parallel_run 0 "windows of 30 frames" REQUIRES "cli_run_dp_resumed;cli_input"
+    COMMAND encode ${OUT}/run_dp ${OUT}/jog.bvh --out ${OUT}/jog_dp_phases.json)
+  cli_test(train_nproc_deepphase 0 "trained 10 steps" REQUIRES cli_clean
+    COMMAND --nproc 2 train --model deepphase --config deepphase_tiny --data synthetic --out ${OUT}/run_dp_pae
+            --fps 30 --window 30 --stride 10 --steps 10 --batch-size 4)
+else()
+  cli_test(train_nproc_without_gloo 1 "built without c10d's Gloo backend" REQUIRES cli_clean
+    COMMAND --nproc 2 train --config tiny --data synthetic --out ${OUT}/never_dp)
+endif()
+cli_test(nproc_refused 1 "funphase encode does not train data-parallel" REQUIRES cli_input
+  COMMAND --nproc 2 encode ${OUT}/run ${OUT}/jog.bvh --out ${OUT}/never.json)
 cli_test(encode 0 "windows of 30 frames, 8 channels, per-frame manifold" SETUP cli_phases REQUIRES "cli_run;cli_input"
   COMMAND encode ${OUT}/run ${OUT}/jog.bvh --out ${OUT}/jog_phases.json)
 cli_test(reconstruct 0 "\\(179 frames at 60 fps\\)" REQUIRES "cli_run;cli_input"

@@ -12,6 +12,13 @@ cli_test(train_diffusion_unknown_preset 1 "diffusion preset 'huge' not found" RE
   COMMAND train-diffusion --ae ${OUT}/run --out ${OUT}/never_diff --config huge)
 cli_test(train_diffusion_on_a_missing_run 1 "no_such_run: not a run folder"
   COMMAND train-diffusion --ae ${OUT}/no_such_run --out ${OUT}/never_diff --config tiny)
+# Two ranks (c10d Gloo), then sampled by one process.
+if(FUNPHASE_PROCESS_GROUPS)
+  cli_test(train_diffusion_nproc 0 "trained 10 diffusion steps" SETUP cli_diff_dp REQUIRES cli_run_resumed
+    COMMAND --nproc 2 train-diffusion --ae ${OUT}/run --data synthetic --out ${OUT}/diff_dp --config tiny --steps 10)
+  cli_test(generate_from_data_parallel_run 0 "walk_0\\.bvh \\(60 frames at 30 fps\\)" REQUIRES cli_diff_dp
+    COMMAND generate ${OUT}/diff_dp --style walk --count 1 --seconds 2 --steps 5 --out ${OUT}/generated_dp)
+endif()
 cli_test(generate 0 "wrote [^\n]*jog_1\\.bvh \\(119 frames at 60 fps\\)" REQUIRES cli_diff_resumed
   COMMAND generate ${OUT}/diff --style jog --count 2 --seconds 2 --fps 60 --steps 10 --eta 0.5 --guidance 1.5
           --out ${OUT}/generated)

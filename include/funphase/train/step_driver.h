@@ -23,6 +23,15 @@
 //              one bit for bit
 //   progress   reported through DriverOptions::reporting (callbacks for
 //              progress, notes and warnings); without them, stderr
+//   processes  with DriverOptions::group (data-parallel training over c10d,
+//              runtime/process_group.h) every process runs this loop on its
+//              own windows: the primary's weights are broadcast before the
+//              first step, each step's gradients are averaged over the
+//              processes after backward (so the non-finite check, clipping
+//              and the optimizer step are the same everywhere), process r
+//              draws from (seed mixed with r, step), and only the primary
+//              validates, logs, reports and writes checkpoints, after every
+//              process has checked that the replicas' weights still agree
 //
 // Sketch (a model `net` with optimizer `opt`, a run folder `dir`):
 //
@@ -38,6 +47,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <random>
 #include <string>
 #include <utility>
@@ -47,6 +57,8 @@
 #include <torch/nn/module.h>
 #include <torch/optim/optimizer.h>
 #include <torch/types.h>
+
+#include "funphase/runtime/process_group.h"
 
 namespace funphase::train {
 
@@ -105,7 +117,19 @@ struct DriverOptions {
   // Non-finite steps that may be skipped in a row; one more stops the run
   // (0: stop at the first).
   int64_t max_skipped_steps = 5;
+  // The data-parallel group this process trains in (null: one process).
+  // items_per_step stays per process; the log's windows_per_s counts all.
+  std::shared_ptr<ProcessGroup> group;
 };
+
+// Whether this process writes the run's files: true without a group, and on
+// the group's primary (rank 0).
+bool writes_run_files(const DriverOptions& o);
+
+// The seed process `rank` of a data-parallel run draws its steps from: the
+// run's own seed on the primary (so one process and the primary of many draw
+// alike), a distinct mix of it on every other rank.
+uint64_t rank_seed(uint64_t seed, int rank);
 
 struct DriverHooks {
   // Required. Step `step` (0-based) of the run: build its batch from `rng`
@@ -149,6 +173,7 @@ DriverOptions driver_options_for(const TrainerOptions& opt, int64_t val_every, s
   d.seed = opt.seed;
   d.checkpoint = std::move(checkpoint);
   d.log = std::move(log);
+  d.group = default_process_group();
   return d;
 }
 
@@ -159,7 +184,8 @@ void validate(const DriverOptions& o);
 // Prepares the run's state for the first step and returns it: resuming,
 // loads `o.checkpoint` into `model` and `optimizer` (funphase::Error naming
 // the file when missing or of another architecture) and keeps the log lines
-// up to its step; a new run starts at 0 with an empty log.
+// up to its step; a new run starts at 0 with an empty log. In a group every
+// process loads the checkpoint and only the primary touches the log.
 int64_t open_run_state(const DriverOptions& o, torch::nn::Module& model, torch::optim::Optimizer& optimizer,
                        const torch::Device& device, bool resume);
 
