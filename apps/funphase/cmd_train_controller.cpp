@@ -92,8 +92,10 @@ data::MotionDataset load_controller_dataset(const TrainControllerArgs& a, const 
   cache.dir = a.cache_dir;
   cache.enabled = !a.no_cache;
   auto loaded = data::load_clips_cached(info.data_path, load, cache);
-  std::fprintf(stderr, "funphase train-controller: %zu clips from %s%s\n", loaded.clips.size(), info.data_path.c_str(),
-               loaded.from_cache ? " (cache)" : "");
+  if (primary_process()) {
+    std::fprintf(stderr, "funphase train-controller: %zu clips from %s%s\n", loaded.clips.size(),
+                 info.data_path.c_str(), loaded.from_cache ? " (cache)" : "");
+  }
   return data::MotionDataset(std::move(loaded.clips), meta.options, &meta);
 }
 
@@ -105,7 +107,7 @@ std::vector<control::ControllerClip> controller_clips(const data::MotionDataset&
   const bool deep = phase_run.deepphase.has_value();
   std::vector<control::ControllerClip> clips;
   int64_t skipped = 0;
-  Progress progress("phases", 0, static_cast<int64_t>(dataset.clips().size()));
+  Progress progress("phases", 0, static_cast<int64_t>(dataset.clips().size()), primary_process() ? stderr : nullptr);
   for (size_t i = 0; i < dataset.clips().size(); ++i) {
     const auto split = dataset.split_of(static_cast<int64_t>(i));
     if (split == data::Split::Test) continue;  // held out for evaluation
@@ -132,7 +134,7 @@ std::vector<control::ControllerClip> controller_clips(const data::MotionDataset&
     progress.update(static_cast<int64_t>(i), clips.back().clip.name);
   }
   progress.finish();
-  if (skipped > 0) {
+  if (skipped > 0 && primary_process()) {
     std::fprintf(stderr, "funphase train-controller: skipped %lld clips of another skeleton or frame rate than %s\n",
                  static_cast<long long>(skipped), info.skeleton.names.front().c_str());
   }
@@ -147,7 +149,7 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
   } else {
     info = new_run_info(a, sub);
   }
-  const auto device = parse_device(a.device);
+  const auto device = training_device(a.device);
   const bool deep = train::is_deepphase_run(info.ae_run);
   if (!a.resume) info.phase = choose_phase_source(a.phase, deep, info.ae_run);
   auto phase_run = load_phase_run(info.ae_run, deep, device);
@@ -163,6 +165,7 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
     info.styles = it == dataset.label_values().end() ? std::vector<std::string>{} : it->second;
   }
   auto result = control::train_controller(info, clips, a.out, a.resume, command_reporting("train-controller"));
+  if (!primary_process()) return 0;
   std::printf("trained %lld controller steps (%lld parameters, %s phases); mean loss of the last steps %.4f, "
               "validation loss %.4f\n",
               static_cast<long long>(result.steps_done), static_cast<long long>(result.parameters),
@@ -193,6 +196,6 @@ std::function<int()> setup(CLI::App& sub) {
 
 }  // namespace
 
-FUNPHASE_COMMAND("train-controller", "Train the neural motion controller on a run's phase manifold", 60, setup);
+FUNPHASE_DATA_PARALLEL_COMMAND("train-controller", "Train the neural motion controller on a run's phase manifold", 60, setup);
 
 }  // namespace funphase::cli::cmd_train_controller

@@ -1,6 +1,8 @@
 // funphase: the command-line tool. Subcommands live in cmd_*.cpp.
 #include <cstdlib>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -19,13 +21,23 @@ namespace {
 // torchrun (WORLD_SIZE > 1) this process joins its group. Only commands that
 // train data-parallel accept either. Returns -1 when this process goes on to
 // run the command.
+// "train, train-diffusion and ...": the commands that train data-parallel.
+std::string data_parallel_commands() {
+  std::vector<std::string> names;
+  for (const auto& c : funphase::cli::registered_commands())
+    if (c.data_parallel) names.push_back(c.name);
+  std::string out;
+  for (size_t i = 0; i < names.size(); ++i) out += (i == 0 ? "" : i + 1 == names.size() ? " and " : ", ") + names[i];
+  return out;
+}
+
 int start_process_group(const funphase::cli::CommandInfo& command, int nproc, char** argv) {
   using namespace funphase;
   const auto env = process_group_from_environment();
   const bool in_group = env && env->world_size > 1;
   if ((nproc > 1 || in_group) && !command.data_parallel) {
     throw Error("funphase " + command.name + " does not train data-parallel: --nproc and torchrun's WORLD_SIZE apply "
-                "to train");
+                "to " + data_parallel_commands());
   }
   // The launcher marks the ranks it starts, which see the same --nproc.
   const char* launched = std::getenv("FUNPHASE_LAUNCHED_NPROC");
@@ -76,8 +88,8 @@ int main(int argc, char** argv) {
   // machine (each with --threads threads).
   int nproc = 1;
   app.add_option("--nproc", nproc,
-                 "processes that train together on this machine, data-parallel over c10d (train); torchrun starts "
-                 "them across machines")
+                 "processes that train together on this machine, data-parallel over c10d (" +
+                     data_parallel_commands() + "); torchrun starts them across machines")
       ->check(CLI::Range(1, 1024))
       ->capture_default_str();
 

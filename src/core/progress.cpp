@@ -13,7 +13,7 @@ Progress::Progress(std::string label, int64_t first, int64_t total, std::FILE* o
       total_(std::max<int64_t>(total, 1)),
       out_(out),
       plain_every_(std::max<int64_t>(plain_every, 1)),
-      tty_(::isatty(::fileno(out)) != 0),
+      tty_(out != nullptr && ::isatty(::fileno(out)) != 0),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_) {}
 
@@ -34,6 +34,7 @@ std::string Progress::format_duration(double seconds) {
 }
 
 void Progress::update(int64_t step, const std::string& extra) {
+  if (!out_) return;
   const int64_t done = step + 1;
   const double elapsed = elapsed_seconds();
   const double rate = (done - first_) / std::max(elapsed, 1e-9);
@@ -57,6 +58,7 @@ void Progress::update(int64_t step, const std::string& extra) {
 }
 
 void Progress::finish(const std::string& extra) {
+  if (!out_) return;
   if (tty_) std::fprintf(out_, "\n");
   std::fprintf(out_, "%s done in %s %s\n", label_.c_str(), format_duration(elapsed_seconds()).c_str(), extra.c_str());
   std::fflush(out_);

@@ -7,6 +7,13 @@ cli_test(train_controller 0 "trained 30 controller steps \\([0-9]+ parameters, f
           --checkpoint-every 10)
 cli_test(train_controller_resume 0 "trained 10 controller steps" SETUP cli_controller_resumed REQUIRES cli_controller
   COMMAND train-controller --out ${OUT}/controller --resume --steps 40)
+if(FUNPHASE_PROCESS_GROUPS)  # two ranks (c10d Gloo), then driven by one process
+  cli_test(train_controller_nproc 0 "trained 10 controller steps" SETUP cli_controller_dp REQUIRES cli_run_resumed
+    COMMAND --nproc 2 train-controller --ae ${OUT}/run --data synthetic --out ${OUT}/controller_dp --config tiny
+            --steps 10)
+  cli_test(control_data_parallel_run 0 "line_dp\\.bvh" REQUIRES cli_controller_dp
+    COMMAND control ${OUT}/controller_dp --path line --seconds 2 --out ${OUT}/line_dp.bvh)
+endif()
 cli_test(train_controller_no_phase 0 "trained 10 controller steps \\([0-9]+ parameters, none phases\\)" REQUIRES cli_run_resumed
   COMMAND train-controller --ae ${OUT}/run --data synthetic --phase none --out ${OUT}/controller_none --config tiny
           --steps 10)

@@ -12,7 +12,8 @@ namespace funphase {
 
 class Progress {
  public:
-  // `total` steps counted from `first` (resumed runs start past 0).
+  // `total` steps counted from `first` (resumed runs start past 0). A null
+  // `out` draws nothing (a process that is not the one to speak).
   Progress(std::string label, int64_t first, int64_t total, std::FILE* out = stderr, int64_t plain_every = 50);
 
   // Reports that `step` (0-based) finished; `extra` is appended, e.g. "loss 0.123".
