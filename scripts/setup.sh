@@ -11,6 +11,7 @@ packages=(
   libgloo-dev             # headers of the gloo Debian's libtorch links: c10d process groups (funphase --nproc, torchrun)
   nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  python3-venv            # make test-torch2 puts the PyTorch 2.x wheel in a virtual environment
   python3-torch           # the Python peer (bench/python_peer): same network in PyTorch, checked and timed beside ours
   # Seeing results (docs/viewer.md, docs/plots.md): the viewer's server,
   # stick-figure videos, plots, and the headless browser test.

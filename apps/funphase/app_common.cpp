@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <sstream>
 
+#include <torch/cuda.h>
+
 #include "funphase/core/error.h"
 #include "funphase/data/loaders.h"
 #include "funphase/io/bvh.h"
@@ -19,8 +21,15 @@ bool primary_process() {
 c10::Device training_device(const std::string& spec) {
   c10::Device device = parse_device(spec);
   const auto group = default_process_group();
-  if (group && device.is_cuda() && !device.has_index()) {
-    device.set_index(static_cast<c10::DeviceIndex>(group->options().local_rank));
+  // "cuda" and "auto" mean this process's GPU; "cuda:N" is taken as given.
+  if (group && device.is_cuda() && (spec == "cuda" || spec == "auto")) {
+    const int local = group->options().local_rank;
+    const auto count = static_cast<int>(torch::cuda::device_count());
+    if (local >= count) {
+      throw Error("--device " + spec + ": LOCAL_RANK " + std::to_string(local) + " has no GPU (" +
+                  std::to_string(count) + " on this machine)");
+    }
+    device = c10::Device(c10::DeviceType::CUDA, static_cast<c10::DeviceIndex>(local));
   }
   return device;
 }

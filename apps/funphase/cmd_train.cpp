@@ -184,6 +184,10 @@ std::function<int()> setup(CLI::App& sub) {
   sub.add_option("--lr", a->train.lr, "AdamW peak learning rate")->capture_default_str();
   sub.add_option("--warmup", a->train.warmup_steps, "warm-up steps")->capture_default_str();
   sub.add_option("--seed", a->train.seed, "seed for initialisation and sampling")->capture_default_str();
+  sub.add_option("--precision", a->train.precision,
+                 "fp32, or bf16: the network's forward pass under autocast, losses and optimizer in fp32")
+      ->check(CLI::IsMember({"fp32", "bf16"}))
+      ->capture_default_str();
   sub.add_option("--val-every", a->train.val_every, "steps between validations")->capture_default_str();
   sub.add_option("--checkpoint-every", a->train.checkpoint_every, "steps between checkpoints")->capture_default_str();
   sub.add_option("--query-times", a->train.query_time_fraction, "share of frames decoded per step")->capture_default_str();

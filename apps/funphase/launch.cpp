@@ -10,13 +10,14 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <chrono>
 #include <cstring>
 #include <string>
 #include <vector>
 
 #include "funphase/core/error.h"
 
-extern char** environ;
+extern char** environ;  // NOLINT: POSIX
 
 namespace funphase::cli {
 namespace {
@@ -43,8 +44,9 @@ int free_local_port() {
 
 // This process's environment without the variables a rank gets anew.
 std::vector<std::string> inherited_environment() {
-  static const char* const kOwn[] = {"RANK=",        "LOCAL_RANK=",  "WORLD_SIZE=", "LOCAL_WORLD_SIZE=",
-                                     "MASTER_ADDR=", "MASTER_PORT=", "FUNPHASE_LAUNCHED_NPROC="};
+  static const char* const kOwn[] = {"RANK=",        "LOCAL_RANK=",  "WORLD_SIZE=",
+                                     "LOCAL_WORLD_SIZE=",        "MASTER_ADDR=", "MASTER_PORT=",
+                                     "FUNPHASE_LAUNCHED_NPROC=", "FUNPHASE_LAUNCHER_PID="};
   std::vector<std::string> env;
   for (char** e = environ; *e; ++e) {
     bool own = false;
@@ -54,29 +56,40 @@ std::vector<std::string> inherited_environment() {
   return env;
 }
 
-volatile sig_atomic_t g_forward_signal = 0;
-void remember_signal(int sig) { g_forward_signal = sig; }
-
 int exit_code_of(int status) {
   if (WIFEXITED(status)) return WEXITSTATUS(status);
   if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
   return 1;
 }
 
+// How long ranks asked to stop (SIGTERM) get before SIGKILL.
+constexpr int kGraceSeconds = 20;
+
 }  // namespace
 
 int launch_local_group(int nproc, char** argv) {
   const int port = free_local_port();
   const std::vector<std::string> base = inherited_environment();
+  // SIGINT, SIGTERM and SIGCHLD are blocked here and taken one at a time by
+  // sigtimedwait below, so none is lost between two checks; the ranks start
+  // with this process's original mask.
+  sigset_t handled, original;
+  sigemptyset(&handled);
+  sigaddset(&handled, SIGINT);
+  sigaddset(&handled, SIGTERM);
+  sigaddset(&handled, SIGCHLD);
+  sigprocmask(SIG_BLOCK, &handled, &original);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  posix_spawnattr_setsigmask(&attr, &original);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
+  auto restore = [&] {
+    posix_spawnattr_destroy(&attr);
+    sigprocmask(SIG_SETMASK, &original, nullptr);
+  };
+
   std::vector<pid_t> ranks;
-  // Catch SIGINT/SIGTERM to pass them on instead of dying first: waitpid
-  // returns EINTR and the loop forwards the signal.
-  struct sigaction forward{};
-  forward.sa_handler = remember_signal;
-  sigemptyset(&forward.sa_mask);
-  sigaction(SIGINT, &forward, nullptr);
-  sigaction(SIGTERM, &forward, nullptr);
-  auto stop_all = [&](int sig) {
+  auto signal_all = [&](int sig) {
     for (pid_t pid : ranks)
       if (pid > 0) ::kill(pid, sig);
   };
@@ -89,46 +102,59 @@ int launch_local_group(int nproc, char** argv) {
     env.push_back("MASTER_ADDR=127.0.0.1");
     env.push_back("MASTER_PORT=" + std::to_string(port));
     env.push_back("FUNPHASE_LAUNCHED_NPROC=" + std::to_string(nproc));  // main() lets the rank through
+    env.push_back("FUNPHASE_LAUNCHER_PID=" + std::to_string(::getpid()));  // the rank stops when we do
     std::vector<char*> envp;
     for (auto& e : env) envp.push_back(e.data());
     envp.push_back(nullptr);
     pid_t pid = 0;
-    const int rc = ::posix_spawn(&pid, "/proc/self/exe", nullptr, nullptr, argv, envp.data());
+    const int rc = ::posix_spawn(&pid, "/proc/self/exe", nullptr, &attr, argv, envp.data());
     if (rc != 0) {
-      stop_all(SIGTERM);
+      signal_all(SIGKILL);
       for (pid_t p : ranks) ::waitpid(p, nullptr, 0);
+      restore();
       throw Error("--nproc: cannot start rank " + std::to_string(rank) + ": " + std::strerror(rc));
     }
     ranks.push_back(pid);
   }
+
   int result = 0;
   size_t running = ranks.size();
+  bool stopping = false;
+  auto deadline = std::chrono::steady_clock::now();
+  auto stop_all = [&](int sig) {
+    signal_all(sig);
+    if (!stopping) deadline = std::chrono::steady_clock::now() + std::chrono::seconds(kGraceSeconds);
+    stopping = true;
+  };
   while (running > 0) {
-    int status = 0;
-    const pid_t pid = ::waitpid(-1, &status, 0);
-    if (pid < 0) {
-      if (errno == EINTR) {
-        if (g_forward_signal) stop_all(g_forward_signal);
-        continue;
-      }
-      break;
-    }
-    int rank = -1;
-    for (size_t i = 0; i < ranks.size(); ++i)
-      if (ranks[i] == pid) rank = static_cast<int>(i);
-    if (rank < 0) continue;
-    ranks[static_cast<size_t>(rank)] = -1;
-    --running;
-    const int code = exit_code_of(status);
-    if (code != 0 && result == 0) {
-      result = code;
-      if (running > 0) {
-        std::fprintf(stderr, "funphase: rank %d of %d exited with code %d; stopping the other ranks\n", rank, nproc,
-                     code);
-        stop_all(SIGTERM);
+    // Reap every rank that ended.
+    for (;;) {
+      int status = 0;
+      const pid_t pid = ::waitpid(-1, &status, WNOHANG);
+      if (pid <= 0) break;
+      for (size_t i = 0; i < ranks.size(); ++i) {
+        if (ranks[i] != pid) continue;
+        ranks[i] = -1;
+        --running;
+        const int code = exit_code_of(status);
+        if (code != 0 && result == 0) {
+          result = code;
+          if (running > 0) {
+            std::fprintf(stderr, "funphase: rank %zu of %d exited with code %d; stopping the other ranks\n", i, nproc,
+                         code);
+            stop_all(SIGTERM);
+          }
+        }
       }
     }
+    if (running == 0) break;
+    if (stopping && std::chrono::steady_clock::now() >= deadline) signal_all(SIGKILL);
+    timespec wait{1, 0};
+    siginfo_t info;
+    const int sig = ::sigtimedwait(&handled, &info, &wait);
+    if (sig == SIGINT || sig == SIGTERM) stop_all(sig);  // passed on; SIGKILL after the grace period
   }
+  restore();
   return result;
 }
 

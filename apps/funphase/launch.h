@@ -4,7 +4,9 @@
 // LOCAL_RANK, WORLD_SIZE, LOCAL_WORLD_SIZE, MASTER_ADDR=127.0.0.1 and a free
 // MASTER_PORT in their environment, and FUNPHASE_LAUNCHED_NPROC=N, which
 // tells a rank that its own --nproc N is the launcher's), waits for them, and when one fails stops
-// the others, so that a failure never leaves the rest waiting for it.
+// the others (SIGTERM, SIGKILL after 20 s), so that a failure never leaves the
+// rest waiting for it. Each rank also stops if the launcher dies
+// (PR_SET_PDEATHSIG, set by main() from FUNPHASE_LAUNCHER_PID).
 #pragma once
 
 namespace funphase::cli {

@@ -1,4 +1,8 @@
 // funphase: the command-line tool. Subcommands live in cmd_*.cpp.
+#include <signal.h>
+#include <sys/prctl.h>
+#include <unistd.h>
+
 #include <cstdlib>
 #include <iostream>
 #include <string>
@@ -33,15 +37,21 @@ std::string data_parallel_commands() {
 
 int start_process_group(const funphase::cli::CommandInfo& command, int nproc, char** argv) {
   using namespace funphase;
-  const auto env = process_group_from_environment();
-  const bool in_group = env && env->world_size > 1;
-  if ((nproc > 1 || in_group) && !command.data_parallel) {
+  const char* world = std::getenv("WORLD_SIZE");
+  const bool world_above_one = world && std::string(world) != "1" && std::string(world) != "0";
+  if ((nproc > 1 || world_above_one) && !command.data_parallel) {
     throw Error("funphase " + command.name + " does not train data-parallel: --nproc and torchrun's WORLD_SIZE apply "
                 "to " + data_parallel_commands());
   }
+  if (!command.data_parallel) return -1;
+  const auto env = process_group_from_environment();
+  const bool in_group = env && env->world_size > 1;
   // The launcher marks the ranks it starts, which see the same --nproc.
   const char* launched = std::getenv("FUNPHASE_LAUNCHED_NPROC");
   const bool started_by_launcher = launched && std::to_string(nproc) == launched;
+  if (launched && !in_group) {
+    throw Error("FUNPHASE_LAUNCHED_NPROC is set without a group (WORLD_SIZE): only funphase --nproc sets it");
+  }
   if (nproc > 1 && env && !started_by_launcher) {
     throw Error("--nproc " + std::to_string(nproc) + " inside a process group (WORLD_SIZE is set): the launcher "
                 "already started the ranks");
@@ -53,8 +63,24 @@ int start_process_group(const funphase::cli::CommandInfo& command, int nproc, ch
     }
     return cli::launch_local_group(nproc, argv);
   }
+  if (started_by_launcher) {
+    // A rank of `funphase --nproc` ends with its launcher, even one killed
+    // with SIGKILL, instead of waiting alone for the timeout.
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    const char* launcher = std::getenv("FUNPHASE_LAUNCHER_PID");
+    if (launcher && std::to_string(::getppid()) != launcher) return 1;  // it is gone already
+  }
   if (in_group) set_default_process_group(std::make_shared<ProcessGroup>(*env));
   return -1;
+}
+
+// "rank N: " in a process of a data-parallel group (every rank reports its
+// own failure), "" otherwise.
+std::string rank_prefix() {
+  const char* world = std::getenv("WORLD_SIZE");
+  const char* rank = std::getenv("RANK");
+  if (!world || !rank || std::string(world) == "1") return "";
+  return std::string("rank ") + rank + ": ";
 }
 
 }  // namespace
@@ -121,13 +147,13 @@ int main(int argc, char** argv) {
     io::set_default_bvh_limits(bvh_limits);
     return action ? action() : 0;
   } catch (const funphase::Error& e) {
-    std::cerr << "funphase: error: " << e.what() << "\n";
+    std::cerr << "funphase: error: " << rank_prefix() << e.what() << "\n";
     return 1;
   } catch (const c10::Error& e) {
-    std::cerr << "funphase: error: " << e.what_without_backtrace() << "\n";
+    std::cerr << "funphase: error: " << rank_prefix() << e.what_without_backtrace() << "\n";
     return 1;
   } catch (const std::exception& e) {
-    std::cerr << "funphase: error: " << e.what() << "\n";
+    std::cerr << "funphase: error: " << rank_prefix() << e.what() << "\n";
     return 1;
   }
 }

@@ -112,24 +112,24 @@ TransformerBlockImpl::TransformerBlockImpl(int64_t dim, int64_t heads, double ml
 
 torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& context,
                                             const std::optional<torch::Tensor>& key_mask) {
-  torch::Tensor h = norm_query(x);
+  torch::Tensor h = layer_norm(norm_query, x);
   if (cross_) {
     TORCH_CHECK(context.defined(), "TransformerBlock: a cross block needs a context");
-    h = x + attention(h, norm_context(context), key_mask);
+    h = x + attention(h, layer_norm(norm_context, context), key_mask);
   } else {
     h = x + attention(h, h);
   }
-  return h + mlp(norm_mlp(h));
+  return h + mlp(layer_norm(norm_mlp, h));
 }
 
 PreparedContext TransformerBlockImpl::prepare(const torch::Tensor& context) {
   TORCH_CHECK(cross_, "TransformerBlock: only a cross block has a context");
-  return attention->prepare(norm_context(context));
+  return attention->prepare(layer_norm(norm_context, context));
 }
 
 torch::Tensor TransformerBlockImpl::forward_prepared(const torch::Tensor& x, const PreparedContext& context) {
-  torch::Tensor h = x + attention->attend(norm_query(x), context);
-  return h + mlp(norm_mlp(h));
+  torch::Tensor h = x + attention->attend(layer_norm(norm_query, x), context);
+  return h + mlp(layer_norm(norm_mlp, h));
 }
 
 void xavier_init(torch::nn::Module& module) {

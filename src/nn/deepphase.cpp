@@ -11,6 +11,7 @@
 #include "funphase/core/error.h"
 #include "funphase/core/json_reader.h"
 #include "funphase/core/preset_path.h"
+#include "funphase/nn/attention.h"
 
 namespace funphase::nn {
 namespace {
@@ -134,7 +135,7 @@ torch::Tensor DeepPhaseImpl::conv(torch::nn::Conv1d& layer, const torch::Tensor&
 torch::Tensor DeepPhaseImpl::encode(const torch::Tensor& x) {
   TORCH_CHECK(x.dim() == 3 && x.size(1) == config_.input_features() && x.size(2) == config_.frames,
               "DeepPhase: input [B,", config_.input_features(), ",", config_.frames, "] expected, got ", x.sizes());
-  auto y = torch::elu(enc_norm->forward(conv(enc1, x)));
+  auto y = torch::elu(layer_norm(enc_norm, conv(enc1, x)));
   return conv(enc2, y);
 }
 
@@ -161,7 +162,7 @@ torch::Tensor DeepPhaseImpl::rebuild(const PhaseParams& p) const {
 torch::Tensor DeepPhaseImpl::decode(const torch::Tensor& signal) {
   TORCH_CHECK(signal.dim() == 3 && signal.size(1) == config_.channels && signal.size(2) == config_.frames,
               "DeepPhase: signal [B,", config_.channels, ",", config_.frames, "] expected, got ", signal.sizes());
-  auto y = torch::elu(dec_norm->forward(conv(dec1, signal)));
+  auto y = torch::elu(layer_norm(dec_norm, conv(dec1, signal)));
   return conv(dec2, y);
 }
 

@@ -25,7 +25,7 @@ torch::Tensor PerceiverEncoderImpl::forward(const torch::Tensor& tokens, const s
     auto* block = layer->as<TransformerBlock>();
     x = block->is_cross() ? block->forward(x, tokens, key_mask) : block->forward(x);
   }
-  return final_norm(x);
+  return layer_norm(final_norm, x);
 }
 
 PerceiverDecoderImpl::PerceiverDecoderImpl(int64_t dim, int64_t blocks, int64_t heads, double mlp_ratio,
@@ -54,7 +54,7 @@ torch::Tensor PerceiverDecoderImpl::forward_prepared(const torch::Tensor& querie
   TORCH_CHECK(prepared.size() == layers->size(), "PerceiverDecoder: one prepared context per block expected");
   torch::Tensor x = queries;
   for (size_t b = 0; b < prepared.size(); ++b) x = (*layers)[b]->as<TransformerBlock>()->forward_prepared(x, prepared[b]);
-  return head(final_norm(x));
+  return head(layer_norm(final_norm, x));
 }
 
 }  // namespace funphase::nn

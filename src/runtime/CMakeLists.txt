@@ -3,7 +3,7 @@
 # and process groups for data-parallel training (c10d).
 # The first module that links torch.
 funphase_add_module(runtime
-  SOURCES runtime.cpp safetensors.cpp process_group.cpp
+  SOURCES runtime.cpp safetensors.cpp process_group.cpp precision.cpp
   DEPENDS funphase_core)
 
 # c10d's Gloo backend (runtime/process_group.h). Its header includes gloo's

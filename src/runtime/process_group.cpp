@@ -20,6 +20,7 @@
 #define USE_C10D_GLOO 1
 #endif
 #include <torch/csrc/distributed/c10d/FileStore.hpp>
+#include <torch/csrc/distributed/c10d/PrefixStore.hpp>
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 #endif
@@ -38,7 +39,8 @@ std::optional<long> env_int(const char* name) {
   errno = 0;
   char* end = nullptr;
   const long value = std::strtol(text, &end, 10);
-  if (*text == '\0' || *end != '\0' || errno != 0) {
+  if (*text == '\0' || *end != '\0' || errno != 0 || value < std::numeric_limits<int>::min() ||
+      value > std::numeric_limits<int>::max()) {
     throw Error(std::string("environment: ") + name + "='" + text + "' is not an integer");
   }
   return value;
@@ -82,11 +84,17 @@ ProcessGroup::ProcessGroup(const ProcessGroupOptions& options) : options_(option
     } else {
       c10d::TCPStoreOptions store;
       store.port = static_cast<std::uint16_t>(options_.master_port);
-      store.isServer = options_.rank == 0;
+      // Under torchrun's agent the agent serves the store; else rank 0 does.
+      store.isServer = !options_.agent_store && options_.rank == 0;
       store.numWorkers = static_cast<std::size_t>(options_.world_size);
       store.waitWorkers = true;
       store.timeout = timeout;
+      store.multiTenant = true;
       impl_->store = c10::make_intrusive<c10d::TCPStore>(options_.master_addr, store);
+      if (options_.agent_store) {
+        impl_->store = c10::make_intrusive<c10d::PrefixStore>(
+            "/worker/attempt_" + std::to_string(options_.restart_count), impl_->store);
+      }
     }
     impl_->store->setTimeout(timeout);
     auto gloo = c10d::ProcessGroupGloo::Options::create(timeout);
@@ -157,10 +165,22 @@ void ProcessGroup::broadcast_from_primary(torch::nn::Module& module) {
 void ProcessGroup::average_gradients(const std::vector<torch::Tensor>& params) {
   if (options_.world_size == 1) return;
   torch::NoGradGuard no_grad;
+  // Which parameters have a gradient on some process: the others keep none.
+  std::vector<at::Tensor> defined{torch::zeros({static_cast<int64_t>(params.size())}, torch::kInt32)};
+  for (size_t i = 0; i < params.size(); ++i)
+    if (params[i].grad().defined()) defined[0][static_cast<int64_t>(i)] = 1;
+  {
+    c10d::AllreduceOptions opts;
+    opts.reduceOp = c10d::ReduceOp::MAX;
+    collective(options_, "all-reduce of the gradients' presence", [&] { return impl_->group->allreduce(defined, opts); });
+  }
   // One flat buffer per (dtype, device): a few large messages instead of one
   // per parameter tensor.
   std::map<std::pair<int, std::string>, std::vector<torch::Tensor>> groups;
-  for (const auto& p : params) {
+  const auto somewhere = defined[0].accessor<int32_t, 1>();
+  for (size_t i = 0; i < params.size(); ++i) {
+    const auto& p = params[i];
+    if (somewhere[static_cast<int64_t>(i)] == 0) continue;  // no gradient anywhere
     if (!p.mutable_grad().defined()) p.mutable_grad() = torch::zeros_like(p);
     groups[{static_cast<int>(p.scalar_type()), p.device().str()}].push_back(p.mutable_grad());
   }
@@ -180,6 +200,28 @@ void ProcessGroup::average_gradients(const std::vector<torch::Tensor>& params) {
       offset += n;
     }
   }
+}
+
+bool ProcessGroup::replicas_agree(torch::nn::Module& module) {
+  torch::NoGradGuard no_grad;
+  int32_t differ = 0;
+  auto compare = [&](const torch::Tensor& t) {
+    if (!t.is_floating_point() || t.numel() == 0) return;
+    std::vector<at::Tensor> primary{t.detach().clone()};
+    c10d::BroadcastOptions opts;
+    opts.rootRank = 0;
+    collective(options_, "broadcast of the weights for comparison", [&] { return impl_->group->broadcast(primary, opts); });
+    // Exact equality (the driver checks the weights are finite first: NaN
+    // never equals itself).
+    if (!torch::equal(t.detach(), primary[0])) differ = 1;
+  };
+  for (const auto& p : module.parameters()) compare(p);
+  for (const auto& b : module.buffers()) compare(b);
+  std::vector<at::Tensor> flag{torch::full({1}, differ, torch::kInt32)};
+  c10d::AllreduceOptions opts;
+  opts.reduceOp = c10d::ReduceOp::MAX;
+  collective(options_, "all-reduce of the comparison", [&] { return impl_->group->allreduce(flag, opts); });
+  return flag[0].item<int32_t>() == 0;
 }
 
 namespace {
@@ -219,6 +261,7 @@ ProcessGroup::ProcessGroup(const ProcessGroupOptions& options) : options_(option
 
 void ProcessGroup::broadcast_from_primary(torch::nn::Module&) {}
 void ProcessGroup::average_gradients(const std::vector<torch::Tensor>&) {}
+bool ProcessGroup::replicas_agree(torch::nn::Module&) { return true; }
 double ProcessGroup::mean(double value) { return value; }
 double ProcessGroup::min(double value) { return value; }
 double ProcessGroup::max(double value) { return value; }
@@ -242,9 +285,14 @@ std::optional<ProcessGroupOptions> process_group_from_environment() {
   if (!world) return std::nullopt;
   ProcessGroupOptions o;
   o.world_size = static_cast<int>(*world);
+  if (o.world_size < 1) throw Error("environment: WORLD_SIZE=" + std::to_string(o.world_size) + " is below 1");
   const auto rank = env_int("RANK");
   if (!rank && o.world_size > 1) throw Error("environment: WORLD_SIZE is set but RANK is not");
   o.rank = static_cast<int>(rank.value_or(0));
+  if (o.rank < 0 || o.rank >= o.world_size) {
+    throw Error("environment: RANK=" + std::to_string(o.rank) + " is outside 0.." + std::to_string(o.world_size - 1) +
+                " (WORLD_SIZE=" + std::to_string(o.world_size) + ")");
+  }
   o.local_rank = static_cast<int>(env_int("LOCAL_RANK").value_or(o.rank));
   if (o.world_size > 1) {
     const char* addr = std::getenv("MASTER_ADDR");
@@ -252,24 +300,15 @@ std::optional<ProcessGroupOptions> process_group_from_environment() {
     o.master_addr = addr;
     const auto port = env_int("MASTER_PORT");
     if (!port) throw Error("environment: WORLD_SIZE is " + std::to_string(o.world_size) + " but MASTER_PORT is not set");
+    if (*port < 1 || *port > 65535) throw Error("environment: MASTER_PORT=" + std::to_string(*port) + " is outside 1..65535");
     o.master_port = static_cast<int>(*port);
   }
+  const char* agent = std::getenv("TORCHELASTIC_USE_AGENT_STORE");
+  o.agent_store = agent && std::string(agent) == "True";
+  o.restart_count = static_cast<int>(env_int("TORCHELASTIC_RESTART_COUNT").value_or(0));
   if (const auto seconds = env_int("FUNPHASE_PROCESS_GROUP_TIMEOUT")) o.timeout = std::chrono::seconds(*seconds);
   check(o);
   return o;
-}
-
-double weights_checksum(torch::nn::Module& module) {
-  torch::NoGradGuard no_grad;
-  double sum = 0;
-  auto add = [&](const torch::Tensor& t) {
-    if (!t.is_floating_point() || t.numel() == 0) return;
-    auto flat = t.detach().to(torch::kCPU, torch::kFloat64).reshape({-1});
-    sum += (flat * torch::linspace(1.0, 2.0, flat.numel(), torch::kFloat64)).sum().item<double>();
-  };
-  for (const auto& p : module.parameters()) add(p);
-  for (const auto& b : module.buffers()) add(b);
-  return sum;
 }
 
 namespace {

@@ -8,6 +8,7 @@
 #include <torch/torch.h>
 
 #include "funphase/core/atomic_file.h"
+#include "funphase/runtime/precision.h"
 #include "funphase/core/error.h"
 #include "funphase/core/text.h"
 #include "funphase/data/batch.h"
@@ -66,8 +67,12 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
   hooks.step = [&](int64_t, std::mt19937_64& rng) {
     auto batch = data::make_batch(dataset, draw_training_windows(dataset, train_refs, opt, rng), device);
     auto x = deepphase_batch_features(batch);
-    auto out = model->forward(x);
-    StepResult r{deepphase_loss(out.reconstruction, x, batch.joint_mask)};
+    nn::DeepPhaseOutput out;
+    {
+      AutocastScope autocast(parse_precision(opt.precision), device.type());  // bf16: the network only
+      out = model->forward(x);
+    }
+    StepResult r{deepphase_loss(out.reconstruction.to(torch::kFloat32), x, batch.joint_mask)};
     r.terms = {{"mean_frequency_hz", out.params.frequency.detach().mean()},
                {"mean_amplitude", out.params.amplitude.detach().mean()}};
     return r;

@@ -34,6 +34,7 @@ void to_json(json& j, const TrainOptions& o) {
            {"checkpoint_every", o.checkpoint_every},
            {"log_every", o.log_every},
            {"seed", o.seed},
+           {"precision", o.precision},
            {"loss_weights",
             {{"rotation", o.weights.rotation}, {"root", o.weights.root}, {"fk", o.weights.fk}, {"foot", o.weights.foot},
              {"velocity", o.weights.velocity}, {"phase", o.weights.phase}}}};
@@ -68,6 +69,9 @@ void validate(const TrainOptions& o) {
     if (v < 0) refuse(std::string(name) + " must be >= 0", static_cast<double>(v));
   }
   if (o.val_windows < 0) refuse("val_windows must be >= 0", static_cast<double>(o.val_windows));
+  if (o.precision != "fp32" && o.precision != "bf16") {
+    throw Error("training options: precision '" + o.precision + "': expected fp32 or bf16");
+  }
   const auto& w = o.weights;
   const std::pair<const char*, double> weights[] = {
       {"rotation", w.rotation}, {"root", w.root}, {"fk", w.fk}, {"foot", w.foot}, {"velocity", w.velocity},
@@ -105,6 +109,7 @@ void from_json(const json& j, TrainOptions& o) {
   r.optional("checkpoint_every", o.checkpoint_every);
   r.optional("log_every", o.log_every);
   r.optional("seed", o.seed);
+  r.optional("precision", o.precision);
   json weights = json::object();
   r.optional("loss_weights", weights);
   r.finish();

@@ -82,17 +82,13 @@ std::string backward_unless_non_finite(const torch::Tensor& total, double loss, 
   return o.group ? "gradient norm, averaged over the processes, is not finite" : "gradient norm is not finite";
 }
 
-// In a group, every process compares its weights with the others' before the
-// primary writes them: replicas that drifted apart would make a checkpoint
-// that no process computed.
+// In a group, every process compares its weights with the primary's before
+// the primary writes them: replicas that drifted apart would make a
+// checkpoint that no process computed.
 void check_replicas_agree(const DriverOptions& o, torch::nn::Module& model, int64_t done) {
-  if (!o.group) return;
-  const double mine = weights_checksum(model);
-  const double lo = o.group->min(mine), hi = o.group->max(mine);
-  if (lo != hi) {
-    throw Error(o.what + ": after step " + std::to_string(done) + " the processes' weights differ (checksums " +
-                std::to_string(lo) + " .. " + std::to_string(hi) + "): the replicas diverged");
-  }
+  if (!o.group || o.group->replicas_agree(model)) return;
+  throw Error(o.what + ": after step " + std::to_string(done) +
+              " the processes' weights differ from the primary's: the replicas diverged");
 }
 
 // The display: the caller's callback, or a Progress bar on stderr.
@@ -196,11 +192,12 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
   int64_t skipped_in_a_row = 0;
   auto checkpoint_if_due = [&](int64_t done) {
     if (o.checkpoint.empty() || !due(done, o.checkpoint_every, o.steps)) return;
-    check_replicas_agree(o, model, done);
-    if (!writer) return;
+    // Every process checks its own weights, then that they agree.
     const std::string bad = first_non_finite(model);
     if (!bad.empty())
       diverged(o, done - 1, bad + " is not finite; " + o.checkpoint.string() + " keeps the last finite weights");
+    check_replicas_agree(o, model, done);
+    if (!writer) return;
     // The log up to here goes to disk with the checkpoint it will be cut back to.
     if (log.is_open()) sync_file(o.log);
     save_checkpoint(o.checkpoint, model, &optimizer, done, o.model_config);
@@ -245,6 +242,7 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
     json line;
     if (log_now || val_now) {
       line = {{"step", done}, {"lr", lr}};
+      if (o.group) line["processes"] = world;
       if (!bad.empty()) {
         line["skipped"] = bad;
       } else {
@@ -255,7 +253,6 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
         line["grad_norm"] = grad_norm;
         line["step_time_s"] = dt;
         line["windows_per_s"] = static_cast<double>(o.items_per_step * world) / dt;
-        if (o.group) line["processes"] = world;
       }
     }
     if (val_now) {

@@ -9,6 +9,7 @@
 #include <torch/torch.h>
 
 #include "funphase/core/atomic_file.h"
+#include "funphase/runtime/precision.h"
 #include "funphase/core/error.h"
 #include "funphase/core/text.h"
 #include "funphase/motion/rotation.h"
@@ -126,8 +127,17 @@ StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const 
     input.root = input.root.index_select(1, seen);
     input.times = input.times.index_select(1, seen);
   }
-  auto encoded = model->encode(input);
-  auto out = model->decode(encoded.decoder_latent, query);
+  nn::EncodeResult encoded;
+  nn::DecodeOutput out;
+  {
+    // bf16: the network's products under autocast, its outputs back in
+    // float32 for the loss and forward kinematics.
+    AutocastScope autocast(parse_precision(opt.precision), device.type());
+    encoded = model->encode(input);
+    out = model->decode(encoded.decoder_latent, query);
+  }
+  out.rot6d = out.rot6d.to(torch::kFloat32);
+  out.root = out.root.to(torch::kFloat32);
   auto terms = funphase_loss(loss_inputs(batch, out, targets, joints, dataset), opt.weights);
   StepResult r{terms.total};
   r.terms = {{"rotation", terms.rotation}, {"root", terms.root}, {"fk", terms.fk},

@@ -55,6 +55,20 @@ if(FUNPHASE_PROCESS_GROUPS)
   cli_test(train_nproc_deepphase 0 "trained 10 steps" REQUIRES cli_clean
     COMMAND --nproc 2 train --model deepphase --config deepphase_tiny --data synthetic --out ${OUT}/run_dp_pae
             --fps 30 --window 30 --stride 10 --steps 10 --batch-size 4)
+  # The ranks fail (no such data): each says so under its rank, the launcher
+  # exits 1 and nothing waits.
+  add_test(NAME cli_train_nproc_fails_together
+    COMMAND ${CMAKE_COMMAND} "-DCOMMAND=${FP}|--nproc|2|train|--config|tiny|--data|${OUT}/no_such_folder|--out|${OUT}/never_dp"
+            -DEXPECT_RC=1 "-DEXPECT_REGEX=rank 1: [^\n]*no_such_folder" -P ${CHECK})
+  set_tests_properties(cli_train_nproc_fails_together PROPERTIES LABELS cli TIMEOUT 120 FIXTURES_REQUIRED cli_clean)
+  # Under torchrun's agent (it serves the store; tests/cli/torchrun_agent.py
+  # plays it with the Python peer's torch, skipped without one).
+  add_test(NAME cli_train_under_torchrun_agent
+    COMMAND ${FUNPHASE_PEER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/torchrun_agent.py 2 ${FP} --threads 1 train
+            --config tiny --data synthetic --out ${OUT}/run_torchrun --fps 30 --window 30 --stride 10 --steps 10
+            --batch-size 4)
+  set_tests_properties(cli_train_under_torchrun_agent PROPERTIES LABELS cli TIMEOUT 300 SKIP_RETURN_CODE 77
+    FIXTURES_REQUIRED cli_clean PASS_REGULAR_EXPRESSION "exit codes \\[0, 0\\]")
 else()
   cli_test(train_nproc_without_gloo 1 "built without c10d's Gloo backend" REQUIRES cli_clean
     COMMAND --nproc 2 train --config tiny --data synthetic --out ${OUT}/never_dp)

@@ -3,16 +3,7 @@
 # check_peer.py rebuilds the network in PyTorch eager from it and must get the
 # same encoding, decoding, loss and gradients. Where the Python has no torch
 # (Debian: python3-torch) the check exits 77 and ctest counts it as skipped.
-if(NOT FUNPHASE_PEER_PYTHON)
-  # Debian's python3-torch installs for /usr/bin/python3, which may not be the
-  # python3 first on PATH (pyenv, a venv).
-  if(EXISTS /usr/bin/python3)
-    set(FUNPHASE_PEER_PYTHON /usr/bin/python3)
-  else()
-    find_program(FUNPHASE_PEER_PYTHON python3)
-  endif()
-endif()
-set(FUNPHASE_PEER_PYTHON "${FUNPHASE_PEER_PYTHON}" CACHE FILEPATH "Python with torch for the Python peer")
+# FUNPHASE_PEER_PYTHON: tests/CMakeLists.txt.
 
 add_executable(peer_fixture peer_fixture.cpp)
 target_link_libraries(peer_fixture PRIVATE funphase_train)

@@ -95,22 +95,40 @@ TEST(ProcessGroup, ANanOnOneRankReachesEveryRank) {
 
 TEST(ProcessGroup, BroadcastGivesEveryRankThePrimarysWeights) {
   if (!process_groups_available()) GTEST_SKIP() << "built without c10d Gloo";
-  std::vector<double> sums(2);
+  std::vector<int> agreed_before(2), agreed_after(2);
   run_ranks(2, "pg_broadcast", [&](ProcessGroup& g) {
     TwoTensors net;
-    torch::NoGradGuard no_grad;
-    net.a.fill_(g.primary() ? 1.5 : -7.0);
-    net.b.copy_(torch::arange(4, torch::kFloat32) * (g.primary() ? 1.0 : 9.0));
-    net.counter.fill_(g.primary() ? 42.0 : 0.0);
+    {
+      torch::NoGradGuard no_grad;
+      net.a.fill_(g.primary() ? 1.5 : -7.0);
+      net.b.copy_(torch::arange(4, torch::kFloat32) * (g.primary() ? 1.0 : 9.0));
+      net.counter.fill_(g.primary() ? 42.0 : 0.0);
+    }
+    agreed_before[static_cast<size_t>(g.rank())] = g.replicas_agree(net);
     g.broadcast_from_primary(net);
-    sums[static_cast<size_t>(g.rank())] = weights_checksum(net);
+    agreed_after[static_cast<size_t>(g.rank())] = g.replicas_agree(net);
     if (!g.primary()) {
       EXPECT_TRUE(torch::equal(net.a, torch::full({2, 3}, 1.5f)));
       EXPECT_TRUE(torch::equal(net.b, torch::arange(4, torch::kFloat32)));
       EXPECT_EQ(net.counter.item<float>(), 42.0f);
     }
   });
-  EXPECT_EQ(sums[0], sums[1]);
+  EXPECT_EQ(agreed_before, (std::vector<int>{0, 0}));  // every rank gets the same answer
+  EXPECT_EQ(agreed_after, (std::vector<int>{1, 1}));
+}
+
+TEST(ProcessGroup, AGradientMissingEverywhereStaysMissing) {
+  if (!process_groups_available()) GTEST_SKIP() << "built without c10d Gloo";
+  std::vector<int> b_defined(2);
+  run_ranks(2, "pg_missing", [&](ProcessGroup& g) {
+    TwoTensors net;
+    net.a.mutable_grad() = torch::ones({2, 3});  // b is used by no rank
+    g.average_gradients({net.a, net.b});
+    b_defined[static_cast<size_t>(g.rank())] = net.b.grad().defined();
+    EXPECT_TRUE(torch::equal(net.a.grad(), torch::ones({2, 3})));
+  });
+  // An optimizer skips a parameter without a gradient, as in one process.
+  EXPECT_EQ(b_defined, (std::vector<int>{0, 0}));
 }
 
 TEST(ProcessGroup, MeanMinAndMaxOfOneNumber) {
@@ -122,15 +140,6 @@ TEST(ProcessGroup, MeanMinAndMaxOfOneNumber) {
     EXPECT_DOUBLE_EQ(g.max(mine), 25.0);
     g.barrier();
   });
-}
-
-TEST(ProcessGroup, TheChecksumSeesSwappedValues) {
-  TwoTensors x, y;
-  torch::NoGradGuard no_grad;
-  x.b.copy_(torch::tensor({1.0f, 2.0f, 3.0f, 4.0f}));
-  y.b.copy_(torch::tensor({2.0f, 1.0f, 3.0f, 4.0f}));  // same sum, two values swapped
-  EXPECT_NE(weights_checksum(x), weights_checksum(y));
-  EXPECT_EQ(weights_checksum(x), weights_checksum(x));
 }
 
 TEST(ProcessGroup, ReadsTorchrunsEnvironment) {
@@ -146,6 +155,11 @@ TEST(ProcessGroup, ReadsTorchrunsEnvironment) {
   EXPECT_EQ(o->master_addr, "node7");
   EXPECT_EQ(o->master_port, 29511);
   EXPECT_EQ(o->init_method, "env://");
+  EXPECT_FALSE(o->agent_store);
+  ScopedEnv agent("TORCHELASTIC_USE_AGENT_STORE", "True"), restarts("TORCHELASTIC_RESTART_COUNT", "2");
+  const auto elastic = process_group_from_environment();
+  EXPECT_TRUE(elastic->agent_store);  // torchrun's agent serves the store
+  EXPECT_EQ(elastic->restart_count, 2);
 }
 
 TEST(ProcessGroup, RefusesABrokenEnvironmentByName) {
@@ -164,7 +178,7 @@ TEST(ProcessGroup, RefusesABrokenEnvironmentByName) {
   }
   {
     ScopedEnv r("RANK", "2");
-    EXPECT_NE(error_of().find("rank 2 is outside 0..1"), std::string::npos) << error_of();
+    EXPECT_NE(error_of().find("RANK=2 is outside 0..1"), std::string::npos) << error_of();
   }
   {
     ScopedEnv r("RANK", "one");
@@ -172,7 +186,11 @@ TEST(ProcessGroup, RefusesABrokenEnvironmentByName) {
   }
   {
     ScopedEnv r("RANK", "1"), port("MASTER_PORT", "70000");
-    EXPECT_NE(error_of().find("port 70000"), std::string::npos) << error_of();
+    EXPECT_NE(error_of().find("MASTER_PORT=70000 is outside"), std::string::npos) << error_of();
+  }
+  {
+    ScopedEnv r("RANK", "99999999999");
+    EXPECT_NE(error_of().find("is not an integer"), std::string::npos) << error_of();
   }
   {
     ScopedEnv r("RANK", "1"), addr("MASTER_ADDR", nullptr);

@@ -75,6 +75,11 @@ TEST(DataParallel, TwoProcessesOnHalvesStepAsOneOnTheWhole) {
   const auto dir = funphase::testing::temp_dir("dp_halves");
   run_ranks(2, "dp_halves_group", [&](ProcessGroup& g) {
     Affine net;
+    if (!g.primary()) {
+      // Another start: the driver's broadcast must replace it by the primary's.
+      torch::NoGradGuard no_grad;
+      net.w.fill_(5.0);
+    }
     torch::optim::SGD sgd(net.parameters(), torch::optim::SGDOptions(0.05));
     DriverHooks hr;
     hr.learning_rate = [](int64_t) { return 0.05; };
@@ -165,6 +170,59 @@ TEST(DataParallel, ReplicasThatDriftApartStopTheRunBeforeACheckpoint) {
                Error);
   for (const auto& e : errors) EXPECT_NE(e.find("replicas diverged"), std::string::npos) << e;
   EXPECT_FALSE(std::filesystem::exists(dir / "checkpoint.pt"));
+}
+
+TEST(DataParallel, EachRankDrawsItsOwnStreamAndThePrimaryTheSingleProcesss) {
+  if (!process_groups_available()) GTEST_SKIP() << "built without c10d Gloo";
+  std::vector<uint64_t> first_draw(2);
+  run_ranks(2, "dp_streams", [&](ProcessGroup& g) {
+    Affine net;
+    torch::optim::SGD sgd(net.parameters(), torch::optim::SGDOptions(0.05));
+    DriverHooks hr;
+    hr.learning_rate = [](int64_t) { return 0.05; };
+    hr.step = [&](int64_t step, std::mt19937_64& rng) {
+      const uint64_t draw = rng();
+      if (step == 0) first_draw[static_cast<size_t>(g.rank())] = draw;
+      return affine_loss(net, 0, 8);
+    };
+    auto o = options(2);
+    o.seed = 5;
+    o.group = std::shared_ptr<ProcessGroup>(&g, [](ProcessGroup*) {});
+    run_steps(o, hr, net, sgd, 0);
+  });
+  auto single = step_rng(5, 0);
+  EXPECT_EQ(first_draw[0], single());  // the primary draws what one process would
+  EXPECT_NE(first_draw[1], first_draw[0]);
+}
+
+TEST(DataParallel, NonFiniteStepsInARowOnOneRankStopEveryRank) {
+  if (!process_groups_available()) GTEST_SKIP() << "built without c10d Gloo";
+  std::vector<std::string> errors(2);
+  std::mutex m;
+  EXPECT_THROW(run_ranks(2, "dp_nan_stop",
+                         [&](ProcessGroup& g) {
+                           Affine net;
+                           torch::optim::SGD sgd(net.parameters(), torch::optim::SGDOptions(0.05));
+                           DriverHooks hr;
+                           hr.learning_rate = [](int64_t) { return 0.05; };
+                           hr.step = [&](int64_t, std::mt19937_64&) {
+                             auto r = affine_loss(net, 4 * g.rank(), 4);
+                             if (g.rank() == 1) r.loss = r.loss * std::nan("");  // every step on rank 1
+                             return r;
+                           };
+                           auto o = options(10);
+                           o.max_skipped_steps = 2;
+                           o.group = std::shared_ptr<ProcessGroup>(&g, [](ProcessGroup*) {});
+                           try {
+                             run_steps(o, hr, net, sgd, 0);
+                           } catch (const Error& e) {
+                             std::lock_guard<std::mutex> lock(m);
+                             errors[static_cast<size_t>(g.rank())] = e.what();
+                             throw;
+                           }
+                         }),
+               Error);
+  for (const auto& e : errors) EXPECT_NE(e.find("diverged at step 2"), std::string::npos) << e;
 }
 
 TEST(DataParallel, EachRankDrawsItsOwnWindowsAndThePrimaryTheRunsOwn) {

@@ -83,6 +83,38 @@ TEST(Trainer, WritesTheRunFolderAndResumesExactly) {
   }
 }
 
+TEST(Trainer, Bf16AutocastTrainsCloseToFp32AndIsRecorded) {
+  auto dataset = small_dataset();
+  auto run = [&](const std::string& precision, const std::filesystem::path& dir) {
+    auto c = tiny_config(20);
+    c.train.precision = precision;
+    train_autoencoder(c, dataset, dir, torch::kCPU, false);
+    nn::FunPhase m(c.model);
+    load_checkpoint(dir / run_files::kCheckpoint, *m, nullptr, torch::kCPU);
+    return std::make_pair(m, read_log(dir / run_files::kLog));
+  };
+  auto d32 = funphase::testing::temp_dir("train_fp32"), d16 = funphase::testing::temp_dir("train_bf16");
+  auto [m32, log32] = run("fp32", d32);
+  auto [m16, log16] = run("bf16", d16);
+  EXPECT_EQ(load_run_config(d16).train.precision, "bf16");
+  // Autocast is on (the weights differ) but the run is the same run: the
+  // loss after 20 steps within 10 % of float32's, every weight finite.
+  double largest = 0;
+  auto p32 = m32->parameters(), p16 = m16->parameters();
+  for (size_t i = 0; i < p32.size(); ++i) {
+    EXPECT_TRUE(torch::isfinite(p16[i]).all().item<bool>());
+    largest = std::max(largest, (p32[i] - p16[i]).abs().max().item<double>());
+  }
+  EXPECT_GT(largest, 0.0) << "bf16 changed nothing: autocast was not on";
+  const double l32 = log32.back()["loss"].get<double>(), l16 = log16.back()["loss"].get<double>();
+  EXPECT_NEAR(l16, l32, 0.1 * l32) << "fp32 " << l32 << ", bf16 " << l16;
+  auto bad = tiny_config(2);
+  bad.train.precision = "fp16";
+  EXPECT_THROW(validate(bad.train), Error);
+  std::filesystem::remove_all(d32);
+  std::filesystem::remove_all(d16);
+}
+
 TEST(Trainer, ReportsThroughTheCallersCallbacksAndPrintsNothing) {
   auto dataset = small_dataset();
   auto dir = funphase::testing::temp_dir("train_reporting");

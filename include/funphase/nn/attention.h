@@ -17,6 +17,15 @@
 
 namespace funphase::nn {
 
+// `norm(x)` computed in float32 whatever dtype x has: under bf16 autocast
+// (runtime/precision.h) the products before it hand it bfloat16, and
+// LibTorch 1.13's CPU autocast neither lists layer_norm nor accepts bf16
+// input with float32 weights. Statistics in float32 is what autocast does
+// for normalisations where it lists them.
+inline torch::Tensor layer_norm(torch::nn::LayerNorm& norm, const torch::Tensor& x) {
+  return norm(x.scalar_type() == torch::kFloat32 || x.scalar_type() == torch::kFloat64 ? x : x.to(torch::kFloat32));
+}
+
 // Multi-head scaled dot-product attention with its own projections:
 // out = W_o · softmax(Q K^T / sqrt(d/h) + mask) V, Q = W_q x_q, [K V] = W_kv x_kv.
 // Written out (instead of torch::nn::MultiheadAttention) for batch-first

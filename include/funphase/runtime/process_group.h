@@ -12,6 +12,10 @@
 //   MASTER_ADDR  host of the primary, which serves the c10d TCPStore
 //   MASTER_PORT  the store's TCP port
 //   LOCAL_RANK   index on this machine (picks cuda:LOCAL_RANK for --device cuda)
+// Under torchrun's elastic agent (TORCHELASTIC_USE_AGENT_STORE=True) the
+// agent already serves the store on MASTER_PORT: every process is then a
+// client, under the prefix /worker/attempt_<TORCHELASTIC_RESTART_COUNT>, as
+// torch.distributed does.
 // The Gloo transport binds GLOO_SOCKET_IFNAME's interface when that is set,
 // the loopback address when MASTER_ADDR is local, else the address the host
 // name resolves to (what torch.distributed does).
@@ -38,11 +42,14 @@ struct ProcessGroupOptions {
   int world_size = 1;  // >= 1
   int local_rank = 0;  // index on this machine (LOCAL_RANK), for picking a GPU
   // Where the group meets: "env://" reads master_addr and master_port (a
-  // TCPStore served by rank 0); "file://PATH" uses a c10d FileStore at PATH,
-  // a file on a disk every process sees (no port; the tests' choice).
+  // TCPStore served by rank 0, or by torchrun's agent); "file://PATH" uses a
+  // c10d FileStore at PATH, for processes of one machine (no port; the
+  // tests' choice).
   std::string init_method = "env://";
   std::string master_addr = "127.0.0.1";
   int master_port = 29500;
+  bool agent_store = false;  // torchrun's agent serves the store (all ranks are clients)
+  int restart_count = 0;     // torchrun's TORCHELASTIC_RESTART_COUNT: the store prefix
   // How long joining, and every collective after it, may wait for the other
   // processes before failing with an error. The primary's validation and
   // checkpoints run while the others wait at the next step's gradients, so
@@ -55,8 +62,9 @@ bool process_groups_available();
 
 // The group described by torchrun's variables (above): nullopt when
 // WORLD_SIZE is unset. Throws funphase::Error naming the variable when one
-// is malformed or missing (RANK outside [0, WORLD_SIZE), a port outside
-// 1..65535, WORLD_SIZE without MASTER_ADDR).
+// is malformed or missing (not an integer, RANK outside [0, WORLD_SIZE),
+// MASTER_PORT outside 1..65535, WORLD_SIZE above 1 without MASTER_ADDR).
+// FUNPHASE_PROCESS_GROUP_TIMEOUT (seconds) sets the timeout.
 std::optional<ProcessGroupOptions> process_group_from_environment();
 
 // One process's membership in a group. Every collective below must be called
@@ -83,14 +91,21 @@ class ProcessGroup {
 
   // Replaces the gradient of every tensor of `params` by its mean over the
   // processes (one all-reduce per dtype and device, over a flat copy). A
-  // parameter without a gradient counts as a zero gradient and gets one, so
-  // every process steps the same parameters. A NaN or infinity anywhere
-  // reaches every process: the step is skipped everywhere or nowhere.
+  // parameter without a gradient on some processes counts as zero there;
+  // one without a gradient on every process keeps none (the optimizer skips
+  // it, as in one process). A NaN or infinity anywhere reaches every
+  // process: the step is skipped everywhere or nowhere. With one process
+  // nothing changes.
   void average_gradients(const std::vector<torch::Tensor>& params);
 
   // Makes every gradient of `params` NaN (creating it where missing): what a
   // process whose loss is not finite contributes to average_gradients.
   static void poison_gradients(const std::vector<torch::Tensor>& params);
+
+  // Whether every process holds exactly the primary's parameters and
+  // floating buffers (the primary's are broadcast and compared for equality,
+  // so NaN never agrees; the same answer on every process).
+  bool replicas_agree(torch::nn::Module& module);
 
   // The mean, the minimum and the maximum of one number over the processes.
   double mean(double value);
@@ -105,11 +120,6 @@ class ProcessGroup {
   ProcessGroupOptions options_;
   std::unique_ptr<Impl> impl_;
 };
-
-// A checksum of every parameter and floating buffer of `module` (a float64
-// sum of values weighted by their position, so that swapped or shifted values
-// change it): replicas that hold the same weights give the same number.
-double weights_checksum(torch::nn::Module& module);
 
 // The process group this process trains in: set once by the command line
 // (from torchrun's environment, or `funphase --nproc N`) before it trains;

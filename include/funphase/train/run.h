@@ -66,6 +66,9 @@ struct TrainOptions {
   int64_t checkpoint_every = 200; // steps between checkpoints (and always at the end)
   int64_t log_every = 10;         // steps between log.jsonl lines
   uint64_t seed = 0;              // initialisation, batch and query sampling
+  // "fp32", or "bf16": the model's forward pass under autocast
+  // (runtime/precision.h), losses and optimizer in float32.
+  std::string precision = "fp32";
   LossWeights weights;
 };
 

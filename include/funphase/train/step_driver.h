@@ -31,7 +31,8 @@
 //              and the optimizer step are the same everywhere), process r
 //              draws from (seed mixed with r, step), and only the primary
 //              validates, logs, reports and writes checkpoints, after every
-//              process has checked that the replicas' weights still agree
+//              process has checked that its weights are finite and equal
+//              to the primary's
 //
 // Sketch (a model `net` with optimizer `opt`, a run folder `dir`):
 //
@@ -151,7 +152,7 @@ struct DriverResult {
   double busy_seconds = 0;     // wall time inside steps (validation and checkpoints excluded)
   double recent_loss = 0;      // mean loss of the last (up to) 50 steps; NaN when none ran
   double last_loss = 0;        // the last step's loss; NaN when none ran
-  int64_t items_per_step = 1;  // DriverOptions::items_per_step of the run
+  int64_t items_per_step = 1;  // DriverOptions::items_per_step × the group's processes
   double items_per_second() const;  // items_per_step · steps_done / busy_seconds (0 when none ran)
 };
 

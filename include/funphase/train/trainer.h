@@ -106,7 +106,9 @@ TrainResult run_autoencoder_steps(const DriverOptions& driver, DriverHooks hooks
 // run's checkpoint is loaded and training continues at the next step (the
 // config must be the run's own). Writes config, dataset meta, skeletons,
 // log.jsonl and checkpoints. Progress, a line about the run and warnings go
-// to `reporting` (stderr where it has no callbacks).
+// to `reporting` (stderr where it has no callbacks). In a data-parallel group
+// (default_process_group()) only the primary writes and scores the run; the
+// other processes return after the last step with an empty `val`.
 TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset& dataset,
                               const std::filesystem::path& dir, torch::Device device, bool resume,
                               const Reporting& reporting = {});

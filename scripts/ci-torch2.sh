@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# CI's second tree: the suite against a PyTorch 2.x wheel's LibTorch
+# (scripts/test-torch2.sh), with the wheel pinned so that a new PyPI release
+# cannot turn main red overnight. Where the wheel cannot be had (no route to
+# PyPI, too little disk for its ~5 GB) it says so and skips; a build or test
+# failure fails.
+#   scripts/ci-torch2.sh [BUILD]      (TORCH_SPEC overrides the pin)
+set -euo pipefail
+build=${1:-build-torch2}
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+spec=${TORCH_SPEC:-torch==2.15.0}
+python=${PYTHON:-python3}
+need_gb=12
+mkdir -p "$build"
+free_gb=$(df -Pk "$build" | awk 'NR == 2 { print int($4 / 1048576) }')
+if [ "$free_gb" -lt "$need_gb" ]; then
+  echo "ci-torch2: skipped: ${free_gb} GB free beside $build, the wheel and its tree need about ${need_gb} GB"
+  exit 0
+fi
+if [ ! -x "$build/venv/bin/python" ] && ! "$python" -m venv "$build/venv"; then
+  echo "ci-torch2: skipped: $python cannot make a virtual environment (python3-venv)"
+  rm -rf "$build/venv"
+  exit 0
+fi
+if ! "$build/venv/bin/python" -c "import torch" >/dev/null 2>&1; then
+  echo "ci-torch2: pip install $spec"
+  if ! "$build/venv/bin/pip" install -q "$spec" numpy; then
+    echo "ci-torch2: skipped: pip could not install $spec (no route to PyPI?)"
+    exit 0
+  fi
+fi
+start=$(date +%s)
+TORCH_SPEC="$spec" "$here/scripts/test-torch2.sh" "$build"
+echo "ci-torch2: LibTorch 2.x tree built and tested in $(( $(date +%s) - start )) s"
