@@ -58,8 +58,8 @@ int start_process_group(const funphase::cli::CommandInfo& command, int nproc, ch
   }
   if (nproc > 1 && !started_by_launcher) {
     if (!process_groups_available()) {
-      throw Error("--nproc: this funphase was built without c10d's Gloo backend (install libgloo-dev and "
-                  "reconfigure: docs/training.md, 'Many processes')");
+      throw Error("--nproc: this funphase was built without c10d's Gloo backend (docs/training.md, "
+                  "'Many processes', says how to build with it)");
     }
     return cli::launch_local_group(nproc, argv);
   }

@@ -255,8 +255,8 @@ bool process_groups_available() { return false; }
 ProcessGroup::ProcessGroup(const ProcessGroupOptions& options) : options_(options) {
   check(options_);
   throw Error(where(options_) +
-              ": this funphase was built without c10d's Gloo backend (install libgloo-dev and reconfigure: "
-              "docs/training.md, 'Many processes')");
+              ": this funphase was built without c10d's Gloo backend (docs/training.md, 'Many processes', says "
+              "how to build with it)");
 }
 
 void ProcessGroup::broadcast_from_primary(torch::nn::Module&) {}
