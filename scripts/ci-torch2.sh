@@ -4,7 +4,8 @@
 # cannot turn main red overnight. Where the wheel cannot be had (no route to
 # PyPI, too little disk for its ~5 GB) it says so and skips; a build or test
 # failure fails.
-#   scripts/ci-torch2.sh [BUILD]      (TORCH_SPEC overrides the pin)
+# Then each tree reads the other's weights (scripts/cross-version-check.sh).
+#   scripts/ci-torch2.sh [BUILD [BUILD_1_13]]      (TORCH_SPEC overrides the pin)
 set -euo pipefail
 build=${1:-build-torch2}
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -32,3 +33,7 @@ fi
 start=$(date +%s)
 TORCH_SPEC="$spec" "$here/scripts/test-torch2.sh" "$build"
 echo "ci-torch2: LibTorch 2.x tree built and tested in $(( $(date +%s) - start )) s"
+# Weights across the two trees, both ways (the 1.13 tree: $2, default build).
+status=0
+"$here/scripts/cross-version-check.sh" "${2:-build}" "$build" || status=$?
+[ "$status" -eq 0 ] || [ "$status" -eq 77 ] || exit "$status"
