@@ -61,6 +61,10 @@ if(FUNPHASE_PROCESS_GROUPS)
     COMMAND ${CMAKE_COMMAND} "-DCOMMAND=${FP}|--nproc|2|train|--config|tiny|--data|${OUT}/no_such_folder|--out|${OUT}/never_dp"
             -DEXPECT_RC=1 "-DEXPECT_REGEX=rank 1: [^\n]*no_such_folder" -P ${CHECK})
   set_tests_properties(cli_train_nproc_fails_together PROPERTIES LABELS cli TIMEOUT 120 FIXTURES_REQUIRED cli_clean)
+  # SIGTERM to the launcher reaches every rank; SIGKILL to it ends them too.
+  add_test(NAME cli_train_nproc_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/nproc_signal.sh ${FP} ${OUT}/nproc_signals)
+  set_tests_properties(cli_train_nproc_signals PROPERTIES LABELS cli TIMEOUT 300 FIXTURES_REQUIRED cli_clean
+    PASS_REGULAR_EXPRESSION "SIGKILL: launcher exited 137, no rank left")
   # Under torchrun's agent (it serves the store; tests/cli/torchrun_agent.py
   # plays it with the Python peer's torch, skipped without one).
   add_test(NAME cli_train_under_torchrun_agent
