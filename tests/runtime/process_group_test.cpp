@@ -78,6 +78,25 @@ TEST(ProcessGroup, AveragesGradientsOverTheRanks) {
   for (int r = 0; r < 3; ++r) EXPECT_TRUE(torch::equal(seen[static_cast<size_t>(r)], expected)) << "rank " << r;
 }
 
+TEST(ProcessGroup, AveragesFloat32AndFloat64GradientsApart) {
+  if (!process_groups_available()) GTEST_SKIP() << "built without c10d Gloo";
+  std::vector<std::pair<double, double>> seen(2);
+  run_ranks(2, "pg_dtypes", [&](ProcessGroup& g) {
+    auto f32 = torch::zeros({3}, torch::kFloat32).requires_grad_(true);
+    auto f64 = torch::zeros({2}, torch::kFloat64).requires_grad_(true);
+    f32.mutable_grad() = torch::full({3}, 1.0f + g.rank());           // 1, 2 -> 1.5
+    f64.mutable_grad() = torch::full({2}, 1e-12 * (1 + g.rank()), torch::kFloat64);  // kept in float64
+    g.average_gradients({f32, f64});
+    EXPECT_EQ(f32.grad().scalar_type(), torch::kFloat32);
+    EXPECT_EQ(f64.grad().scalar_type(), torch::kFloat64);
+    seen[static_cast<size_t>(g.rank())] = {f32.grad()[2].item<double>(), f64.grad()[1].item<double>()};
+  });
+  for (const auto& [a, b] : seen) {
+    EXPECT_DOUBLE_EQ(a, 1.5);
+    EXPECT_DOUBLE_EQ(b, 1.5e-12);
+  }
+}
+
 TEST(ProcessGroup, ANanOnOneRankReachesEveryRank) {
   if (!process_groups_available()) GTEST_SKIP() << "built without c10d Gloo";
   std::vector<bool> nan_seen(2);
