@@ -25,7 +25,7 @@ run() {
   shift
   "$fp" "${global[@]}" train --config small --data "$data" "${fps[@]}" --out "$out/$name" --steps "$steps" \
     --val-every 1000000 --checkpoint-every 1000000 "$@" >"$out/$name.log" 2>&1
-  /usr/bin/env python3 -c 'import json,sys; print(f"{json.load(open(sys.argv[1]))[\"train_windows_per_second\"]:.1f}")' \
+  /usr/bin/env python3 -c 'import json,sys; v = json.load(open(sys.argv[1]))["train_windows_per_second"]; print(f"{v:.1f}")' \
     "$out/$name/metrics.json"
 }
 

@@ -259,21 +259,10 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
                       train_m.gating.std(0, false), train_m.output.mean(0), train_m.output.std(0, false));
   torch::optim::AdamW optimizer(net->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
-  train::DriverOptions driver;
-  driver.label = "train-controller";
-  driver.what = "controller training";
-  driver.steps = opt.steps;
-  driver.items_per_step = opt.batch_size;
-  driver.log_every = opt.log_every;
-  driver.val_every = opt.val_every;
-  driver.checkpoint_every = opt.checkpoint_every;
-  driver.grad_clip = opt.grad_clip;
-  driver.seed = opt.seed;
-  driver.checkpoint = dir / files::kCheckpoint;
-  driver.log = dir / files::kLog;
+  train::DriverOptions driver = train::driver_options_for(opt, opt.val_every, "train-controller", "controller training",
+                                                          dir / files::kCheckpoint, dir / files::kLog);
   driver.reporting = reporting;
   driver.model_config = cfg.net;
-  driver.group = default_process_group();
   const int64_t first_step = train::open_run_state(driver, *net, optimizer, torch::kCPU, resume);
   const bool writer = train::writes_run_files(driver);
   if (!resume && writer) {

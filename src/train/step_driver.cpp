@@ -91,6 +91,27 @@ void check_replicas_agree(const DriverOptions& o, torch::nn::Module& model, int6
               " the processes' weights differ from the primary's: the replicas diverged");
 }
 
+// The log.jsonl line of step `done` (1-based): what it computed, or why it
+// was skipped (`skipped` non-empty). `extra` holds the after-update hook's
+// fields, `seconds` the step's busy time.
+json step_line(const DriverOptions& o, int world, int64_t done, double lr, const std::string& skipped, double loss,
+               const StepResult& out, const json& extra, double grad_norm, double seconds) {
+  json line = {{"step", done}, {"lr", lr}};
+  if (o.group) line["processes"] = world;
+  if (!skipped.empty()) {
+    line["skipped"] = skipped;
+    return line;
+  }
+  line["loss"] = loss;
+  for (const auto& [name, value] : out.terms) line[name] = value.item<double>();
+  line.update(out.fields);
+  line.update(extra);
+  line["grad_norm"] = grad_norm;
+  line["step_time_s"] = seconds;
+  line["windows_per_s"] = static_cast<double>(o.items_per_step * world) / seconds;
+  return line;
+}
+
 // The display: the caller's callback, or a Progress bar on stderr.
 class Reporter {
  public:
@@ -240,21 +261,7 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
     const bool log_now = writer && (!bad.empty() || due(done, o.log_every, o.steps));
     const bool val_now = writer && hooks.validate && due(done, o.val_every, o.steps);
     json line;
-    if (log_now || val_now) {
-      line = {{"step", done}, {"lr", lr}};
-      if (o.group) line["processes"] = world;
-      if (!bad.empty()) {
-        line["skipped"] = bad;
-      } else {
-        line["loss"] = loss;
-        for (const auto& [name, value] : out.terms) line[name] = value.item<double>();
-        line.update(out.fields);
-        line.update(extra);
-        line["grad_norm"] = grad_norm;
-        line["step_time_s"] = dt;
-        line["windows_per_s"] = static_cast<double>(o.items_per_step * world) / dt;
-      }
-    }
+    if (log_now || val_now) line = step_line(o, world, done, lr, bad, loss, out, extra, grad_norm, dt);
     if (val_now) {
       json val = hooks.validate(done);
       model.train();

@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -51,6 +52,40 @@ DriverOptions options(int64_t steps) {
   return o;
 }
 
+// options(steps) for process `g` of a group (the tests own their groups).
+DriverOptions group_options(ProcessGroup& g, int64_t steps) {
+  auto o = options(steps);
+  o.group = std::shared_ptr<ProcessGroup>(&g, [](ProcessGroup*) {});
+  return o;
+}
+
+// Hooks at the constant rate 0.05 around `step`.
+DriverHooks constant_rate(std::function<StepResult(int64_t, std::mt19937_64&)> step) {
+  DriverHooks h;
+  h.learning_rate = [](int64_t) { return 0.05; };
+  h.step = std::move(step);
+  return h;
+}
+
+// Runs `body` on both ranks of a two-process group, which must fail, and
+// returns each rank's funphase::Error message ("" where a rank threw none).
+std::vector<std::string> rank_errors(const std::string& name, const std::function<void(ProcessGroup&)>& body) {
+  std::vector<std::string> errors(2);
+  std::mutex m;
+  EXPECT_THROW(run_ranks(2, name,
+                         [&](ProcessGroup& g) {
+                           try {
+                             body(g);
+                           } catch (const Error& e) {
+                             std::lock_guard<std::mutex> lock(m);
+                             errors[static_cast<size_t>(g.rank())] = e.what();
+                             throw;
+                           }
+                         }),
+               Error);
+  return errors;
+}
+
 size_t line_count(const std::filesystem::path& p) {
   std::ifstream in(p);
   size_t n = 0;
@@ -65,10 +100,8 @@ TEST(DataParallel, TwoProcessesOnHalvesStepAsOneOnTheWhole) {
   constexpr int64_t kSteps = 25;
   Affine alone;
   torch::optim::SGD sgd_alone(alone.parameters(), torch::optim::SGDOptions(0.05));
-  DriverHooks h;
-  h.learning_rate = [](int64_t) { return 0.05; };
-  h.step = [&](int64_t, std::mt19937_64&) { return affine_loss(alone, 0, 8); };
-  run_steps(options(kSteps), h, alone, sgd_alone, 0);
+  run_steps(options(kSteps), constant_rate([&](int64_t, std::mt19937_64&) { return affine_loss(alone, 0, 8); }),
+            alone, sgd_alone, 0);
 
   std::mutex m;
   std::vector<std::vector<double>> weights(2);
@@ -81,11 +114,8 @@ TEST(DataParallel, TwoProcessesOnHalvesStepAsOneOnTheWhole) {
       net.w.fill_(5.0);
     }
     torch::optim::SGD sgd(net.parameters(), torch::optim::SGDOptions(0.05));
-    DriverHooks hr;
-    hr.learning_rate = [](int64_t) { return 0.05; };
-    hr.step = [&](int64_t, std::mt19937_64&) { return affine_loss(net, 4 * g.rank(), 4); };
-    auto o = options(kSteps);
-    o.group = std::shared_ptr<ProcessGroup>(&g, [](ProcessGroup*) {});
+    auto hr = constant_rate([&](int64_t, std::mt19937_64&) { return affine_loss(net, 4 * g.rank(), 4); });
+    auto o = group_options(g, kSteps);
     o.log = dir / "log.jsonl";  // the same file for both: only the primary writes it
     o.checkpoint = dir / "checkpoint.pt";
     o.checkpoint_every = 10;
@@ -116,15 +146,12 @@ TEST(DataParallel, ANonFiniteLossOnOneRankSkipsTheStepOnEvery) {
   run_ranks(2, "dp_nan", [&](ProcessGroup& g) {
     Affine net;
     torch::optim::SGD sgd(net.parameters(), torch::optim::SGDOptions(0.05));
-    DriverHooks hr;
-    hr.learning_rate = [](int64_t) { return 0.05; };
-    hr.step = [&](int64_t step, std::mt19937_64&) {
+    auto hr = constant_rate([&](int64_t step, std::mt19937_64&) {
       auto r = affine_loss(net, 4 * g.rank(), 4);
       if (step == 2 && g.rank() == 1) r.loss = r.loss * std::nan("");
       return r;
-    };
-    auto o = options(5);
-    o.group = std::shared_ptr<ProcessGroup>(&g, [](ProcessGroup*) {});
+    });
+    auto o = group_options(g, 5);
     const auto r = run_steps(o, hr, net, sgd, 0);
     std::lock_guard<std::mutex> lock(m);
     skipped[static_cast<size_t>(g.rank())] = r.steps_skipped;
@@ -139,35 +166,22 @@ TEST(DataParallel, ANonFiniteLossOnOneRankSkipsTheStepOnEvery) {
 TEST(DataParallel, ReplicasThatDriftApartStopTheRunBeforeACheckpoint) {
   if (!process_groups_available()) GTEST_SKIP() << "built without c10d Gloo";
   const auto dir = funphase::testing::temp_dir("dp_drift");
-  std::vector<std::string> errors(2);
-  std::mutex m;
-  EXPECT_THROW(run_ranks(2, "dp_drift_group",
-                         [&](ProcessGroup& g) {
-                           Affine net;
-                           torch::optim::SGD sgd(net.parameters(), torch::optim::SGDOptions(0.05));
-                           DriverHooks hr;
-                           hr.learning_rate = [](int64_t) { return 0.05; };
-                           hr.step = [&](int64_t, std::mt19937_64&) { return affine_loss(net, 4 * g.rank(), 4); };
-                           // Rank 1 changes its own weights after an update: what a
-                           // nondeterministic kernel or a bug would do.
-                           hr.after_update = [&](int64_t) {
-                             torch::NoGradGuard no_grad;
-                             if (g.rank() == 1) net.b.add_(1e-3);
-                             return nlohmann::json::object();
-                           };
-                           auto o = options(4);
-                           o.group = std::shared_ptr<ProcessGroup>(&g, [](ProcessGroup*) {});
-                           o.checkpoint = dir / "checkpoint.pt";
-                           o.checkpoint_every = 2;
-                           try {
-                             run_steps(o, hr, net, sgd, 0);
-                           } catch (const Error& e) {
-                             std::lock_guard<std::mutex> lock(m);
-                             errors[static_cast<size_t>(g.rank())] = e.what();
-                             throw;
-                           }
-                         }),
-               Error);
+  const auto errors = rank_errors("dp_drift_group", [&](ProcessGroup& g) {
+    Affine net;
+    torch::optim::SGD sgd(net.parameters(), torch::optim::SGDOptions(0.05));
+    auto hr = constant_rate([&](int64_t, std::mt19937_64&) { return affine_loss(net, 4 * g.rank(), 4); });
+    // Rank 1 changes its own weights after an update: what a
+    // nondeterministic kernel or a bug would do.
+    hr.after_update = [&](int64_t) {
+      torch::NoGradGuard no_grad;
+      if (g.rank() == 1) net.b.add_(1e-3);
+      return nlohmann::json::object();
+    };
+    auto o = group_options(g, 4);
+    o.checkpoint = dir / "checkpoint.pt";
+    o.checkpoint_every = 2;
+    run_steps(o, hr, net, sgd, 0);
+  });
   for (const auto& e : errors) EXPECT_NE(e.find("replicas diverged"), std::string::npos) << e;
   EXPECT_FALSE(std::filesystem::exists(dir / "checkpoint.pt"));
 }
@@ -178,16 +192,13 @@ TEST(DataParallel, EachRankDrawsItsOwnStreamAndThePrimaryTheSingleProcesss) {
   run_ranks(2, "dp_streams", [&](ProcessGroup& g) {
     Affine net;
     torch::optim::SGD sgd(net.parameters(), torch::optim::SGDOptions(0.05));
-    DriverHooks hr;
-    hr.learning_rate = [](int64_t) { return 0.05; };
-    hr.step = [&](int64_t step, std::mt19937_64& rng) {
+    auto hr = constant_rate([&](int64_t step, std::mt19937_64& rng) {
       const uint64_t draw = rng();
       if (step == 0) first_draw[static_cast<size_t>(g.rank())] = draw;
       return affine_loss(net, 0, 8);
-    };
-    auto o = options(2);
+    });
+    auto o = group_options(g, 2);
     o.seed = 5;
-    o.group = std::shared_ptr<ProcessGroup>(&g, [](ProcessGroup*) {});
     run_steps(o, hr, net, sgd, 0);
   });
   auto single = step_rng(5, 0);
@@ -197,31 +208,18 @@ TEST(DataParallel, EachRankDrawsItsOwnStreamAndThePrimaryTheSingleProcesss) {
 
 TEST(DataParallel, NonFiniteStepsInARowOnOneRankStopEveryRank) {
   if (!process_groups_available()) GTEST_SKIP() << "built without c10d Gloo";
-  std::vector<std::string> errors(2);
-  std::mutex m;
-  EXPECT_THROW(run_ranks(2, "dp_nan_stop",
-                         [&](ProcessGroup& g) {
-                           Affine net;
-                           torch::optim::SGD sgd(net.parameters(), torch::optim::SGDOptions(0.05));
-                           DriverHooks hr;
-                           hr.learning_rate = [](int64_t) { return 0.05; };
-                           hr.step = [&](int64_t, std::mt19937_64&) {
-                             auto r = affine_loss(net, 4 * g.rank(), 4);
-                             if (g.rank() == 1) r.loss = r.loss * std::nan("");  // every step on rank 1
-                             return r;
-                           };
-                           auto o = options(10);
-                           o.max_skipped_steps = 2;
-                           o.group = std::shared_ptr<ProcessGroup>(&g, [](ProcessGroup*) {});
-                           try {
-                             run_steps(o, hr, net, sgd, 0);
-                           } catch (const Error& e) {
-                             std::lock_guard<std::mutex> lock(m);
-                             errors[static_cast<size_t>(g.rank())] = e.what();
-                             throw;
-                           }
-                         }),
-               Error);
+  const auto errors = rank_errors("dp_nan_stop", [&](ProcessGroup& g) {
+    Affine net;
+    torch::optim::SGD sgd(net.parameters(), torch::optim::SGDOptions(0.05));
+    auto hr = constant_rate([&](int64_t, std::mt19937_64&) {
+      auto r = affine_loss(net, 4 * g.rank(), 4);
+      if (g.rank() == 1) r.loss = r.loss * std::nan("");  // every step on rank 1
+      return r;
+    });
+    auto o = group_options(g, 10);
+    o.max_skipped_steps = 2;
+    run_steps(o, hr, net, sgd, 0);
+  });
   for (const auto& e : errors) EXPECT_NE(e.find("diverged at step 2"), std::string::npos) << e;
 }
 
@@ -243,18 +241,15 @@ TEST(DataParallel, AResumedGroupRepeatsTheUninterruptedOne) {
     run_ranks(2, dir.filename().string() + "_group", [&](ProcessGroup& g) {
       Affine net;
       torch::optim::Adam adam(net.parameters(), torch::optim::AdamOptions(0.05));
-      DriverHooks hr;
-      hr.learning_rate = [](int64_t) { return 0.05; };
-      hr.step = [&](int64_t, std::mt19937_64& rng) {
+      auto hr = constant_rate([&](int64_t, std::mt19937_64& rng) {
         std::normal_distribution<double> n(0.0, 1.0);
         std::vector<double> xs(4);
         for (auto& x : xs) x = n(rng);
         auto x = torch::tensor(xs, torch::kFloat64);
         return StepResult{(net.w * x + net.b - (3.0 * x + 1.0)).pow(2).mean()};
-      };
-      auto o = options(steps);
+      });
+      auto o = group_options(g, steps);
       o.seed = 11;
-      o.group = std::shared_ptr<ProcessGroup>(&g, [](ProcessGroup*) {});
       o.checkpoint = dir / "checkpoint.pt";
       o.checkpoint_every = 3;
       const int64_t first = open_run_state(o, net, adam, torch::kCPU, resume);
