@@ -58,6 +58,17 @@ void write_clip(const std::filesystem::path& file, const data::Clip& clip) {
               clip.fps);
 }
 
+void note_unseen_skeleton(const train::TrainedModel& trained, const data::Clip& clip, const std::string& command) {
+  for (const auto& s : trained.skeletons)
+    if (s.skeleton.same_topology(clip.skeleton)) return;
+  std::fprintf(stderr,
+               "funphase %s: note: %s: its skeleton (%lld joints, root '%s') is not one %s was trained on; it is "
+               "read zero-shot, with joint codes computed for its graph and the pooled root statistics\n",
+               command.c_str(), clip.source.empty() ? clip.name.c_str() : clip.source.c_str(),
+               static_cast<long long>(clip.num_joints()),
+               clip.skeleton.names.empty() ? "?" : clip.skeleton.names[0].c_str(), trained.dir.c_str());
+}
+
 std::vector<int64_t> parse_joint_list(const std::string& list, const motion::Skeleton& skeleton) {
   std::vector<int64_t> out;
   std::stringstream ss(list);

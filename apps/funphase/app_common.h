@@ -10,6 +10,7 @@
 
 #include "funphase/data/clip.h"
 #include "funphase/motion/skeleton.h"
+#include "funphase/train/run.h"
 #include "funphase/train/step_driver.h"
 
 namespace funphase::cli {
@@ -20,6 +21,11 @@ data::Clip read_clip(const std::filesystem::path& file);
 
 // Writes `clip` as BVH atomically and prints "wrote PATH (N frames at F fps)".
 void write_clip(const std::filesystem::path& file, const data::Clip& clip);
+
+// Says on stderr ("funphase COMMAND: note: ...") when `clip`'s skeleton is
+// not one `trained` was trained on: it is then read zero-shot
+// (train::skeleton_for), which a user should know before trusting the result.
+void note_unseen_skeleton(const train::TrainedModel& trained, const data::Clip& clip, const std::string& command);
 
 // "LeftLeg,RightLeg" or "3,4" -> joint indices (names and indices may mix);
 // throws funphase::Error naming the unknown joint.

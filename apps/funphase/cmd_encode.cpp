@@ -42,6 +42,7 @@ std::function<int()> setup(CLI::App& sub) {
     }
     auto trained = train::load_trained_model(a->run, parse_device(a->device));
     auto clip = read_clip(a->input);
+    note_unseen_skeleton(trained, clip, "encode");
     auto code = train::encode_clip(trained, clip);
     torch::Tensor manifold;
     if (!a->no_manifold) manifold = train::phase_manifold(trained, clip);

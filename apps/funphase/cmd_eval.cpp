@@ -58,6 +58,15 @@ std::string normal_path(const std::string& p) {
   return s;
 }
 
+// The folder a run was trained on that --data names (a run trained on
+// several sources), else its first (or only) one; "" when it records none.
+std::string trained_on_data(const eval::Method& m, const std::string& data) {
+  const auto d = m.describe();
+  for (const auto& p : d.value("data_sources", std::vector<std::string>()))
+    if (normal_path(p) == normal_path(data)) return p;
+  return d.value("data", std::string());
+}
+
 // --split all: the clips the PCA floor is fitted on are the runs' own
 // training data (the folder and format their runs record), cut in time as
 // the runs cut theirs; make_pca_floor then keeps the training split of them.
@@ -69,7 +78,7 @@ std::vector<data::Clip> runs_training_clips(const std::vector<eval::Method*>& ru
   std::string path, format;
   for (auto* m : runs) {
     const auto d = m->describe();
-    const auto p = d.value("data", std::string());
+    const auto p = trained_on_data(*m, a.data);
     auto f = d.value("data_format", std::string());
     if (f.empty()) f = "auto";
     if (p.empty())
@@ -153,7 +162,7 @@ std::vector<data::Clip> load_eval_clips(const EvalArgs& a, const std::vector<eva
   // A run's split is reproduced on this folder's clip list: only the folder
   // it was trained on gives back its held-out clips.
   for (auto* m : runs) {
-    const auto trained_on = m->describe().value("data", std::string());
+    const auto trained_on = trained_on_data(*m, a.data);
     if (!all && !trained_on.empty() && normal_path(trained_on) != normal_path(a.data)) {
       std::fprintf(stderr, "warning: %s was trained on %s, not %s: its split is reproduced on this data's clips\n",
                    m->run_dir().c_str(), trained_on.c_str(), a.data.c_str());

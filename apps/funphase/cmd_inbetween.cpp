@@ -33,6 +33,7 @@ std::function<int()> setup(CLI::App& sub) {
   return [a] {
     auto trained = train::load_trained_model(a->run, parse_device(a->device));
     auto clip = read_clip(a->input);
+    note_unseen_skeleton(trained, clip, "inbetween");
     auto code = train::encode_clip(trained, clip, a->every);
     const double out_fps = a->fps > 0 ? a->fps : clip.fps;
     if (a->free) {

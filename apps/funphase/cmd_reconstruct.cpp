@@ -44,6 +44,7 @@ std::function<int()> setup(CLI::App& sub) {
     auto clip = read_clip(a->input);
     std::vector<int64_t> joints;
     if (!a->joints.empty()) joints = parse_joint_list(a->joints, clip.skeleton);
+    note_unseen_skeleton(trained, clip, "reconstruct");
     auto code = train::encode_clip(trained, clip);
     const double fps = a->fps > 0 ? a->fps : clip.fps;
     write_clip(a->out, train::decode_clip(trained, code, clip.skeleton, fps, joints, &clip));

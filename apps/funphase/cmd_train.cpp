@@ -7,6 +7,8 @@
 #include "app_common.h"
 #include "command.h"
 #include "funphase/core/error.h"
+#include "funphase/core/text.h"
+#include "funphase/data/sources.h"
 #include "funphase/runtime/process_group.h"
 #include "funphase/runtime/runtime.h"
 #include "funphase/data/cache.h"
@@ -22,9 +24,10 @@ constexpr double kDefaultWindowSeconds = 1.0;
 
 struct TrainArgs {
   std::string config = "small";
-  std::string data;
+  std::vector<std::string> data;  // --data, repeatable: folders, files, 'synthetic', manifests
   std::string out;
   bool resume = false;
+  std::string init;  // --init RUN: fine-tune from that run's weights
   bool function_ae = false;
   std::string model = "funphase";  // funphase, function-ae, deepphase
   std::string device = "cpu";
@@ -52,21 +55,31 @@ int64_t one_window(double seconds, const data::DatasetOptions& options, const st
   return std::max<int64_t>(2, std::llround(seconds * rate));
 }
 
-data::MotionDataset load_dataset(const TrainArgs& a, const std::string& path, const std::string& format,
-                                 const std::string& label_pattern, data::DatasetOptions& options,
-                                 double window_seconds) {
-  data::LoadOptions load;
-  load.format = data::parse_format(format);
-  load.label_pattern = label_pattern;
+// Clips of several sources need one rate: a window of N frames must last as
+// long on every skeleton.
+void check_one_rate(const std::vector<data::DataSource>& sources, const data::DatasetOptions& options,
+                    const std::vector<data::Clip>& clips) {
+  if (options.fps > 0 || sources.size() < 2) return;
+  for (const auto& c : clips) {
+    if (std::abs(c.fps - clips.front().fps) > 1e-9) {
+      throw Error("the data sources are at different frame rates (" + clips.front().name + " " +
+                  format_text("%g", clips.front().fps) + " fps, " + c.name + " " + format_text("%g", c.fps) +
+                  " fps): pass --fps to train them at one rate (the paper uses 30 for the Zoo)");
+    }
+  }
+}
+
+data::MotionDataset load_dataset(const TrainArgs& a, const std::vector<data::DataSource>& sources,
+                                 data::DatasetOptions& options, double window_seconds) {
   data::CacheOptions cache;
   cache.dir = a.cache_dir;
   cache.enabled = !a.no_cache;
-  auto loaded = data::load_clips_cached(path, load, cache);
   const bool speak = primary_process();
-  if (speak) {
-    std::fprintf(stderr, "funphase train: %zu clips from %s%s\n", loaded.clips.size(), path.c_str(),
-                 loaded.from_cache ? " (cache)" : "");
-  }
+  std::vector<std::string> lines;  // said once the sources are known to fit together
+  auto loaded = data::load_sources(sources, cache, [&lines](const std::string& line) { lines.push_back(line); });
+  check_one_rate(sources, options, loaded.clips);
+  for (const auto& line : lines)
+    if (speak) std::fprintf(stderr, "funphase train: %s\n", line.c_str());
   if (const auto group = default_process_group(); group && speak) {
     std::fprintf(stderr, "funphase train: %d processes, data-parallel (c10d Gloo), %lld windows a step each\n",
                  group->world_size(), static_cast<long long>(a.train.batch_size));
@@ -91,7 +104,7 @@ void refuse_existing(const TrainArgs& a) {
   if (std::filesystem::exists(std::filesystem::path(a.out) / train::run_files::kCheckpoint)) {
     throw Error(a.out + ": already holds a trained run; pass --resume to continue it, or choose another --out");
   }
-  if (a.data.empty()) throw Error("--data is required (a folder of BVH files, or 'synthetic')");
+  if (a.data.empty()) throw Error("--data is required (a folder of BVH files, 'synthetic', or a manifest .json)");
 }
 
 // --steps on --resume: the new total is recorded in config.json by the
@@ -117,23 +130,21 @@ int run_deepphase(const TrainArgs& a, const CLI::App& sub) {
     // "small" / "tiny" pick configs/deepphase_small.json / deepphase_tiny.json.
     config.model = nn::load_deepphase_preset(a.config);
     config.train = a.train;
-    config.data_path = a.data;
-    config.data_format = a.format;
-    config.label_pattern = a.label_pattern;
+    config.sources = data::resolve_sources(data::sources_from_arguments(a.data, a.format, a.label_pattern));
     config.dataset = a.dataset;
     if (config.dataset.window_frames != 0 && config.dataset.window_frames < 4) {
       throw Error("--window must be at least 4 frames for the DeepPhase FFT layer");
     }
   }
   auto device = training_device(a.device);
-  auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset,
-                              kDefaultWindowSeconds);
+  auto dataset = load_dataset(a, config.sources, config.dataset, kDefaultWindowSeconds);
   print_result(a, train::train_deepphase(config, dataset, a.out, device, a.resume, command_reporting("train")));
   return 0;
 }
 
 int run_train(const TrainArgs& a, const CLI::App& sub) {
   if (a.function_ae && a.model == "deepphase") throw Error("--function-ae and --model deepphase exclude each other");
+  if (!a.init.empty() && a.resume) throw Error("--init starts a new run; --resume continues one: give one of them");
   if ((a.resume && train::is_deepphase_run(a.out)) || (!a.resume && a.model == "deepphase")) {
     return run_deepphase(a, sub);
   }
@@ -143,20 +154,25 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
     if (sub.count("--steps")) extend_steps(a, config.train);  // a resumed run may be extended
   } else {
     refuse_existing(a);
-    config.model = nn::load_preset(a.config);
+    if (!a.init.empty()) {
+      if (sub.count("--config") || a.function_ae || a.model != "funphase")
+        throw Error("--init takes the model of " + a.init + "; leave out --config, --model and --function-ae");
+      config.model = train::load_run_config(a.init).model;
+      config.init_run = std::filesystem::absolute(a.init).lexically_normal().string();
+      config.init_fingerprint = train::run_fingerprint(config.init_run);
+    } else {
+      config.model = nn::load_preset(a.config);
+    }
     if (a.function_ae || a.model == "function-ae") config.model.use_phase = false;
     config.train = a.train;
-    config.data_path = a.data;
-    config.data_format = a.format;
-    config.label_pattern = a.label_pattern;
+    config.sources = data::resolve_sources(data::sources_from_arguments(a.data, a.format, a.label_pattern));
     config.dataset = a.dataset;
     if (config.dataset.window_frames != 0 && config.dataset.window_frames < 2) {
       throw Error("--window must be at least 2 frames");
     }
   }
   auto device = training_device(a.device);
-  auto dataset = load_dataset(a, config.data_path, config.data_format, config.label_pattern, config.dataset,
-                              config.model.window_seconds);
+  auto dataset = load_dataset(a, config.sources, config.dataset, config.model.window_seconds);
   print_result(a, train::train_autoencoder(config, dataset, a.out, device, a.resume, command_reporting("train")));
   return 0;
 }
@@ -170,12 +186,18 @@ std::function<int()> setup(CLI::App& sub) {
                  "funphase, function-ae (no phase layer) or deepphase (DeepPhase's Periodic Autoencoder baseline)")
       ->check(CLI::IsMember({"funphase", "function-ae", "deepphase"}))
       ->capture_default_str();
-  sub.add_option("--data", a->data, "folder (or file) of BVH motion, or 'synthetic'");
+  sub.add_option("--data", a->data,
+                 "folder (or file) of BVH motion, 'synthetic', or a manifest .json of sources; repeat it to train one "
+                 "model on several skeletons (docs/multi-skeleton.md)");
   sub.add_option("--out", a->out, "run folder to write")->required();
   sub.add_flag("--resume", a->resume, "continue the run in --out from its last checkpoint");
+  sub.add_option("--init", a->init,
+                 "fine-tune: start from this FunPhase run's weights and model (a fresh optimizer and schedule), "
+                 "e.g. on a skeleton it never saw");
   sub.add_flag("--function-ae", a->function_ae, "train the Function AE ablation (same as --model function-ae)");
   sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
-  sub.add_option("--format", a->format, "auto, bandai, 100style, dog, generic, synthetic")->capture_default_str();
+  sub.add_option("--format", a->format, "auto, bandai, 100style, dog, generic, synthetic (every --data folder)")
+      ->capture_default_str();
   sub.add_option("--label-pattern", a->label_pattern, "generic folders: regex with one capture group for the label");
   sub.add_option("--cache-dir", a->cache_dir, "where parsed datasets are cached");
   sub.add_flag("--no-cache", a->no_cache, "always parse the BVH files");

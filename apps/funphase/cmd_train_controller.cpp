@@ -61,7 +61,7 @@ control::PhaseSource choose_phase_source(const std::string& phase, bool deep, co
 struct PhaseRun {
   std::optional<train::TrainedModel> funphase;
   std::optional<train::TrainedDeepPhase> deepphase;
-  std::string data_path, data_format, label_pattern;  // as the run records them
+  std::vector<data::DataSource> sources;  // as the run records them
 
   const data::DatasetMeta& meta() const { return deepphase ? deepphase->meta : funphase->meta; }
 };
@@ -70,14 +70,10 @@ PhaseRun load_phase_run(const std::string& ae_run, bool deep, c10::Device device
   PhaseRun run;
   if (deep) {
     run.deepphase.emplace(train::load_trained_deepphase(ae_run, device));
-    run.data_path = run.deepphase->config.data_path;
-    run.data_format = run.deepphase->config.data_format;
-    run.label_pattern = run.deepphase->config.label_pattern;
+    run.sources = run.deepphase->config.sources;
   } else {
     run.funphase.emplace(train::load_trained_model(ae_run, device));
-    run.data_path = run.funphase->config.data_path;
-    run.data_format = run.funphase->config.data_format;
-    run.label_pattern = run.funphase->config.label_pattern;
+    run.sources = run.funphase->config.sources;
   }
   return run;
 }
@@ -154,9 +150,11 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
   if (!a.resume) info.phase = choose_phase_source(a.phase, deep, info.ae_run);
   auto phase_run = load_phase_run(info.ae_run, deep, device);
   if (!a.resume) {
-    info.data_path = a.data.empty() ? phase_run.data_path : a.data;
-    info.data_format = phase_run.data_format;
-    info.label_pattern = phase_run.label_pattern;
+    const auto& source = a.data.empty() ? data::single_source(phase_run.sources, info.ae_run)
+                                        : phase_run.sources.front();
+    info.data_path = a.data.empty() ? source.path : a.data;
+    info.data_format = source.format;
+    info.label_pattern = source.label_pattern;
   }
   const auto dataset = load_controller_dataset(a, info, phase_run.meta());
   const auto clips = controller_clips(dataset, phase_run, a.resume, info);

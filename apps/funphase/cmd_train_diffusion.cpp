@@ -41,9 +41,11 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
   const bool speak = primary_process();
   auto ae = train::load_trained_model(config.ae_run, device);
   if (!a.resume) {
-    config.data_path = a.data.empty() ? ae.config.data_path : a.data;
-    config.data_format = ae.config.data_format;
-    config.label_pattern = ae.config.label_pattern;
+    const auto& source = a.data.empty() ? data::single_source(ae.config.sources, config.ae_run)
+                                        : ae.config.sources.front();
+    config.data_path = a.data.empty() ? source.path : a.data;
+    config.data_format = source.format;
+    config.label_pattern = source.label_pattern;
   }
   data::LoadOptions load;
   load.format = data::parse_format(config.data_format);

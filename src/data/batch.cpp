@@ -50,13 +50,19 @@ Batch make_batch(const MotionDataset& dataset, const std::vector<WindowRef>& ref
       if (it != b.labels.end()) it->second[i] = dataset.label_index(kind, value);
     }
   }
-  const auto& stats = dataset.stats();
-  torch::Tensor mean = torch::tensor(stats.root_mean, torch::kFloat64).to(torch::kFloat32);
-  torch::Tensor std = torch::tensor(stats.root_std, torch::kFloat64).to(torch::kFloat32);
-  b.root_normalized = (b.root - mean) / std;
+  // Each window normalised with its own skeleton's statistics.
+  std::vector<double> mean, std;
+  for (const Window& w : windows) {
+    const auto r = dataset.stats().root_of(dataset.skeletons()[static_cast<size_t>(w.skeleton_index)]);
+    mean.insert(mean.end(), r.mean.begin(), r.mean.end());
+    std.insert(std.end(), r.std.begin(), r.std.end());
+  }
+  b.root_mean = torch::tensor(mean, torch::kFloat64).to(torch::kFloat32).view({batch, 1, 3});
+  b.root_std = torch::tensor(std, torch::kFloat64).to(torch::kFloat32).view({batch, 1, 3});
+  b.root_normalized = (b.root - b.root_mean) / b.root_std;
 
-  for (torch::Tensor* t : {&b.rot6d, &b.root, &b.root_normalized, &b.positions, &b.times, &b.joint_mask, &b.offsets,
-                           &b.skeleton_index})
+  for (torch::Tensor* t : {&b.rot6d, &b.root, &b.root_normalized, &b.root_mean, &b.root_std, &b.positions, &b.times,
+                           &b.joint_mask, &b.offsets, &b.skeleton_index})
     *t = t->to(device);
   for (auto& [kind, t] : b.labels) t = t.to(device);
   return b;

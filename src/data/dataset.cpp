@@ -34,7 +34,10 @@ void validate_dataset_options(const DatasetOptions& o) {
 
 namespace {
 
-bool same_offsets(const motion::Skeleton& a, const motion::Skeleton& b) { return a.offsets == b.offsets; }
+// Same offsets and the same name: one skeleton per actor of each source.
+bool same_offsets(const motion::Skeleton& a, const motion::Skeleton& b) {
+  return a.offsets == b.offsets && a.name == b.name;
+}
 
 }  // namespace
 
@@ -77,9 +80,6 @@ MotionDataset::MotionDataset(std::vector<Clip> clips, DatasetOptions options, co
   if (reuse) {
     meta_.stats = reuse->stats;
     meta_.label_values = reuse->label_values;
-    for (const auto& clip : clips_)
-      if (meta_.stats.topology_of(clip.skeleton) < 0)
-        throw Error("clip '" + clip.name + "': its skeleton topology is not in the reused dataset statistics");
   } else {
     std::map<std::string, std::set<std::string>> values;
     for (const auto& clip : clips_)
@@ -169,14 +169,17 @@ void MotionDataset::compute_statistics() {
   // Running sums in float64, per topology for the 6D channels.
   std::vector<torch::Tensor> sum6, sq6;
   std::vector<int64_t> count6;
+  std::vector<torch::Tensor> root_sums, root_sqs;  // per topology
   torch::Tensor root_sum = torch::zeros({3}, torch::kFloat64), root_sq = torch::zeros({3}, torch::kFloat64);
   int64_t root_count = 0;
   for (const auto& clip : clips_) {
     if (stats.topology_of(clip.skeleton) >= 0) continue;
-    stats.topologies.push_back({clip.skeleton.names, clip.skeleton.parents, {}, {}});
+    stats.topologies.push_back({clip.skeleton.names, clip.skeleton.parents, {}, {}, {}});
     sum6.push_back(torch::zeros({clip.num_joints(), 6}, torch::kFloat64));
     sq6.push_back(torch::zeros({clip.num_joints(), 6}, torch::kFloat64));
     count6.push_back(0);
+    root_sums.push_back(torch::zeros({3}, torch::kFloat64));
+    root_sqs.push_back(torch::zeros({3}, torch::kFloat64));
   }
   for (const WindowRef& ref : windows(Split::Train)) {
     Window w = window(ref);
@@ -185,6 +188,8 @@ void MotionDataset::compute_statistics() {
     sum6[topology] += r6.sum(0);
     sq6[topology] += r6.square().sum(0);
     count6[topology] += r6.size(0);
+    root_sums[topology] += root.sum(0);
+    root_sqs[topology] += root.square().sum(0);
     root_sum += root.sum(0);
     root_sq += root.square().sum(0);
     root_count += root.size(0);
@@ -194,16 +199,25 @@ void MotionDataset::compute_statistics() {
     torch::Tensor var = (sq / static_cast<double>(n) - mean.square()).clamp_min(0);
     return std::pair{mean, var.sqrt().clamp_min(floor)};
   };
-  if (root_count > 0) {
-    auto [mean, std] = mean_std(root_sum, root_sq, root_count, 1e-3);
+  auto root_normalization = [&](const torch::Tensor& sum, const torch::Tensor& sq, int64_t n) {
+    RootNormalization r;
+    if (n == 0) return r;
+    auto [mean, std] = mean_std(sum, sq, n, 1e-3);
     for (int a = 0; a < 3; ++a) {
-      stats.root_mean[a] = mean[a].item<double>();
-      stats.root_std[a] = std[a].item<double>();
+      r.mean[a] = mean[a].item<double>();
+      r.std[a] = std[a].item<double>();
     }
-  }
+    return r;
+  };
+  const RootNormalization pooled = root_normalization(root_sum, root_sq, root_count);
+  stats.root_mean = pooled.mean;
+  stats.root_std = pooled.std;
   for (size_t t = 0; t < stats.topologies.size(); ++t) {
     auto& topo = stats.topologies[t];
     const int64_t joints = static_cast<int64_t>(topo.names.size());
+    // A topology without train windows (its clips all held out) takes the
+    // pooled root normalisation, as an unseen skeleton would.
+    topo.root = count6[t] > 0 ? root_normalization(root_sums[t], root_sqs[t], count6[t]) : pooled;
     if (count6[t] > 0) {
       auto [mean, std] = mean_std(sum6[t], sq6[t], count6[t], 1e-4);
       topo.rot6d_mean = mean.to(torch::kFloat32);
@@ -213,6 +227,12 @@ void MotionDataset::compute_statistics() {
       topo.rot6d_std = torch::ones({joints, 6});
     }
   }
+}
+
+RootNormalization NormalizationStats::root_of(const motion::Skeleton& skeleton) const {
+  const int64_t t = topology_of(skeleton);
+  if (t >= 0) return topologies[static_cast<size_t>(t)].root;
+  return {root_mean, root_std};
 }
 
 int64_t NormalizationStats::topology_of(const motion::Skeleton& skeleton) const {

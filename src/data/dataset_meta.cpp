@@ -76,7 +76,9 @@ json meta_json(const DatasetMeta& meta) {
     topologies.push_back({{"names", t.names},
                           {"parents", t.parents},
                           {"rot6d_mean", tensor_rows(t.rot6d_mean)},
-                          {"rot6d_std", tensor_rows(t.rot6d_std)}});
+                          {"rot6d_std", tensor_rows(t.rot6d_std)},
+                          {"root_mean", t.root.mean},
+                          {"root_std", t.root.std}});
   j["stats"]["topologies"] = topologies;
   return j;
 }
@@ -156,6 +158,12 @@ DatasetMeta load_dataset_meta(const fs::path& dir) {
       const int64_t joints = static_cast<int64_t>(topo.names.size());
       topo.rot6d_mean = rows_tensor(t.at("rot6d_mean"), joints, file, "rot6d_mean");
       topo.rot6d_std = rows_tensor(t.at("rot6d_std"), joints, file, "rot6d_std");
+      // Runs from before per-topology statistics: the pooled ones (what they
+      // trained with).
+      topo.root.mean = t.value("root_mean", meta.stats.root_mean);
+      topo.root.std = t.value("root_std", meta.stats.root_std);
+      if (topo.root.mean.size() != 3 || topo.root.std.size() != 3)
+        throw InputError(file, 0, "a topology's root_mean and root_std must have 3 values");
       meta.stats.topologies.push_back(std::move(topo));
     }
   } catch (const json::exception& e) {

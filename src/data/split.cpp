@@ -1,4 +1,6 @@
+#include <algorithm>
 #include <cmath>
+#include <string>
 #include <numeric>
 #include <random>
 
@@ -19,22 +21,20 @@ void seeded_shuffle(std::vector<int64_t>& items, uint64_t seed) {
 
 int64_t share(double fraction, int64_t n) { return static_cast<int64_t>(std::llround(fraction * n)); }
 
-}  // namespace
-
-std::vector<Split> split_clips(const std::vector<Clip>& clips, const DatasetOptions& options) {
-  validate_dataset_options(options);
+// The split of one source's clips (`clips`, in dataset order).
+std::vector<Split> split_group(const std::vector<const Clip*>& clips, const DatasetOptions& options) {
   const int64_t n = static_cast<int64_t>(clips.size());
   std::vector<Split> splits(n, Split::Train);
   bool predefined = false;
-  for (const auto& c : clips) predefined |= !c.predefined_split.empty();
+  for (const auto* c : clips) predefined |= !c->predefined_split.empty();
 
   std::vector<int64_t> pool;
   int64_t test_count = 0;
   bool predefined_val = false;
   if (predefined) {
     for (int64_t i = 0; i < n; ++i) {
-      if (clips[i].predefined_split == "test") splits[i] = Split::Test;
-      else if (clips[i].predefined_split == "val") splits[i] = Split::Val, predefined_val = true;
+      if (clips[i]->predefined_split == "test") splits[i] = Split::Test;
+      else if (clips[i]->predefined_split == "val") splits[i] = Split::Val, predefined_val = true;
       else pool.push_back(i);
     }
   } else {
@@ -53,6 +53,34 @@ std::vector<Split> split_clips(const std::vector<Clip>& clips, const DatasetOpti
   for (int64_t k = 0; k < total; ++k) {
     if (k < test_count) splits[pool[k]] = Split::Test;
     else if (k < test_count + val_count) splits[pool[k]] = Split::Val;
+  }
+  return splits;
+}
+
+}  // namespace
+
+std::vector<Split> split_clips(const std::vector<Clip>& clips, const DatasetOptions& options) {
+  validate_dataset_options(options);
+  // Each source (skeleton name) is split on its own, in first-seen order, so
+  // that a source's held-out clips are the same whatever it is trained beside.
+  std::vector<std::string> names;
+  std::vector<std::vector<int64_t>> members;
+  for (int64_t i = 0; i < static_cast<int64_t>(clips.size()); ++i) {
+    const auto& name = clips[static_cast<size_t>(i)].skeleton.name;
+    auto it = std::find(names.begin(), names.end(), name);
+    if (it == names.end()) {
+      names.push_back(name);
+      members.emplace_back();
+      it = names.end() - 1;
+    }
+    members[static_cast<size_t>(it - names.begin())].push_back(i);
+  }
+  std::vector<Split> splits(clips.size(), Split::Train);
+  for (const auto& group : members) {
+    std::vector<const Clip*> part;
+    for (int64_t i : group) part.push_back(&clips[static_cast<size_t>(i)]);
+    const auto got = split_group(part, options);
+    for (size_t k = 0; k < group.size(); ++k) splits[static_cast<size_t>(group[k])] = got[k];
   }
   return splits;
 }

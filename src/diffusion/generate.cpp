@@ -154,7 +154,7 @@ View view_of(const DiffusionRun& run, const Source& s, int64_t start, int64_t le
   auto idx = torch::arange(start, start + length, torch::kInt64);
   auto c = data::canonicalize(s.clip.rotations.index_select(0, idx), s.clip.root_positions.index_select(0, idx),
                               s.positions.index_select(0, idx), s.facing);
-  auto root = train::root_stats(run.ae.meta.stats);
+  auto root = train::root_stats(run.ae.meta.stats, s.clip.skeleton);
   View v;
   v.rot6d = motion::matrix_to_6d(motion::quat_to_matrix(c.rotations));
   if (!joints.empty()) v.rot6d = v.rot6d.index_select(1, torch::tensor(joints, torch::kInt64));

@@ -16,6 +16,14 @@
 namespace funphase::eval {
 namespace {
 
+// Every folder a run was trained on, in order (the first is "data").
+std::vector<std::string> source_paths(const std::vector<data::DataSource>& sources) {
+  std::vector<std::string> out;
+  for (const auto& s : sources) out.push_back(s.path);
+  return out;
+}
+
+
 class FunPhaseMethod : public Method {
  public:
   explicit FunPhaseMethod(train::TrainedModel trained) : trained_(std::move(trained)) {}
@@ -54,8 +62,9 @@ class FunPhaseMethod : public Method {
             {"split_seed", trained_.meta.options.seed},
             {"fps", trained_.meta.options.fps},
             {"window_frames", trained_.meta.options.window_frames},
-            {"data", c.data_path},
-            {"data_format", c.data_format}};
+            {"data", c.sources.empty() ? std::string() : c.sources.front().path},
+            {"data_format", c.sources.empty() ? std::string("auto") : c.sources.front().format},
+            {"data_sources", source_paths(c.sources)}};
   }
 
  private:
@@ -99,8 +108,9 @@ class DeepPhaseMethod : public Method {
             {"split_seed", trained_.meta.options.seed},
             {"fps", trained_.fps()},
             {"window_frames", trained_.window_frames()},
-            {"data", c.data_path},
-            {"data_format", c.data_format}};
+            {"data", c.sources.empty() ? std::string() : c.sources.front().path},
+            {"data_format", c.sources.empty() ? std::string("auto") : c.sources.front().format},
+            {"data_sources", source_paths(c.sources)}};
   }
 
  private:

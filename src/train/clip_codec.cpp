@@ -31,12 +31,12 @@ Prepared prepare(TrainedModel& trained, const data::Clip& clip) {
   Prepared p;
   const double fps = model_fps(trained, clip);
   p.clip = std::abs(clip.fps - fps) > 1e-9 ? data::resample(clip, fps) : clip;
-  p.skeleton = match_skeleton(trained, p.clip.skeleton, clip.source.empty() ? clip.name : clip.source);
+  p.skeleton = skeleton_for(trained, p.clip.skeleton, clip.source.empty() ? clip.name : clip.source);
   p.positions = motion::forward_kinematics(motion::quat_to_matrix(p.clip.rotations), p.clip.root_positions,
                                            p.clip.skeleton)
                     .positions;
   p.facing = data::find_facing_joints(p.clip.skeleton);
-  p.root = root_stats(trained.meta.stats);
+  p.root = root_stats(trained.meta.stats, p.clip.skeleton);
   return p;
 }
 
@@ -181,7 +181,7 @@ data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion
   auto joint_index = torch::tensor(decoded, torch::kInt64);
   const auto& codes = trained.skeletons[static_cast<size_t>(code.skeleton)].codes;
   auto query_codes = codes.index_select(0, joint_index).unsqueeze(0).to(trained.device);
-  const auto root_norm = root_stats(trained.meta.stats);
+  const auto root_norm = root_stats(trained.meta.stats, trained.skeletons[static_cast<size_t>(code.skeleton)].skeleton);
 
   WindowBlend blend(out_frames, static_cast<int64_t>(decoded.size()), span, edge);
   for (const auto& w : code.windows) {

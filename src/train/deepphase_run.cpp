@@ -79,7 +79,7 @@ PreparedPaeClip prepare(const TrainedDeepPhase& trained, const data::Clip& clip)
                                            p.clip.skeleton)
                     .positions;
   p.facing = data::find_facing_joints(p.clip.skeleton);
-  p.root = root_stats(trained.meta.stats);
+  p.root = root_stats(trained.meta.stats, p.clip.skeleton);
   return p;
 }
 
@@ -135,8 +135,7 @@ void save_deepphase_run_config(const fs::path& dir, const DeepPhaseRunConfig& c)
   json j{{"model_kind", kDeepPhaseKind},
          {"model", model},
          {"train", train_options_json(c.train)},
-         {"data", {{"path", c.data_path}, {"format", c.data_format}, {"label_pattern", c.label_pattern},
-                   {"options", data::dataset_options_to_json(c.dataset)}}}};
+         {"data", data::run_data_json(c.sources, data::dataset_options_to_json(c.dataset))}};
   write_text_atomically(dir / run_files::kConfig, j.dump(2) + "\n");
 }
 
@@ -151,9 +150,7 @@ DeepPhaseRunConfig load_deepphase_run_config(const fs::path& dir) {
     nn::from_json(j.at("model"), c.model);
     from_json(j.at("train"), c.train);
     const auto& d = j.at("data");
-    c.data_path = d.value("path", "");
-    c.data_format = d.value("format", "auto");
-    c.label_pattern = d.value("label_pattern", "");
+    c.sources = data::run_data_sources(d, "data");
     c.dataset = data::dataset_options_from_json(d.at("options"));
   } catch (const json::exception& e) {
     throw InputError(path.string(), 0, std::string("bad run config: ") + e.what());

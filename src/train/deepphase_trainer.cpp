@@ -42,7 +42,7 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
   DriverOptions driver = driver_options(opt, dir, "train", "training");
   driver.reporting = reporting;
   driver.model_config = config.model;
-  if (resume) data::check_same_dataset(dir, dataset.meta(), config.data_path);
+  if (resume) data::check_same_dataset(dir, dataset.meta(), data::describe_sources(config.sources));
   const int64_t first_step = open_run_state(driver, *model, optimizer, device, resume);
   const bool writer = writes_run_files(driver);
   if (writer) save_deepphase_run_config(dir, config);  // a resumed run keeps an extended step count
@@ -61,11 +61,12 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
                dataset.windows(data::Split::Val).size(),
                first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch"));
 
+  const TrainingWindows windows(dataset, train_refs, data::source_weights(config.sources));
   const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
   DriverHooks hooks;
   hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
   hooks.step = [&](int64_t, std::mt19937_64& rng) {
-    auto batch = data::make_batch(dataset, draw_training_windows(dataset, train_refs, opt, rng), device);
+    auto batch = data::make_batch(dataset, draw_training_windows(dataset, windows, opt, rng), device);
     auto x = deepphase_batch_features(batch);
     nn::DeepPhaseOutput out;
     {

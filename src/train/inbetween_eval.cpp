@@ -94,7 +94,6 @@ std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<
     codes.push_back({s, trained.skeletons[static_cast<size_t>(match_skeleton(trained, s, "evaluation data"))].codes});
   }
   auto device = trained.device;
-  const auto root = root_stats(trained.meta.stats, device);
 
   std::vector<InbetweenRow> rows;
   for (int64_t distance : distances) {
@@ -115,7 +114,7 @@ std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<
       sparse.times = input.times.index_select(1, key_index);
       auto model_out = trained.model->forward(sparse, {batch.times, input.joint_codes});
       auto [slerp_rot, slerp_root_cm] = slerp_inbetween(batch.rot6d, batch.root, keys);
-      nn::DecodeOutput slerp_out{slerp_rot, (slerp_root_cm - root.mean) / root.std};
+      nn::DecodeOutput slerp_out{slerp_rot, (slerp_root_cm - batch.root_mean) / batch.root_std};
       auto frames = torch::arange(T, torch::kInt64), all_joints = torch::arange(J, torch::kInt64);
       auto score = [&](const nn::DecodeOutput& out, JointErrorSums& errors) {
         auto terms = funphase_loss(loss_inputs(batch, out, frames, all_joints, dataset));
@@ -124,8 +123,8 @@ std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<
       score(model_out, model_errors);
       score(slerp_out, slerp_errors);
       auto [enforced_rot, enforced_root_cm] =
-          enforce_keyframes(model_out.rot6d, model_out.root * root.std + root.mean, batch.rot6d, batch.root, keys);
-      score(nn::DecodeOutput{enforced_rot, (enforced_root_cm - root.mean) / root.std}, enforced_errors);
+          enforce_keyframes(model_out.rot6d, model_out.root * batch.root_std + batch.root_mean, batch.rot6d, batch.root, keys);
+      score(nn::DecodeOutput{enforced_rot, (enforced_root_cm - batch.root_mean) / batch.root_std}, enforced_errors);
       row.windows += static_cast<int64_t>(chunk.size());
     }
     row.model_position_cm = model_errors.mean_position_cm();

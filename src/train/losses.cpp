@@ -1,5 +1,6 @@
 #include "funphase/train/losses.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <torch/torch.h>
@@ -27,6 +28,45 @@ torch::Tensor group_fk(const torch::Tensor& local_matrices, const torch::Tensor&
 
 }  // namespace
 
+namespace {
+
+// The longest chain of bones from the root, cm (the root's own offset left out).
+double skeleton_size(const motion::Skeleton& s) {
+  std::vector<double> reach(static_cast<size_t>(s.num_joints()), 0.0);
+  double longest = 0;
+  for (int64_t j = 1; j < s.num_joints(); ++j) {
+    const auto& o = s.offsets[static_cast<size_t>(j)];
+    const int64_t p = s.parents[static_cast<size_t>(j)];
+    const double from = p >= 0 ? reach[static_cast<size_t>(p)] : 0.0;
+    reach[static_cast<size_t>(j)] = from + std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]);
+    longest = std::max(longest, reach[static_cast<size_t>(j)]);
+  }
+  return longest;
+}
+
+}  // namespace
+
+std::vector<double> skeleton_position_scales(const std::vector<motion::Skeleton>& skeletons) {
+  std::vector<const motion::Skeleton*> firsts;  // first skeleton of each topology
+  std::vector<size_t> topology_of;
+  for (const auto& s : skeletons) {
+    size_t t = 0;
+    while (t < firsts.size() && !firsts[t]->same_topology(s)) ++t;
+    if (t == firsts.size()) firsts.push_back(&s);
+    topology_of.push_back(t);
+  }
+  if (firsts.size() < 2) return {};
+  std::vector<double> size;
+  double mean = 0;
+  for (const auto* s : firsts) {
+    size.push_back(std::max(skeleton_size(*s), 1e-3));
+    mean += size.back() / static_cast<double>(firsts.size());
+  }
+  std::vector<double> scales;
+  for (size_t t : topology_of) scales.push_back(mean / size[t]);
+  return scales;
+}
+
 LossTerms funphase_loss(const LossInputs& in, const LossWeights& w) {
   LossTerms terms;
 
@@ -53,6 +93,7 @@ LossTerms funphase_loss(const LossInputs& in, const LossWeights& w) {
   }
   auto joint_mask = in.joint_mask.unsqueeze(1).unsqueeze(-1);                 // [B,1,J,1]
   auto diff_m = (pred_pos - in.target_positions) * kCmToM;
+  if (in.position_scale.defined()) diff_m = diff_m * in.position_scale.view({-1, 1, 1, 1});
   terms.fk = masked_mean(diff_m.pow(2), joint_mask);
 
   // Feet: sliding while the target foot is planted, and penetration.

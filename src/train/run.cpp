@@ -174,8 +174,8 @@ void save_run_config(const fs::path& dir, const RunConfig& c) {
   to_json(train, c.train);
   json j{{"model", model},
          {"train", train},
-         {"data", {{"path", c.data_path}, {"format", c.data_format}, {"label_pattern", c.label_pattern},
-                   {"options", data::dataset_options_to_json(c.dataset)}}}};
+         {"data", data::run_data_json(c.sources, data::dataset_options_to_json(c.dataset))}};
+  if (!c.init_run.empty()) j["init"] = {{"run", c.init_run}, {"fingerprint", c.init_fingerprint}};
   write_text_atomically(dir / run_files::kConfig, j.dump(2) + "\n");
 }
 
@@ -190,9 +190,11 @@ RunConfig load_run_config(const fs::path& dir) {
     nn::from_json(j.at("model"), c.model);
     from_json(j.at("train"), c.train);
     const auto& d = j.at("data");
-    c.data_path = d.value("path", "");
-    c.data_format = d.value("format", "auto");
-    c.label_pattern = d.value("label_pattern", "");
+    c.sources = data::run_data_sources(d, "data");
+    if (j.contains("init")) {
+      c.init_run = j.at("init").at("run").get<std::string>();
+      c.init_fingerprint = j.at("init").value("fingerprint", std::string());
+    }
     c.dataset = data::dataset_options_from_json(d.at("options"));
   } catch (const json::exception& e) {
     throw InputError(path.string(), 0, std::string("bad run config: ") + e.what());
@@ -216,7 +218,8 @@ void save_skeletons(const fs::path& dir, const std::vector<SkeletonCodes>& skele
       for (int64_t c = 0; c < codes.size(1); ++c) row.push_back(codes[r][c].item<double>());
       code_rows.push_back(row);
     }
-    list.push_back({{"names", s.skeleton.names},
+    list.push_back({{"name", s.skeleton.name},
+                    {"names", s.skeleton.names},
                     {"parents", s.skeleton.parents},
                     {"offsets", vec3_list(s.skeleton.offsets)},
                     {"euler_orders", s.skeleton.euler_orders},
@@ -233,6 +236,7 @@ std::vector<SkeletonCodes> load_skeletons(const fs::path& dir) {
   try {
     for (const auto& s : j.at("skeletons")) {
       SkeletonCodes sc;
+      sc.skeleton.name = s.value("name", std::string());  // unnamed before sources had names
       sc.skeleton.names = s.at("names").get<std::vector<std::string>>();
       sc.skeleton.parents = s.at("parents").get<std::vector<int64_t>>();
       sc.skeleton.offsets = vec3_list_from(s.at("offsets"));
@@ -269,9 +273,10 @@ std::vector<SkeletonCodes> compute_skeleton_codes(const nn::FunPhaseConfig& conf
   return out;
 }
 
-RootStats root_stats(const data::NormalizationStats& stats, torch::Device device) {
-  return {torch::tensor(stats.root_mean, torch::kFloat64).to(torch::kFloat32).to(device),
-          torch::tensor(stats.root_std, torch::kFloat64).to(torch::kFloat32).to(device)};
+RootStats root_stats(const data::NormalizationStats& stats, const motion::Skeleton& skeleton, torch::Device device) {
+  const auto r = stats.root_of(skeleton);
+  return {torch::tensor(r.mean, torch::kFloat64).to(torch::kFloat32).to(device),
+          torch::tensor(r.std, torch::kFloat64).to(torch::kFloat32).to(device)};
 }
 
 TrainedModel load_trained_model(const fs::path& dir, torch::Device device) {
@@ -296,6 +301,20 @@ int64_t match_skeleton(const TrainedModel& trained, const motion::Skeleton& skel
   throw Error(source + ": skeleton (" + std::to_string(skeleton.num_joints()) + " joints, root '" +
               (skeleton.names.empty() ? std::string("?") : skeleton.names[0]) +
               "') matches none of the run's training skeletons (" + trained.dir.string() + ")");
+}
+
+int64_t skeleton_for(TrainedModel& trained, const motion::Skeleton& skeleton, const std::string& source) {
+  for (size_t i = 0; i < trained.skeletons.size(); ++i) {
+    if (trained.skeletons[i].skeleton.same_topology(skeleton)) return static_cast<int64_t>(i);
+  }
+  try {
+    auto codes = compute_skeleton_codes(trained.config.model, {skeleton});
+    trained.skeletons.push_back(std::move(codes.front()));
+  } catch (const std::exception& e) {
+    throw Error(source + ": skeleton (" + std::to_string(skeleton.num_joints()) +
+                " joints) is not one the run trained on, and its joint codes cannot be computed: " + e.what());
+  }
+  return static_cast<int64_t>(trained.skeletons.size()) - 1;
 }
 
 }  // namespace funphase::train

@@ -109,7 +109,7 @@ std::pair<std::vector<data::WindowRef>, torch::Tensor> moved_windows(const data:
 // whole window or a subset of its frames), the decoder's queries (times,
 // continuous or on the grid, and joints) and the loss against the truth there.
 StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const data::MotionDataset& dataset,
-                            const std::vector<SkeletonCodes>& skeletons, const std::vector<data::WindowRef>& train_refs,
+                            const std::vector<SkeletonCodes>& skeletons, const TrainingWindows& train_refs,
                             torch::Device device, std::mt19937_64& rng) {
   const auto refs = draw_training_windows(dataset, train_refs, opt, rng);
   auto batch = data::make_batch(dataset, refs, device);
@@ -154,12 +154,55 @@ StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const 
 
 }  // namespace
 
+TrainingWindows::TrainingWindows(const data::MotionDataset& dataset, const std::vector<data::WindowRef>& train_refs,
+                                 const std::map<std::string, double>& weights) {
+  for (const auto& ref : train_refs) {
+    const auto& name = dataset.clips()[static_cast<size_t>(ref.clip)].skeleton.name;
+    auto it = std::find(names_.begin(), names_.end(), name);
+    if (it == names_.end()) {
+      names_.push_back(name);
+      refs_.emplace_back();
+      it = names_.end() - 1;
+    }
+    refs_[static_cast<size_t>(it - names_.begin())].push_back(ref);
+  }
+  if (names_.empty()) throw Error("no training windows to draw from");
+  double total = 0;
+  for (const auto& name : names_) {
+    auto w = weights.find(name);
+    const double weight = w == weights.end() ? 1.0 : w->second;
+    if (!std::isfinite(weight) || weight <= 0) throw Error("source '" + name + "': weight must be finite and > 0");
+    shares_.push_back(weight);
+    total += weight;
+  }
+  double sum = 0;
+  for (auto& s : shares_) {
+    s /= total;
+    sum += s;
+    cumulative_.push_back(sum);
+  }
+}
+
+data::WindowRef TrainingWindows::draw(std::mt19937_64& rng) const {
+  size_t source = 0;
+  if (refs_.size() > 1) {
+    const double u = std::uniform_real_distribution<double>(0.0, 1.0)(rng);
+    while (source + 1 < cumulative_.size() && u >= cumulative_[source]) ++source;
+  }
+  const auto& refs = refs_[source];
+  return refs[std::uniform_int_distribution<size_t>(0, refs.size() - 1)(rng)];
+}
+
 std::vector<data::WindowRef> draw_training_windows(const data::MotionDataset& dataset,
                                                    const std::vector<data::WindowRef>& train_refs,
                                                    const TrainOptions& opt, std::mt19937_64& rng) {
-  std::uniform_int_distribution<size_t> pick(0, train_refs.size() - 1);
+  return draw_training_windows(dataset, TrainingWindows(dataset, train_refs), opt, rng);
+}
+
+std::vector<data::WindowRef> draw_training_windows(const data::MotionDataset& dataset, const TrainingWindows& windows,
+                                                   const TrainOptions& opt, std::mt19937_64& rng) {
   std::vector<data::WindowRef> refs;
-  for (int64_t b = 0; b < opt.batch_size; ++b) refs.push_back(train_refs[pick(rng)]);
+  for (int64_t b = 0; b < opt.batch_size; ++b) refs.push_back(windows.draw(rng));
   if (opt.speed_augment > 0) {
     std::uniform_real_distribution<double> speed(1.0 - opt.speed_augment, 1.0 + opt.speed_augment);
     const int64_t frames = dataset.options().window_frames;
@@ -210,10 +253,11 @@ LossInputs loss_inputs(const data::Batch& batch, const nn::DecodeOutput& out, co
   in.query_times = targets.times;
   in.joint_mask = batch.joint_mask;
   in.offsets = batch.offsets;
-  auto root = root_stats(dataset.stats(), device);
-  in.root_mean = root.mean;
-  in.root_std = root.std;
+  in.root_mean = batch.root_mean;
+  in.root_std = batch.root_std;
   in.skeleton_index = batch.skeleton_index.to(device);
+  if (const auto scales = skeleton_position_scales(dataset.skeletons()); !scales.empty())
+    in.position_scale = torch::tensor(scales, torch::kFloat64).to(torch::kFloat32).index_select(0, batch.skeleton_index.cpu()).to(device);
   for (const auto& s : dataset.skeletons()) {
     std::vector<int64_t> parents = s.parents;
     parents.resize(static_cast<size_t>(std::max<int64_t>(jmax, s.num_joints())), 0);
@@ -284,18 +328,23 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
                 std::to_string(dataset.options().window_frames) + " frames");
   }
   if (!resume) check_time_frequencies(config.model, dataset);
-  if (resume) data::check_same_dataset(dir, dataset.meta(), config.data_path);
+  if (resume) data::check_same_dataset(dir, dataset.meta(), data::describe_sources(config.sources));
   check_window_seconds(config.model, dataset);
   fs::create_directories(dir);
   torch::manual_seed(static_cast<uint64_t>(opt.seed));
   nn::FunPhase model(config.model);
   model->to(device);
   auto skeletons = compute_skeleton_codes(config.model, dataset.skeletons());
+  const TrainingWindows windows(dataset, train_refs, data::source_weights(config.sources));
   torch::optim::AdamW optimizer(model->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
   DriverOptions driver = driver_options(opt, dir, "train", "training");
   driver.reporting = reporting;
   driver.model_config = config.model;
+  if (!resume && !config.init_run.empty()) {
+    // Fine-tuning: the parent's weights, a fresh optimizer and schedule.
+    load_inference_weights(fs::path(config.init_run) / run_files::kCheckpoint, *model, device, json(config.model));
+  }
   const int64_t first_step = open_run_state(driver, *model, optimizer, device, resume);
   const bool writer = writes_run_files(driver);
   if (writer) save_run_config(dir, config);  // a resumed run records an extended step count
@@ -312,7 +361,7 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
   DriverHooks hooks;
   hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
   hooks.step = [&](int64_t, std::mt19937_64& rng) {
-    return autoencoder_step(model, opt, dataset, skeletons, train_refs, device, rng);
+    return autoencoder_step(model, opt, dataset, skeletons, windows, device, rng);
   };
   return run_autoencoder_steps(driver, hooks, *model, optimizer, first_step, opt, dataset, dir,
                                [&](const std::vector<data::WindowRef>& refs) {

@@ -53,11 +53,17 @@ TEST(MakeBatch, PadsMixedSkeletonsAndMatchesWindows) {
     EXPECT_EQ(b.skeleton_index[i].item<int64_t>(), w.skeleton_index);
   }
   EXPECT_EQ(b.skeleton_index[0].item<int64_t>(), 1);
-  // Normalised root uses the dataset's statistics.
-  const auto& s = ds.stats();
-  for (int a = 0; a < 3; ++a)
-    EXPECT_NEAR(b.root_normalized[1][3][a].item<double>(), (b.root[1][3][a].item<double>() - s.root_mean[a]) / s.root_std[a],
-                1e-4);
+  // Each window's root is normalised with its own skeleton's statistics.
+  for (int i = 0; i < 2; ++i) {
+    const auto r = ds.stats().root_of(ds.skeletons()[static_cast<size_t>(b.skeleton_index[i].item<int64_t>())]);
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_NEAR(b.root_mean[i][0][a].item<double>(), r.mean[a], 1e-4);
+      EXPECT_NEAR(b.root_normalized[i][3][a].item<double>(), (b.root[i][3][a].item<double>() - r.mean[a]) / r.std[a],
+                  1e-4);
+    }
+  }
+  const auto small = ds.stats().root_of(ds.skeletons()[0]), big = ds.stats().root_of(ds.skeletons()[1]);
+  EXPECT_NE(small.mean, big.mean);  // two topologies, two normalisations
   // Labels: the small clip has none (-1), the big one "proud" (index 0 of its vocabulary).
   ASSERT_EQ(b.labels.count("style"), 1u);
   EXPECT_EQ(b.labels["style"][0].item<int64_t>(), -1);

@@ -47,7 +47,7 @@ fs::path train_ae(const fs::path& dir, bool use_phase) {
   c.train.val_every = 0;
   c.train.val_windows = 4;
   c.train.checkpoint_every = 3;
-  c.data_path = "synthetic";
+  c.sources = data::resolve_sources(data::sources_from_arguments({"synthetic"}, "auto", ""));
   c.dataset = dataset_options();
   data::MotionDataset dataset(clips(), c.dataset);
   train::train_autoencoder(c, dataset, dir, torch::kCPU, false);

@@ -176,7 +176,7 @@ TEST_F(TrainedTinyPae, OneWindowClipEqualsTheNetworksReconstruction) {
   auto got = motion::quat_to_matrix(out.rotations).slice(1, 1);
   EXPECT_TRUE(torch::allclose(got, expected, 1e-4, 1e-4));
   // Root height is untouched by the canonical turn and shift.
-  auto stats = root_stats(trained.meta.stats);
+  auto stats = root_stats(trained.meta.stats, clip.skeleton);
   auto height = root[0].select(1, 1) * stats.std[1] + stats.mean[1];
   EXPECT_TRUE(torch::allclose(out.root_positions.select(1, 1), height, 1e-3, 1e-3));
 }

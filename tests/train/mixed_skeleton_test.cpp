@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "data/data_test_util.h"
 #include "funphase/data/batch.h"
 #include "funphase/data/loaders.h"
 #include "funphase/data/synthetic.h"
@@ -93,4 +94,103 @@ TEST(MixedSkeletons, AWindowReconstructsTheSameWhateverSharesItsBatch) {
   EXPECT_LT(pos, 1e-3);
   // The chicken's own window is a different motion: not the biped's numbers.
   EXPECT_GT((shared.root[0] - shared.root[1]).abs().max().item<double>(), 1e-3);
+}
+
+namespace {
+
+// Clips on test_skeleton(6) named "humans" (`humans` of them) and on
+// test_skeleton(4) named "birds" (`birds`), all in the train split.
+data::MotionDataset two_sources(int humans, int birds) {
+  std::vector<data::Clip> clips;
+  for (int i = 0; i < humans; ++i) {
+    auto c = funphase::testing::walking_clip("h" + std::to_string(i), 40, 6, 0.1 * i, 2.0);
+    c.skeleton.name = "humans";
+    clips.push_back(std::move(c));
+  }
+  for (int i = 0; i < birds; ++i) {
+    auto c = funphase::testing::walking_clip("b" + std::to_string(i), 40, 4, -0.2 * i, 0.5);
+    c.skeleton.name = "birds";
+    clips.push_back(std::move(c));
+  }
+  data::DatasetOptions o;
+  o.window_frames = 10;
+  o.stride = 2;
+  o.val_fraction = 0;
+  o.test_fraction = 0;
+  return data::MotionDataset(std::move(clips), o);
+}
+
+}  // namespace
+
+TEST(MixedSkeletons, EverySourceGetsItsWeightsShareOfTheBatchesWhateverItsClipCount) {
+  const auto dataset = two_sources(20, 1);  // 20 times the windows on humans
+  const auto& refs = dataset.windows(data::Split::Train);
+  const TrainingWindows balanced(dataset, refs), weighted(dataset, refs, {{"birds", 3.0}});
+  ASSERT_EQ(balanced.sources(), (std::vector<std::string>{"humans", "birds"}));
+  EXPECT_EQ(weighted.shares(), (std::vector<double>{0.25, 0.75}));
+  std::mt19937_64 rng(11);
+  auto bird_share = [&](const TrainingWindows& w) {
+    int birds = 0;
+    const int n = 20000;
+    for (int i = 0; i < n; ++i) birds += dataset.clips()[static_cast<size_t>(w.draw(rng).clip)].skeleton.name == "birds";
+    return static_cast<double>(birds) / n;
+  };
+  EXPECT_NEAR(bird_share(balanced), 0.5, 0.015);  // not 1/21
+  EXPECT_NEAR(bird_share(weighted), 0.75, 0.015);
+  EXPECT_THROW(TrainingWindows(dataset, refs, {{"birds", 0.0}}), Error);
+}
+
+TEST(MixedSkeletons, OneSourceDrawsExactlyAsUniformSamplingDid) {
+  const auto dataset = two_sources(3, 0);
+  const auto& refs = dataset.windows(data::Split::Train);
+  const TrainingWindows windows(dataset, refs);
+  std::mt19937_64 a(4), b(4);
+  for (int i = 0; i < 200; ++i) {
+    const auto expected = refs[std::uniform_int_distribution<size_t>(0, refs.size() - 1)(a)];
+    EXPECT_EQ(windows.draw(b), expected);
+  }
+}
+
+TEST(MixedSkeletons, PositionErrorsAreScaledBySkeletonSize) {
+  // test_skeleton(6): longest chain 3 spine bones of |(0, 12, 1)| cm; (4): one.
+  // Sizes 3L and L, mean 2L: scales 2/3 and 2. One topology: no scales.
+  const auto dataset = two_sources(2, 2);
+  const auto scales = skeleton_position_scales(dataset.skeletons());
+  ASSERT_EQ(scales.size(), 2u);
+  EXPECT_NEAR(scales[0], 2.0 / 3.0, 1e-12);
+  EXPECT_NEAR(scales[1], 2.0, 1e-12);
+  EXPECT_TRUE(skeleton_position_scales(two_sources(2, 0).skeletons()).empty());
+
+  // In the loss: the FK term of a window grows with its scale squared.
+  const auto& refs = dataset.windows(data::Split::Train);
+  const auto batch = data::make_batch(dataset, {refs.back()}, torch::kCPU);  // a bird window
+  const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
+  nn::DecodeOutput wrong{batch.rot6d.clone(), batch.root_normalized + 0.1};
+  auto li = loss_inputs(batch, wrong, torch::arange(T, torch::kInt64), torch::arange(J, torch::kInt64), dataset);
+  ASSERT_TRUE(li.position_scale.defined());
+  EXPECT_FLOAT_EQ(li.position_scale[0].item<float>(), 2.0f);
+  const double scaled = funphase_loss(li).fk.item<double>();
+  li.position_scale = torch::Tensor();
+  EXPECT_NEAR(scaled, 4.0 * funphase_loss(li).fk.item<double>(), 1e-6 * scaled);
+}
+
+TEST(MixedSkeletons, AnUnseenSkeletonIsEncodedZeroShotWithCodesComputedForIt) {
+  const auto dir = funphase::testing::temp_dir("zero_shot");
+  auto config = nn::load_preset("tiny");
+  config.joint_code = "heat";
+  TrainedModel trained;
+  trained.dir = dir;
+  trained.config.model = config;
+  trained.model = nn::FunPhase(config);
+  trained.model->eval();
+  const auto seen = funphase::testing::test_skeleton(6);
+  trained.skeletons = compute_skeleton_codes(config, {seen});
+  EXPECT_EQ(skeleton_for(trained, seen, "clip"), 0);
+  EXPECT_THROW(match_skeleton(trained, funphase::testing::test_skeleton(5), "clip"), Error);
+  EXPECT_EQ(skeleton_for(trained, funphase::testing::test_skeleton(5), "clip"), 1);
+  ASSERT_EQ(trained.skeletons.size(), 2u);
+  const auto expected = compute_skeleton_codes(config, {funphase::testing::test_skeleton(5)}).front().codes;
+  EXPECT_TRUE(torch::equal(trained.skeletons[1].codes, expected));
+  EXPECT_EQ(skeleton_for(trained, funphase::testing::test_skeleton(5), "clip"), 1);  // added once
+  std::filesystem::remove_all(dir);
 }

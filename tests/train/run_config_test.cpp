@@ -47,7 +47,7 @@ TEST(RunConfig, TrainOptionsAreReadStrictlyAndErrorsNameTheFile) {
   const auto dir = funphase::testing::temp_dir("run_config_strict");
   RunConfig c;
   c.model = nn::load_preset("tiny");
-  c.data_path = "synthetic";
+  c.sources = data::resolve_sources(data::sources_from_arguments({"synthetic"}, "auto", ""));
   c.train.speed_augment = 0.2;
   save_run_config(dir, c);
   EXPECT_EQ(load_run_config(dir).train.steps, c.train.steps);

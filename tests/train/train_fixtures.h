@@ -30,7 +30,7 @@ inline data::MotionDataset small_dataset() {
   return data::MotionDataset(data::synthetic_dataset(s), d);
 }
 
-// The tiny recipe for any run config with `train`, `data_path` and `dataset`
+// The tiny recipe for any run config with `train`, `sources` and `dataset`
 // (RunConfig, DeepPhaseRunConfig): `steps` steps of 8 windows, a checkpoint
 // every 5 steps, a log line every step, the synthetic set in 30-frame windows.
 template <class Config>
@@ -43,7 +43,7 @@ Config with_tiny_recipe(Config c, int64_t steps) {
   c.train.val_windows = 8;
   c.train.checkpoint_every = 5;
   c.train.log_every = 1;
-  c.data_path = "synthetic";
+  c.sources = data::resolve_sources(data::sources_from_arguments({"synthetic"}, "auto", ""));
   c.dataset.window_frames = 30;
   c.dataset.stride = 15;
   return c;

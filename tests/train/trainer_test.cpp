@@ -83,6 +83,37 @@ TEST(Trainer, WritesTheRunFolderAndResumesExactly) {
   }
 }
 
+TEST(Trainer, InitStartsFromTheParentRunsWeightsAndRecordsIt) {
+  auto dataset = small_dataset();
+  const auto parent = funphase::testing::temp_dir("init_parent");
+  const auto child = funphase::testing::temp_dir("init_child");
+  const auto scratch = funphase::testing::temp_dir("init_scratch");
+  train_autoencoder(tiny_config(10), dataset, parent, torch::kCPU, false);
+  // One step at a learning rate too small to move anything: the child holds
+  // the parent's weights; the same step from scratch holds fresh ones.
+  auto config = tiny_config(1);
+  config.train.lr = 1e-12;
+  config.train.min_lr = 0;
+  config.train.seed = 7;  // another initialisation than the parent's
+  train_autoencoder(config, dataset, scratch, torch::kCPU, false);
+  config.init_run = parent.string();
+  config.init_fingerprint = run_fingerprint(parent);
+  train_autoencoder(config, dataset, child, torch::kCPU, false);
+  nn::FunPhase p(config.model), c(config.model), f(config.model);
+  load_checkpoint(parent / run_files::kCheckpoint, *p, nullptr, torch::kCPU);
+  load_checkpoint(child / run_files::kCheckpoint, *c, nullptr, torch::kCPU);
+  load_checkpoint(scratch / run_files::kCheckpoint, *f, nullptr, torch::kCPU);
+  funphase::testing::expect_same_parameters(*p, *c);
+  double apart = 0;
+  for (size_t i = 0; i < p->parameters().size(); ++i)
+    apart = std::max(apart, (p->parameters()[i] - f->parameters()[i]).abs().max().item<double>());
+  EXPECT_GT(apart, 1e-3);
+  const auto recorded = load_run_config(child);
+  EXPECT_EQ(recorded.init_run, parent.string());
+  EXPECT_EQ(recorded.init_fingerprint, run_fingerprint(parent));
+  for (const auto& d : {parent, child, scratch}) std::filesystem::remove_all(d);
+}
+
 TEST(Trainer, Bf16AutocastTrainsCloseToFp32AndIsRecorded) {
   auto dataset = small_dataset();
   auto run = [&](const std::string& precision, const std::filesystem::path& dir) {

@@ -17,7 +17,9 @@ namespace funphase::data {
 struct Batch {
   torch::Tensor rot6d;            // [B, T, Jmax, 6] float32, canonical frame
   torch::Tensor root;             // [B, T, 3] float32 root position, cm
-  torch::Tensor root_normalized;  // [B, T, 3] (root - stats.root_mean) / stats.root_std
+  torch::Tensor root_normalized;  // [B, T, 3] (root - root_mean) / root_std
+  torch::Tensor root_mean;        // [B, 1, 3] cm: each window's skeleton's (NormalizationStats::root_of)
+  torch::Tensor root_std;         // [B, 1, 3] cm
   torch::Tensor positions;        // [B, T, Jmax, 3] float32 global positions (FK), cm
   torch::Tensor times;            // [B, T] float32 seconds from each window's start
   torch::Tensor joint_mask;       // [B, Jmax] bool, true for real joints

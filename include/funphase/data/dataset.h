@@ -58,7 +58,10 @@ DatasetOptions dataset_options_from_json(const nlohmann::json& j);
 std::vector<Clip> split_clips_in_time(std::vector<Clip> clips, const DatasetOptions& options);
 
 // Split of every clip, by clip (windows of one clip never cross splits).
-// When any clip has a predefined_split, "test" clips form the test set and
+// Each source (the clips sharing a skeleton name, data/sources.h) is split
+// on its own, with the same seed, by the rules below, so a source keeps its
+// held-out clips whatever else is trained beside it; with one source this is
+// a split of all the clips. Within a source: when any clip has a predefined_split, "test" clips form the test set and
 // "val" clips the validation set; when none is "val", val_fraction of the
 // others (rounded, drawn by the seed) are; test_fraction is then unused. Otherwise the clips are shuffled with the
 // seed (mt19937_64, Fisher-Yates: identical on every platform) and the first
@@ -96,22 +99,36 @@ struct Window {
   std::map<std::string, std::string> labels;
 };
 
+// A root normalisation: normalised = (root_cm - mean) / std, per axis.
+struct RootNormalization {
+  std::vector<double> mean{0, 0, 0};  // cm
+  std::vector<double> std{1, 1, 1};   // cm, > 0
+};
+
 // Normalisation statistics computed over the train windows (after
-// canonicalisation). Standard deviations are floored (root 1e-3 cm, 6D 1e-4)
-// so constant channels do not divide by zero; with no train windows the
-// means are 0 and the deviations 1.
+// canonicalisation), per skeleton topology (AnyTop normalises per character:
+// a chicken's root is not scaled by a human's) and pooled over all of them.
+// Standard deviations are floored (root 1e-3 cm, 6D 1e-4) so constant
+// channels do not divide by zero; with no train windows the means are 0 and
+// the deviations 1.
 struct NormalizationStats {
-  std::vector<double> root_mean{0, 0, 0};  // per axis, cm
+  std::vector<double> root_mean{0, 0, 0};  // pooled over every topology, per axis, cm
   std::vector<double> root_std{1, 1, 1};
   struct Topology {
     std::vector<std::string> names;  // joint names and parents identify the topology
     std::vector<int64_t> parents;
     torch::Tensor rot6d_mean;        // [J, 6] float32
     torch::Tensor rot6d_std;         // [J, 6] float32
+    RootNormalization root;          // this topology's train windows only
   };
   std::vector<Topology> topologies;
   // Index of the topology of `skeleton`, or -1.
   int64_t topology_of(const motion::Skeleton& skeleton) const;
+  // The root normalisation windows on `skeleton` are read with: its
+  // topology's, or for a skeleton the statistics never saw (an unseen
+  // skeleton, encoded zero-shot) the pooled one. With one topology the two
+  // are equal.
+  RootNormalization root_of(const motion::Skeleton& skeleton) const;
 };
 
 // What a trained model needs to read new data like its training data.
@@ -138,8 +155,9 @@ class MotionDataset {
   // statistics. Clips shorter than window_frames give no windows. Throws
   // funphase::Error for bad options or an invalid clip. When `reuse` is
   // given its statistics and label vocabulary replace the computed ones
-  // (evaluation with the training set's normalisation); every topology of
-  // the clips must then be in it.
+  // (evaluation with the training set's normalisation); clips on a topology
+  // it does not hold (an unseen skeleton) are read with its pooled root
+  // normalisation (NormalizationStats::root_of).
   MotionDataset(std::vector<Clip> clips, DatasetOptions options, const DatasetMeta* reuse = nullptr);
 
   const DatasetOptions& options() const { return options_; }

@@ -23,6 +23,11 @@ namespace funphase::motion {
 using Vec3 = std::array<double, 3>;
 
 struct Skeleton {
+  // Which skeleton this is for a user: the name of the data source its clips
+  // came from ("bandai_namco", "mann_dog"; data/sources.h), so that a run
+  // trained on several can be asked to decode on one by name. "" when unnamed.
+  // Not part of the topology: same_topology ignores it.
+  std::string name;
   std::vector<std::string> names;    // unique, non-empty
   std::vector<int64_t> parents;      // -1 for a root; parents[j] < j otherwise
   std::vector<Vec3> offsets;         // rest translation from the parent, cm (root: its rest offset)

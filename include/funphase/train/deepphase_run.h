@@ -39,9 +39,9 @@ struct DeepPhaseRunConfig {
   // The FunPhase-only fields (query / input fractions, loss weights) are
   // ignored and not written.
   TrainOptions train;
-  std::string data_path;      // what `--data` was ("synthetic" for the embedded set)
-  std::string data_format = "auto";
-  std::string label_pattern;
+  // What `--data` named: one source per folder ("synthetic" for the
+  // embedded set), names resolved (data/sources.h).
+  std::vector<data::DataSource> sources;
   data::DatasetOptions dataset;
 };
 

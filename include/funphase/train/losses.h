@@ -18,6 +18,7 @@
 
 #include <torch/types.h>
 
+#include "funphase/motion/skeleton.h"
 #include "funphase/nn/phase_layer.h"
 
 namespace funphase::train {
@@ -57,8 +58,12 @@ struct LossInputs {
   torch::Tensor query_times;      // [B,Q] seconds
   torch::Tensor joint_mask;       // [B,J] bool
   torch::Tensor offsets;          // [B,J,3] cm
-  torch::Tensor root_mean;        // [3] cm, for de-normalising the root
-  torch::Tensor root_std;         // [3] cm
+  torch::Tensor root_mean;        // [3] or [B,1,3] cm, for de-normalising the root
+  torch::Tensor root_std;         // [3] or [B,1,3] cm
+  // [B] or undefined (1): each window's position errors in the FK and
+  // velocity terms are multiplied by it, so that skeletons of different sizes
+  // weigh alike (skeleton_position_scales).
+  torch::Tensor position_scale;
   torch::Tensor skeleton_index;   // [B] int64 into `parents` / `feet`
   // Per skeleton: parents padded to J (padding joints hang off joint 0) and
   // foot joint indices.
@@ -70,6 +75,13 @@ struct LossInputs {
   // velocity term: their difference quotient is mostly float rounding.
   double velocity_min_dt_s = 1.0 / 240.0;
 };
+
+// Per skeleton of a dataset: the mean size over its topologies divided by
+// this skeleton's topology's size, where a skeleton's size is its longest
+// chain of bones from the root (cm, the first skeleton of each topology).
+// A chicken's centimetre then counts as much of its body as a human's does.
+// Empty when the skeletons share one topology (every scale would be 1).
+std::vector<double> skeleton_position_scales(const std::vector<motion::Skeleton>& skeletons);
 
 // Joints that were not decoded keep their ground-truth rotation in the FK of
 // the prediction, so L_FK measures only the decoded joints' effect.

@@ -20,6 +20,7 @@
 
 #include "funphase/data/dataset.h"
 #include "funphase/data/loaders.h"
+#include "funphase/data/sources.h"
 #include "funphase/motion/skeleton.h"
 #include "funphase/nn/config.h"
 #include "funphase/nn/funphase_model.h"
@@ -82,10 +83,14 @@ void validate(const TrainOptions& o);
 struct RunConfig {
   nn::FunPhaseConfig model;
   TrainOptions train;
-  std::string data_path;           // what `--data` was ("synthetic" for the embedded set)
-  std::string data_format = "auto";
-  std::string label_pattern;
+  // What `--data` named: one source per folder ("synthetic" for the
+  // embedded set), names resolved (data/sources.h).
+  std::vector<data::DataSource> sources;
   data::DatasetOptions dataset;
+  // Fine-tuning: the run whose weights this one starts from (its model
+  // config is this one's), and run_fingerprint of it when it started; "" = from scratch.
+  std::string init_run;
+  std::string init_fingerprint;
 };
 
 namespace run_files {
@@ -126,12 +131,14 @@ std::vector<SkeletonCodes> load_skeletons(const std::filesystem::path& dir);
 std::vector<SkeletonCodes> compute_skeleton_codes(const nn::FunPhaseConfig& config,
                                                   const std::vector<motion::Skeleton>& skeletons);
 
-// The root normalisation of `stats` as float32 tensors [3] on `device`:
-// normalised = (root_cm - mean) / std.
+// The root normalisation of windows on `skeleton` (stats.root_of: its
+// topology's, the pooled one for a skeleton the run never saw) as float32
+// tensors [3] on `device`: normalised = (root_cm - mean) / std.
 struct RootStats {
   torch::Tensor mean, std;
 };
-RootStats root_stats(const data::NormalizationStats& stats, torch::Device device = torch::kCPU);
+RootStats root_stats(const data::NormalizationStats& stats, const motion::Skeleton& skeleton,
+                     torch::Device device = torch::kCPU);
 
 // A trained model loaded for inference (eval mode, no gradients needed).
 struct TrainedModel {
@@ -150,5 +157,11 @@ TrainedModel load_trained_model(const std::filesystem::path& dir, torch::Device 
 // Index of the training skeleton with the same topology as `skeleton`;
 // throws funphase::Error naming `source` when none matches.
 int64_t match_skeleton(const TrainedModel& trained, const motion::Skeleton& skeleton, const std::string& source);
+// As match_skeleton, but a skeleton the run never trained on is added to
+// trained.skeletons with joint codes computed for it from the run's model
+// config (heat-diffusion codes read any graph; zero-shot use of a new
+// skeleton), and its index returned. Throws funphase::Error naming `source`
+// when the codes cannot be computed (a Laplacian code wider than the graph).
+int64_t skeleton_for(TrainedModel& trained, const motion::Skeleton& skeleton, const std::string& source);
 
 }  // namespace funphase::train

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <random>
 #include <string>
 #include <vector>
@@ -65,10 +66,36 @@ ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::M
                                               const std::vector<data::WindowRef>& refs, const LossWeights& weights,
                                               torch::Device device, int64_t batch_size = 32);
 
-// One training step's windows: opt.batch_size refs drawn uniformly from
-// `train_refs`, each played at a speed from [1 - opt.speed_augment,
-// 1 + opt.speed_augment] when that is on (no speed is drawn when it is off,
-// so such runs sample as before). Shared by the autoencoder and DeepPhase trainers.
+// The windows training draws from, grouped by source (the clips' skeleton
+// name, data/sources.h), so that every source gets its weight's share of a
+// batch whatever its clip count: a 4-clip chicken beside 2,000 human clips.
+class TrainingWindows {
+ public:
+  // `weights`: source name -> relative share (> 0); a source not named
+  // weighs 1. Sources without train windows are left out.
+  TrainingWindows(const data::MotionDataset& dataset, const std::vector<data::WindowRef>& train_refs,
+                  const std::map<std::string, double>& weights = {});
+  // One window: with one source uniformly over all of them (one draw of
+  // `rng`, as runs drew before sources existed); with several a source by
+  // its share (one draw), then one of its windows uniformly (another).
+  data::WindowRef draw(std::mt19937_64& rng) const;
+  const std::vector<std::string>& sources() const { return names_; }
+  // Per source of sources(): its share of a batch (they sum to 1).
+  const std::vector<double>& shares() const { return shares_; }
+
+ private:
+  std::vector<std::string> names_;
+  std::vector<double> shares_, cumulative_;
+  std::vector<std::vector<data::WindowRef>> refs_;
+};
+
+// One training step's windows: opt.batch_size refs drawn from `windows`,
+// each played at a speed from [1 - opt.speed_augment, 1 + opt.speed_augment]
+// when that is on (no speed is drawn when it is off, so such runs sample as
+// before). Shared by the autoencoder and DeepPhase trainers.
+std::vector<data::WindowRef> draw_training_windows(const data::MotionDataset& dataset, const TrainingWindows& windows,
+                                                   const TrainOptions& opt, std::mt19937_64& rng);
+// The same from every source alike (weights 1).
 std::vector<data::WindowRef> draw_training_windows(const data::MotionDataset& dataset,
                                                    const std::vector<data::WindowRef>& train_refs,
                                                    const TrainOptions& opt, std::mt19937_64& rng);

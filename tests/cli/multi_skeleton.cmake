@@ -1,0 +1,21 @@
+# One model on several skeletons (docs/multi-skeleton.md): two --data sources
+# at one rate, their names, the errors, evaluation on one of them, and a
+# fine-tune (--init) on a skeleton.
+set(CHICKEN ${FUNPHASE_SHARED_DATA}/truebones_chicken)
+cli_test(train_two_sources 0 "4 clips from .*truebones_chicken.* as 'truebones_chicken'"
+  SETUP cli_multi REQUIRES cli_clean
+  COMMAND train --config tiny --data synthetic --data ${CHICKEN} --out ${OUT}/multi --fps 30 --window 30 --stride 10
+          --steps 10 --batch-size 8 --val-every 0 --checkpoint-every 10)
+cli_test(train_sources_at_two_rates 1 "different frame rates .*pass --fps"
+  COMMAND train --config tiny --data ${CHICKEN} --data ${FUNPHASE_SHARED_DATA}/mann_dog/bvh/D1_001_KAN01_001.bvh
+          --out ${OUT}/never --steps 1)
+cli_test(train_sources_one_name 1 "are both named 'synthetic'"
+  COMMAND train --config tiny --data synthetic --data synthetic --out ${OUT}/never --steps 1)
+cli_test(eval_one_of_two_sources 0 "\\| FunPhase-8C \\|" REQUIRES cli_multi
+  COMMAND eval --data ${CHICKEN} --runs ${OUT}/multi --split all --no-inbetween --no-superres --no-pca
+          --out ${OUT}/multi_eval)
+cli_test(train_init 0 "trained 5 steps" REQUIRES cli_multi
+  COMMAND train --init ${OUT}/multi --data ${CHICKEN} --out ${OUT}/finetuned --fps 30 --window 30 --stride 10
+          --steps 5 --batch-size 8 --val-every 0)
+cli_test(train_init_with_config 1 "--init takes the model of"
+  COMMAND train --init ${OUT}/multi --config small --data ${CHICKEN} --out ${OUT}/never --steps 1)
