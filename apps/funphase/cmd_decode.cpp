@@ -13,7 +13,7 @@ namespace funphase::cli::cmd_decode {
 namespace {
 
 struct DecodeArgs {
-  std::string run, phases, out, device = "cpu";
+  std::string run, phases, out, device = "cpu", skeleton;
   double fps = 0;
 };
 
@@ -24,6 +24,9 @@ std::function<int()> setup(CLI::App& sub) {
   sub.add_option("--out", a->out, "BVH file to write")->required();
   sub.add_option("--fps", a->fps, "output frame rate (0: the phases file's)")->capture_default_str();
   sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
+  sub.add_option("--skeleton", a->skeleton,
+                 "decode on the run's skeleton of this name (a --data source of a multi-skeleton run) instead of "
+                 "the one the phases were encoded on: the same latent motion on another body");
   return [a] {
     auto trained = train::load_trained_model(a->run, parse_device(a->device));
     nlohmann::json json;
@@ -40,6 +43,7 @@ std::function<int()> setup(CLI::App& sub) {
       throw InputError(a->phases, 0, "has " + std::to_string(code.windows.front().shift.size(0)) +
                                          " channels; the run's model has " + std::to_string(trained.config.model.channels));
     }
+    if (!a->skeleton.empty()) code.skeleton = train::skeleton_named(trained, a->skeleton);
     const auto& skeleton = trained.skeletons[static_cast<size_t>(code.skeleton)].skeleton;
     auto clip = train::decode_clip(trained, code, skeleton, a->fps > 0 ? a->fps : code.fps);
     clip.name = std::filesystem::path(a->out).stem().string();

@@ -303,6 +303,18 @@ int64_t match_skeleton(const TrainedModel& trained, const motion::Skeleton& skel
               "') matches none of the run's training skeletons (" + trained.dir.string() + ")");
 }
 
+int64_t skeleton_named(const TrainedModel& trained, const std::string& name) {
+  std::string names;
+  for (size_t i = 0; i < trained.skeletons.size(); ++i) {
+    const auto& s = trained.skeletons[i].skeleton;
+    if (s.name == name) return static_cast<int64_t>(i);
+    if (names.find("'" + s.name + "'") == std::string::npos)
+      names += (names.empty() ? "" : ", ") + ("'" + s.name + "'");
+  }
+  throw Error(trained.dir.string() + " has no skeleton named '" + name + "'; its skeletons are " +
+              (names.empty() ? std::string("unnamed") : names));
+}
+
 int64_t skeleton_for(TrainedModel& trained, const motion::Skeleton& skeleton, const std::string& source) {
   for (size_t i = 0; i < trained.skeletons.size(); ++i) {
     if (trained.skeletons[i].skeleton.same_topology(skeleton)) return static_cast<int64_t>(i);

@@ -19,3 +19,14 @@ cli_test(train_init 0 "trained 5 steps" REQUIRES cli_multi
           --steps 5 --batch-size 8 --val-every 0)
 cli_test(train_init_with_config 1 "--init takes the model of"
   COMMAND train --init ${OUT}/multi --config small --data ${CHICKEN} --out ${OUT}/never --steps 1)
+# The same latent motion on another body: a biped jog encoded by the
+# two-skeleton run, decoded on its chicken.
+cli_test(encode_on_two_sources 0 "per-frame manifold" SETUP cli_multi_phases REQUIRES "cli_multi;cli_input"
+  COMMAND encode ${OUT}/multi ${OUT}/jog.bvh --out ${OUT}/jog_multi.json)
+cli_test(decode_on_named_skeleton 0 "wrote .*jog_as_chicken.bvh" SETUP cli_multi_decoded REQUIRES cli_multi_phases
+  COMMAND decode ${OUT}/multi ${OUT}/jog_multi.json --skeleton truebones_chicken --out ${OUT}/jog_as_chicken.bvh)
+cli_test(decoded_on_named_skeleton_has_its_joints 0 "skeleton: 40 joints, root Bip01_Pelvis" REQUIRES cli_multi_decoded
+  COMMAND info ${OUT}/jog_as_chicken.bvh)
+cli_test(decode_unknown_skeleton 1 "has no skeleton named 'horse'; its skeletons are 'synthetic', 'truebones_chicken'"
+  REQUIRES cli_multi_phases
+  COMMAND decode ${OUT}/multi ${OUT}/jog_multi.json --skeleton horse --out ${OUT}/never.bvh)

@@ -157,6 +157,9 @@ TrainedModel load_trained_model(const std::filesystem::path& dir, torch::Device 
 // Index of the training skeleton with the same topology as `skeleton`;
 // throws funphase::Error naming `source` when none matches.
 int64_t match_skeleton(const TrainedModel& trained, const motion::Skeleton& skeleton, const std::string& source);
+// Index of the first training skeleton named `name` (its data source's
+// name, data/sources.h); throws funphase::Error listing the run's names.
+int64_t skeleton_named(const TrainedModel& trained, const std::string& name);
 // As match_skeleton, but a skeleton the run never trained on is added to
 // trained.skeletons with joint codes computed for it from the run's model
 // config (heat-diffusion codes read any graph; zero-shot use of a new
