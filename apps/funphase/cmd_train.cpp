@@ -28,6 +28,7 @@ struct TrainArgs {
   std::string out;
   bool resume = false;
   std::string init;  // --init RUN: fine-tune from that run's weights
+  std::string joint_code;  // --joint-code: overrides the preset's
   bool function_ae = false;
   std::string model = "funphase";  // funphase, function-ae, deepphase
   std::string device = "cpu";
@@ -69,8 +70,11 @@ void check_one_rate(const std::vector<data::DataSource>& sources, const data::Da
   }
 }
 
+// `model`: the FunPhase model to be trained (nullptr for DeepPhase), whose
+// joint code must suit the skeletons; checked before anything is said.
 data::MotionDataset load_dataset(const TrainArgs& a, const std::vector<data::DataSource>& sources,
-                                 data::DatasetOptions& options, double window_seconds) {
+                                 data::DatasetOptions& options, double window_seconds,
+                                 const nn::FunPhaseConfig* model = nullptr) {
   data::CacheOptions cache;
   cache.dir = a.cache_dir;
   cache.enabled = !a.no_cache;
@@ -78,6 +82,11 @@ data::MotionDataset load_dataset(const TrainArgs& a, const std::vector<data::Dat
   std::vector<std::string> lines;  // said once the sources are known to fit together
   auto loaded = data::load_sources(sources, cache, [&lines](const std::string& line) { lines.push_back(line); });
   check_one_rate(sources, options, loaded.clips);
+  if (model && !a.resume) {
+    std::vector<motion::Skeleton> skeletons;
+    for (const auto& c : loaded.clips) skeletons.push_back(c.skeleton);
+    train::check_joint_code(*model, skeletons);
+  }
   for (const auto& line : lines)
     if (speak) std::fprintf(stderr, "funphase train: %s\n", line.c_str());
   if (const auto group = default_process_group(); group && speak) {
@@ -164,6 +173,12 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
       config.model = nn::load_preset(a.config);
     }
     if (a.function_ae || a.model == "function-ae") config.model.use_phase = false;
+    if (!a.joint_code.empty()) {
+      if (!a.init.empty() && a.joint_code != config.model.joint_code)
+        throw Error("--joint-code " + a.joint_code + ": the --init run's model uses " + config.model.joint_code);
+      config.model.joint_code = a.joint_code;
+      config.model.validate("--joint-code");
+    }
     config.train = a.train;
     config.sources = data::resolve_sources(data::sources_from_arguments(a.data, a.format, a.label_pattern));
     config.dataset = a.dataset;
@@ -172,7 +187,7 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
     }
   }
   auto device = training_device(a.device);
-  auto dataset = load_dataset(a, config.sources, config.dataset, config.model.window_seconds);
+  auto dataset = load_dataset(a, config.sources, config.dataset, config.model.window_seconds, &config.model);
   print_result(a, train::train_autoencoder(config, dataset, a.out, device, a.resume, command_reporting("train")));
   return 0;
 }
@@ -194,6 +209,9 @@ std::function<int()> setup(CLI::App& sub) {
   sub.add_option("--init", a->init,
                  "fine-tune: start from this FunPhase run's weights and model (a fresh optimizer and schedule), "
                  "e.g. on a skeleton it never saw");
+  sub.add_option("--joint-code", a->joint_code,
+                 "laplacian (one skeleton) or heat (heat diffusion, for several skeletons: supp. 7.1); default: the preset's")
+      ->check(CLI::IsMember({"laplacian", "heat"}));
   sub.add_flag("--function-ae", a->function_ae, "train the Function AE ablation (same as --model function-ae)");
   sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
   sub.add_option("--format", a->format, "auto, bandai, 100style, dog, generic, synthetic (every --data folder)")

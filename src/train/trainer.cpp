@@ -154,6 +154,18 @@ StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const 
 
 }  // namespace
 
+void check_joint_code(const nn::FunPhaseConfig& model, const std::vector<motion::Skeleton>& skeletons) {
+  if (model.joint_code != "laplacian") return;
+  for (const auto& s : skeletons) {
+    if (!s.same_topology(skeletons.front())) {
+      throw Error("model " + model.preset + ": the Laplacian joint code cannot be shared by skeletons of different "
+                  "graphs ('" + skeletons.front().name + "', " + std::to_string(skeletons.front().num_joints()) +
+                  " joints, and '" + s.name + "', " + std::to_string(s.num_joints()) +
+                  "): train with --joint-code heat (heat diffusion, supp. 7.1)");
+    }
+  }
+}
+
 TrainingWindows::TrainingWindows(const data::MotionDataset& dataset, const std::vector<data::WindowRef>& train_refs,
                                  const std::map<std::string, double>& weights) {
   for (const auto& ref : train_refs) {
@@ -328,6 +340,7 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
                 std::to_string(dataset.options().window_frames) + " frames");
   }
   if (!resume) check_time_frequencies(config.model, dataset);
+  if (!resume) check_joint_code(config.model, dataset.skeletons());
   if (resume) data::check_same_dataset(dir, dataset.meta(), data::describe_sources(config.sources));
   check_window_seconds(config.model, dataset);
   fs::create_directories(dir);

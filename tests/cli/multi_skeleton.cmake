@@ -4,11 +4,13 @@
 set(CHICKEN ${FUNPHASE_SHARED_DATA}/truebones_chicken)
 cli_test(train_two_sources 0 "4 clips from .*truebones_chicken.* as 'truebones_chicken'"
   SETUP cli_multi REQUIRES cli_clean
-  COMMAND train --config tiny --data synthetic --data ${CHICKEN} --out ${OUT}/multi --fps 30 --window 30 --stride 10
+  COMMAND train --config tiny --joint-code heat --data synthetic --data ${CHICKEN} --out ${OUT}/multi --fps 30 --window 30 --stride 10
           --steps 10 --batch-size 8 --val-every 0 --checkpoint-every 10)
 cli_test(train_sources_at_two_rates 1 "different frame rates .*pass --fps"
   COMMAND train --config tiny --data ${CHICKEN} --data ${FUNPHASE_SHARED_DATA}/mann_dog/bvh/D1_001_KAN01_001.bvh
           --out ${OUT}/never --steps 1)
+cli_test(train_two_graphs_laplacian 1 "Laplacian joint code cannot be shared .*--joint-code heat"
+  COMMAND train --config tiny --data synthetic --data ${CHICKEN} --out ${OUT}/never --fps 30 --window 30 --steps 1)
 cli_test(train_sources_one_name 1 "are both named 'synthetic'"
   COMMAND train --config tiny --data synthetic --data synthetic --out ${OUT}/never --steps 1)
 cli_test(eval_one_of_two_sources 0 "\\| FunPhase-8C \\|" REQUIRES cli_multi

@@ -66,6 +66,14 @@ ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::M
                                               const std::vector<data::WindowRef>& refs, const LossWeights& weights,
                                               torch::Device device, int64_t batch_size = 32);
 
+// Laplacian eigenvectors of different graphs have unrelated signs and
+// orders, so a joint's code would mean nothing across skeletons; the paper
+// uses heat diffusion from shared random probes for sets of graphs (supp.
+// 7.1). Throws funphase::Error (asking for --joint-code heat) when `model`
+// uses the Laplacian code and `skeletons` are of more than one topology.
+// train_autoencoder checks it for new runs.
+void check_joint_code(const nn::FunPhaseConfig& model, const std::vector<motion::Skeleton>& skeletons);
+
 // The windows training draws from, grouped by source (the clips' skeleton
 // name, data/sources.h), so that every source gets its weight's share of a
 // batch whatever its clip count: a 4-clip chicken beside 2,000 human clips.
