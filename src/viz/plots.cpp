@@ -199,6 +199,45 @@ void plot_manifold_pca(const torch::Tensor& manifold, const torch::Tensor& raw, 
   render(s.str(), dir.path, tmp, png);
 }
 
+Pca plot_shared_manifold(const std::vector<torch::Tensor>& manifolds, const std::vector<std::string>& labels,
+                         const std::string& title, const fs::path& png, const PlotSize& size) {
+  if (manifolds.size() < 2 || labels.size() != manifolds.size())
+    throw Error("a shared manifold plot needs two clips or more, each with a label");
+  for (const auto& m : manifolds)
+    if (m.dim() != 2 || m.size(1) != manifolds.front().size(1))
+      throw Error("a shared manifold plot needs manifolds [T, 2C] of one channel count");
+  Pca p = pca(torch::cat(manifolds, 0), 3, false);
+  TempDir dir;
+  std::vector<std::string> files;
+  int64_t first = 0;
+  for (size_t i = 0; i < manifolds.size(); ++i) {
+    const int64_t T = manifolds[i].size(0);
+    auto rows = p.projected.slice(0, first, first + T);
+    auto column = [&](int64_t c) { return c < rows.size(1) ? rows.select(1, c) : torch::zeros({T}, torch::kFloat64); };
+    files.push_back((dir.path / ("clip" + std::to_string(i) + ".dat")).string());
+    write_columns(files.back(), {column(0), column(1), column(2)});
+    first += T;
+  }
+  const fs::path tmp = temp_png_for(png);
+  std::ostringstream s;
+  s << header(tmp, size) << "set multiplot layout 1,2 title " << quote(title) << "\n"
+    << "set xlabel 'PC1'\nset ylabel 'PC2'\nset zlabel 'PC3'\nset view 60,35\nset key top left\n";
+  auto plot = [&](const char* command, const char* columns) {
+    s << command << " ";
+    for (size_t i = 0; i < files.size(); ++i)
+      s << (i ? ", " : "") << quote(files[i]) << " using " << columns << " with lines lw 2 lc " << i + 1
+        << " title " << quote(labels[i]);
+    s << "\n";
+  };
+  s << "set size ratio -1\nset title " << quote("PC1-PC2 (" + percent(p.explained, 0) + " + " + percent(p.explained, 1) +
+                                                    " of the variance of all clips)") << "\n";
+  plot("plot", "1:2");
+  s << "set size ratio 0\nset title " << quote("PC1-PC2-PC3 (3D; PC3 " + percent(p.explained, 2) + ")") << "\n";
+  plot("splot", "1:2:3");
+  render(s.str(), dir.path, tmp, png);
+  return p;
+}
+
 void plot_phase_parameters(const torch::Tensor& shift, const torch::Tensor& amplitude, const torch::Tensor& frequency,
                            const torch::Tensor& offset, double fps, const std::string& title, const fs::path& png,
                            const PlotSize& size) {

@@ -48,3 +48,10 @@ cli_test(view_missing_file 1 "nothing.bvh: no such file or folder" REQUIRES cli_
   COMMAND view ${OUT}/nothing.bvh)
 cli_test(view_bad_port 1 "port 70000 out of range" REQUIRES cli_input
   COMMAND view ${OUT}/jog.bvh --port 70000)
+# Clips of two skeletons of one run in one phase space (the two-skeleton run
+# of multi_skeleton.cmake: a biped jog and the Truebones chicken's walk).
+cli_test(plot_shared_manifold 0 "shared_manifold_pca.png \\(2 clips in one PCA"
+  SETUP cli_viz_shared REQUIRES "cli_multi;cli_input"
+  COMMAND plot-manifold ${OUT}/multi ${OUT}/jog.bvh ${FUNPHASE_SHARED_DATA}/truebones_chicken/Chicken_Walk.bvh
+          --out ${OUT}/plots_shared --size 1200x700)
+viz_check(plot_shared_manifold_png cli_viz_shared ${OUT}/plots_shared/shared_manifold_pca.png png 1200 700)

@@ -52,6 +52,15 @@ PlotSize parse_size(const std::string& text, const std::string& option);
 void plot_manifold_pca(const torch::Tensor& manifold, const torch::Tensor& raw, double fps, const std::string& title,
                        const std::filesystem::path& png, const PlotSize& size = {});
 
+// Several motions in one phase space (WalkTheDog's shared manifold across
+// species): one PCA fitted on every row of `manifolds` (each [T_i, 2C], one
+// clip each, the same C), each clip's PC1-PC2 and PC1-PC2-PC3 path drawn in
+// its own colour with its `labels` entry as key. Returns the PCA (rows in
+// clip order). Throws funphase::Error for fewer than two clips or channel
+// counts that differ.
+Pca plot_shared_manifold(const std::vector<torch::Tensor>& manifolds, const std::vector<std::string>& labels,
+                         const std::string& title, const std::filesystem::path& png, const PlotSize& size = {});
+
 // Four stacked panels over time (s): phase shift (cycles), amplitude,
 // frequency, offset, one line per channel. Each tensor is [T, C] at `fps`.
 void plot_phase_parameters(const torch::Tensor& shift, const torch::Tensor& amplitude, const torch::Tensor& frequency,
