@@ -1,5 +1,6 @@
 #include "funphase/data/sources.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -130,6 +131,23 @@ std::vector<DataSource> sources_from_json(const json& list, const std::string& w
   for (size_t i = 0; i < list.size(); ++i)
     out.push_back(source_from_json(list[i], where + "[" + std::to_string(i) + "]"));
   return out;
+}
+
+std::vector<std::vector<int64_t>> clips_by_source(const std::vector<Clip>& clips, std::vector<std::string>* names) {
+  std::vector<std::string> seen;
+  std::vector<std::vector<int64_t>> members;
+  for (int64_t i = 0; i < static_cast<int64_t>(clips.size()); ++i) {
+    const auto& name = clips[static_cast<size_t>(i)].skeleton.name;
+    const auto it = std::find(seen.begin(), seen.end(), name);
+    if (it == seen.end()) {
+      seen.push_back(name);
+      members.push_back({i});
+    } else {
+      members[static_cast<size_t>(it - seen.begin())].push_back(i);
+    }
+  }
+  if (names) *names = seen;
+  return members;
 }
 
 std::map<std::string, double> source_weights(const std::vector<DataSource>& sources) {

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "funphase/data/dataset.h"
+#include "funphase/data/sources.h"
 
 namespace funphase::data {
 namespace {
@@ -63,20 +64,8 @@ std::vector<Split> split_clips(const std::vector<Clip>& clips, const DatasetOpti
   validate_dataset_options(options);
   // Each source (skeleton name) is split on its own, in first-seen order, so
   // that a source's held-out clips are the same whatever it is trained beside.
-  std::vector<std::string> names;
-  std::vector<std::vector<int64_t>> members;
-  for (int64_t i = 0; i < static_cast<int64_t>(clips.size()); ++i) {
-    const auto& name = clips[static_cast<size_t>(i)].skeleton.name;
-    auto it = std::find(names.begin(), names.end(), name);
-    if (it == names.end()) {
-      names.push_back(name);
-      members.emplace_back();
-      it = names.end() - 1;
-    }
-    members[static_cast<size_t>(it - names.begin())].push_back(i);
-  }
   std::vector<Split> splits(clips.size(), Split::Train);
-  for (const auto& group : members) {
+  for (const auto& group : clips_by_source(clips)) {
     std::vector<const Clip*> part;
     for (int64_t i : group) part.push_back(&clips[static_cast<size_t>(i)]);
     const auto got = split_group(part, options);

@@ -168,15 +168,17 @@ void check_joint_code(const nn::FunPhaseConfig& model, const std::vector<motion:
 
 TrainingWindows::TrainingWindows(const data::MotionDataset& dataset, const std::vector<data::WindowRef>& train_refs,
                                  const std::map<std::string, double>& weights) {
-  for (const auto& ref : train_refs) {
-    const auto& name = dataset.clips()[static_cast<size_t>(ref.clip)].skeleton.name;
-    auto it = std::find(names_.begin(), names_.end(), name);
-    if (it == names_.end()) {
-      names_.push_back(name);
-      refs_.emplace_back();
-      it = names_.end() - 1;
-    }
-    refs_[static_cast<size_t>(it - names_.begin())].push_back(ref);
+  std::vector<std::string> names;
+  const auto groups = data::clips_by_source(dataset.clips(), &names);
+  std::vector<size_t> group_of(dataset.clips().size());
+  for (size_t g = 0; g < groups.size(); ++g)
+    for (int64_t c : groups[g]) group_of[static_cast<size_t>(c)] = g;
+  std::vector<std::vector<data::WindowRef>> refs(groups.size());
+  for (const auto& ref : train_refs) refs[group_of[static_cast<size_t>(ref.clip)]].push_back(ref);
+  for (size_t g = 0; g < groups.size(); ++g) {  // sources without train windows are left out
+    if (refs[g].empty()) continue;
+    names_.push_back(names[g]);
+    refs_.push_back(std::move(refs[g]));
   }
   if (names_.empty()) throw Error("no training windows to draw from");
   double total = 0;

@@ -61,6 +61,11 @@ std::vector<DataSource> sources_from_arguments(const std::vector<std::string>& a
 nlohmann::json sources_to_json(const std::vector<DataSource>& sources);
 std::vector<DataSource> sources_from_json(const nlohmann::json& list, const std::string& where);
 
+// The clips of each source (those sharing a skeleton name), in first-seen
+// order: indices into `clips`; `names` (when given) gets the names in the same order.
+std::vector<std::vector<int64_t>> clips_by_source(const std::vector<Clip>& clips,
+                                                  std::vector<std::string>* names = nullptr);
+
 // name -> weight of every source (what training draws batches by).
 std::map<std::string, double> source_weights(const std::vector<DataSource>& sources);
 
