@@ -103,9 +103,14 @@ data::MotionDataset load_dataset(const TrainArgs& a, const std::vector<data::Dat
 
 void print_result(const TrainArgs& a, const train::TrainResult& result) {
   if (!primary_process()) return;
-  std::printf("trained %lld steps (%.1f windows/s); validation: position %.2f cm, rotation %.4f rad\n",
-              static_cast<long long>(result.steps_done), result.windows_per_second, result.val.position_error_cm,
-              result.val.rotation_error_rad);
+  if (result.val.windows == 0) {  // e.g. a 4-clip set whose val share rounds to no clip
+    std::printf("trained %lld steps (%.1f windows/s); validation: none (no validation windows)\n",
+                static_cast<long long>(result.steps_done), result.windows_per_second);
+  } else {
+    std::printf("trained %lld steps (%.1f windows/s); validation: position %.2f cm, rotation %.4f rad\n",
+                static_cast<long long>(result.steps_done), result.windows_per_second, result.val.position_error_cm,
+                result.val.rotation_error_rad);
+  }
   std::printf("run folder: %s\n", a.out.c_str());
 }
 
