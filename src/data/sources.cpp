@@ -150,6 +150,17 @@ std::vector<std::vector<int64_t>> clips_by_source(const std::vector<Clip>& clips
   return members;
 }
 
+std::vector<std::vector<WindowRef>> windows_by_source(const MotionDataset& dataset, const std::vector<WindowRef>& refs,
+                                                     std::vector<std::string>* names) {
+  const auto groups = clips_by_source(dataset.clips(), names);
+  std::vector<size_t> group_of(dataset.clips().size());
+  for (size_t g = 0; g < groups.size(); ++g)
+    for (int64_t c : groups[g]) group_of[static_cast<size_t>(c)] = g;
+  std::vector<std::vector<WindowRef>> out(groups.size());
+  for (const auto& ref : refs) out[group_of[static_cast<size_t>(ref.clip)]].push_back(ref);
+  return out;
+}
+
 std::map<std::string, double> source_weights(const std::vector<DataSource>& sources) {
   std::map<std::string, double> out;
   for (const auto& s : sources) out[s.name] = s.weight;

@@ -169,13 +169,8 @@ void check_joint_code(const nn::FunPhaseConfig& model, const std::vector<motion:
 TrainingWindows::TrainingWindows(const data::MotionDataset& dataset, const std::vector<data::WindowRef>& train_refs,
                                  const std::map<std::string, double>& weights) {
   std::vector<std::string> names;
-  const auto groups = data::clips_by_source(dataset.clips(), &names);
-  std::vector<size_t> group_of(dataset.clips().size());
-  for (size_t g = 0; g < groups.size(); ++g)
-    for (int64_t c : groups[g]) group_of[static_cast<size_t>(c)] = g;
-  std::vector<std::vector<data::WindowRef>> refs(groups.size());
-  for (const auto& ref : train_refs) refs[group_of[static_cast<size_t>(ref.clip)]].push_back(ref);
-  for (size_t g = 0; g < groups.size(); ++g) {  // sources without train windows are left out
+  auto refs = data::windows_by_source(dataset, train_refs, &names);
+  for (size_t g = 0; g < refs.size(); ++g) {  // sources without train windows are left out
     if (refs[g].empty()) continue;
     names_.push_back(names[g]);
     refs_.push_back(std::move(refs[g]));
@@ -384,6 +379,23 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
                                });
 }
 
+namespace {
+
+// With several sources, each one's held-out quality on its own (as many
+// windows as the pooled test, 4·val_windows, spread over its test split):
+// {name: metrics}; empty with one source.
+json test_by_source(const data::MotionDataset& dataset, int64_t val_windows, const WindowEvaluator& evaluate) {
+  std::vector<std::string> names;
+  const auto refs = data::windows_by_source(dataset, dataset.windows(data::Split::Test), &names);
+  json out = json::object();
+  if (refs.size() < 2) return out;
+  for (size_t g = 0; g < refs.size(); ++g)
+    if (!refs[g].empty()) out[names[g]] = metrics_json(evaluate(spread(refs[g], 4 * val_windows)));
+  return out;
+}
+
+}  // namespace
+
 TrainResult run_autoencoder_steps(const DriverOptions& driver, DriverHooks hooks, torch::nn::Module& model,
                                   torch::optim::Optimizer& optimizer, int64_t first_step, const TrainOptions& opt,
                                   const data::MotionDataset& dataset, const fs::path& dir,
@@ -411,6 +423,8 @@ TrainResult run_autoencoder_steps(const DriverOptions& driver, DriverHooks hooks
   extra["val"] = metrics_json(result.val);
   extra["test"] = metrics_json(test);
   extra["train_windows_per_second"] = result.windows_per_second;
+  const auto by_source = test_by_source(dataset, opt.val_windows, evaluate);
+  if (!by_source.empty()) extra["test_by_source"] = by_source;
   write_text_atomically(dir / run_files::kMetrics, extra.dump(2) + "\n");
   return result;
 }

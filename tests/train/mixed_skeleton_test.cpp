@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include "data/data_test_util.h"
+#include "funphase/core/atomic_file.h"
 #include "funphase/data/batch.h"
 #include "funphase/data/loaders.h"
 #include "funphase/data/synthetic.h"
@@ -14,6 +15,7 @@
 #include "funphase/train/run.h"
 #include "funphase/train/trainer.h"
 #include "support/test_paths.h"
+#include "train/train_fixtures.h"
 
 using namespace funphase;
 using namespace funphase::train;
@@ -100,7 +102,7 @@ namespace {
 
 // Clips on test_skeleton(6) named "humans" (`humans` of them) and on
 // test_skeleton(4) named "birds" (`birds`), all in the train split.
-data::MotionDataset two_sources(int humans, int birds) {
+data::MotionDataset two_sources(int humans, int birds, double test_fraction = 0) {
   std::vector<data::Clip> clips;
   for (int i = 0; i < humans; ++i) {
     auto c = funphase::testing::walking_clip("h" + std::to_string(i), 40, 6, 0.1 * i, 2.0);
@@ -116,7 +118,7 @@ data::MotionDataset two_sources(int humans, int birds) {
   o.window_frames = 10;
   o.stride = 2;
   o.val_fraction = 0;
-  o.test_fraction = 0;
+  o.test_fraction = test_fraction;
   return data::MotionDataset(std::move(clips), o);
 }
 
@@ -192,5 +194,27 @@ TEST(MixedSkeletons, AnUnseenSkeletonIsEncodedZeroShotWithCodesComputedForIt) {
   const auto expected = compute_skeleton_codes(config, {funphase::testing::test_skeleton(5)}).front().codes;
   EXPECT_TRUE(torch::equal(trained.skeletons[1].codes, expected));
   EXPECT_EQ(skeleton_for(trained, funphase::testing::test_skeleton(5), "clip"), 1);  // added once
+  std::filesystem::remove_all(dir);
+}
+
+TEST(MixedSkeletons, MetricsScoreEachSourcesHeldOutClipsOnItsOwn) {
+  const auto dir = funphase::testing::temp_dir("test_by_source");
+  auto config = funphase::train::testing::tiny_config(2);
+  config.model.joint_code = "heat";
+  train_autoencoder(config, two_sources(4, 4, 0.25), dir, torch::kCPU, false);
+  auto metrics = nlohmann::json::parse(funphase::read_file(dir / run_files::kMetrics));
+  ASSERT_TRUE(metrics.contains("test_by_source")) << metrics.dump();
+  const auto& by = metrics.at("test_by_source");
+  ASSERT_EQ(by.size(), 2u);
+  const auto humans = by.at("humans").at("windows").get<int64_t>();
+  const auto birds = by.at("birds").at("windows").get<int64_t>();
+  EXPECT_GT(humans, 0);
+  EXPECT_GT(birds, 0);
+  // One clip of four per source is held out: the pooled test is both.
+  EXPECT_EQ(metrics.at("test").at("windows").get<int64_t>(), humans + birds);
+  // With one source there is nothing to break down.
+  std::filesystem::remove_all(dir);
+  train_autoencoder(funphase::train::testing::tiny_config(2), two_sources(4, 0, 0.25), dir, torch::kCPU, false);
+  EXPECT_FALSE(nlohmann::json::parse(funphase::read_file(dir / run_files::kMetrics)).contains("test_by_source"));
   std::filesystem::remove_all(dir);
 }

@@ -19,6 +19,7 @@
 
 #include "funphase/data/cache.h"
 #include "funphase/data/clip.h"
+#include "funphase/data/dataset.h"
 
 namespace funphase::data {
 
@@ -65,6 +66,12 @@ std::vector<DataSource> sources_from_json(const nlohmann::json& list, const std:
 // order: indices into `clips`; `names` (when given) gets the names in the same order.
 std::vector<std::vector<int64_t>> clips_by_source(const std::vector<Clip>& clips,
                                                   std::vector<std::string>* names = nullptr);
+
+// `refs` (windows of `dataset`) grouped as clips_by_source groups its clips,
+// in that order, each group in the order of `refs`; a source with no window
+// in `refs` gets an empty group.
+std::vector<std::vector<WindowRef>> windows_by_source(const MotionDataset& dataset, const std::vector<WindowRef>& refs,
+                                                     std::vector<std::string>* names = nullptr);
 
 // name -> weight of every source (what training draws batches by).
 std::map<std::string, double> source_weights(const std::vector<DataSource>& sources);
