@@ -59,6 +59,7 @@ void write_clip(const std::filesystem::path& file, const data::Clip& clip) {
 }
 
 void note_unseen_skeleton(const train::TrainedModel& trained, const data::Clip& clip, const std::string& command) {
+  if (trained.config.model.joint_code != "heat") return;  // refused instead (train::skeleton_for)
   for (const auto& s : trained.skeletons)
     if (s.skeleton.same_topology(clip.skeleton)) return;
   std::fprintf(stderr,

@@ -36,14 +36,16 @@ std::function<int()> setup(CLI::App& sub) {
       throw InputError(a->phases, 0, std::string("malformed JSON: ") + e.what());
     }
     auto code = train::clip_code_from_json(json, a->phases);
+    if (!a->skeleton.empty()) code.skeleton = train::skeleton_named(trained, a->skeleton);
     if (code.skeleton < 0 || code.skeleton >= static_cast<int64_t>(trained.skeletons.size())) {
-      throw InputError(a->phases, 0, "skeleton " + std::to_string(code.skeleton) + " is not one of the run's");
+      throw InputError(a->phases, 0, "skeleton " + std::to_string(code.skeleton) +
+                                         " is not one of the run's (phases encoded zero-shot on a skeleton it never "
+                                         "trained on cannot name it here: use reconstruct, or --skeleton NAME)");
     }
     if (code.windows.front().shift.size(0) != trained.config.model.channels) {
       throw InputError(a->phases, 0, "has " + std::to_string(code.windows.front().shift.size(0)) +
                                          " channels; the run's model has " + std::to_string(trained.config.model.channels));
     }
-    if (!a->skeleton.empty()) code.skeleton = train::skeleton_named(trained, a->skeleton);
     const auto& skeleton = trained.skeletons[static_cast<size_t>(code.skeleton)].skeleton;
     auto clip = train::decode_clip(trained, code, skeleton, a->fps > 0 ? a->fps : code.fps);
     clip.name = std::filesystem::path(a->out).stem().string();

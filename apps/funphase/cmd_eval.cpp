@@ -58,13 +58,14 @@ std::string normal_path(const std::string& p) {
   return s;
 }
 
-// The folder a run was trained on that --data names (a run trained on
-// several sources), else its first (or only) one; "" when it records none.
-std::string trained_on_data(const eval::Method& m, const std::string& data) {
+// The folder (and its format) a run was trained on that --data names (a run
+// trained on several sources), else its first (or only) one; "" when it
+// records none.
+std::pair<std::string, std::string> trained_on_data(const eval::Method& m, const std::string& data) {
   const auto d = m.describe();
-  for (const auto& p : d.value("data_sources", std::vector<std::string>()))
-    if (normal_path(p) == normal_path(data)) return p;
-  return d.value("data", std::string());
+  for (const auto& s : d.value("data_sources", nlohmann::json::array()))
+    if (normal_path(s.value("path", "")) == normal_path(data)) return {s.value("path", ""), s.value("format", "auto")};
+  return {d.value("data", std::string()), d.value("data_format", std::string())};
 }
 
 // --split all: the clips the PCA floor is fitted on are the runs' own
@@ -77,9 +78,7 @@ std::vector<data::Clip> runs_training_clips(const std::vector<eval::Method*>& ru
                                             const std::vector<data::Clip>& loaded) {
   std::string path, format;
   for (auto* m : runs) {
-    const auto d = m->describe();
-    const auto p = trained_on_data(*m, a.data);
-    auto f = d.value("data_format", std::string());
+    auto [p, f] = trained_on_data(*m, a.data);
     if (f.empty()) f = "auto";
     if (p.empty())
       throw Error("--split all: " + m->run_dir().string() +
@@ -162,7 +161,7 @@ std::vector<data::Clip> load_eval_clips(const EvalArgs& a, const std::vector<eva
   // A run's split is reproduced on this folder's clip list: only the folder
   // it was trained on gives back its held-out clips.
   for (auto* m : runs) {
-    const auto trained_on = trained_on_data(*m, a.data);
+    const auto trained_on = trained_on_data(*m, a.data).first;
     if (!all && !trained_on.empty() && normal_path(trained_on) != normal_path(a.data)) {
       std::fprintf(stderr, "warning: %s was trained on %s, not %s: its split is reproduced on this data's clips\n",
                    m->run_dir().c_str(), trained_on.c_str(), a.data.c_str());

@@ -150,9 +150,8 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
   if (!a.resume) info.phase = choose_phase_source(a.phase, deep, info.ae_run);
   auto phase_run = load_phase_run(info.ae_run, deep, device);
   if (!a.resume) {
-    const auto& source = a.data.empty() ? data::single_source(phase_run.sources, info.ae_run)
-                                        : phase_run.sources.front();
-    info.data_path = a.data.empty() ? source.path : a.data;
+    const auto source = data::source_for(phase_run.sources, a.data, info.ae_run);
+    info.data_path = source.path;
     info.data_format = source.format;
     info.label_pattern = source.label_pattern;
   }

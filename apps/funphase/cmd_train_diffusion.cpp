@@ -41,9 +41,8 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
   const bool speak = primary_process();
   auto ae = train::load_trained_model(config.ae_run, device);
   if (!a.resume) {
-    const auto& source = a.data.empty() ? data::single_source(ae.config.sources, config.ae_run)
-                                        : ae.config.sources.front();
-    config.data_path = a.data.empty() ? source.path : a.data;
+    const auto source = data::source_for(ae.config.sources, a.data, config.ae_run);
+    config.data_path = source.path;
     config.data_format = source.format;
     config.label_pattern = source.label_pattern;
   }

@@ -114,7 +114,16 @@ bool nearly_equal(const json& a, const json& b) {
 }  // namespace
 
 void check_same_dataset(const fs::path& dir, const DatasetMeta& current, const std::string& data_path) {
-  const json saved = meta_json(load_dataset_meta(dir)), now = meta_json(current);
+  const DatasetMeta saved_meta = load_dataset_meta(dir);
+  if (!saved_meta.stats.root_per_topology && saved_meta.stats.topologies.size() > 1) {
+    // Its windows were normalised with the pooled root statistics; this
+    // funphase normalises each topology with its own.
+    throw Error((dir / kMetaFile).string() + ": this run was trained on " +
+                std::to_string(saved_meta.stats.topologies.size()) +
+                " skeleton topologies before root statistics were kept per topology; resuming it would normalise "
+                "them differently: finish it with the funphase that started it, or start a new run");
+  }
+  const json saved = meta_json(saved_meta), now = meta_json(current);
   if (nearly_equal(saved, now)) return;
   // Name the first part that differs, so the user knows what changed.
   std::string what;
@@ -160,10 +169,12 @@ DatasetMeta load_dataset_meta(const fs::path& dir) {
       topo.rot6d_std = rows_tensor(t.at("rot6d_std"), joints, file, "rot6d_std");
       // Runs from before per-topology statistics: the pooled ones (what they
       // trained with).
+      if (!t.contains("root_mean")) meta.stats.root_per_topology = false;
       topo.root.mean = t.value("root_mean", meta.stats.root_mean);
       topo.root.std = t.value("root_std", meta.stats.root_std);
       if (topo.root.mean.size() != 3 || topo.root.std.size() != 3)
-        throw InputError(file, 0, "a topology's root_mean and root_std must have 3 values");
+        throw InputError(file, 0, "topology " + std::to_string(meta.stats.topologies.size()) +
+                                      ": root_mean and root_std must have 3 values");
       meta.stats.topologies.push_back(std::move(topo));
     }
   } catch (const json::exception& e) {

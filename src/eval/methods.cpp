@@ -16,10 +16,10 @@
 namespace funphase::eval {
 namespace {
 
-// Every folder a run was trained on, in order (the first is "data").
-std::vector<std::string> source_paths(const std::vector<data::DataSource>& sources) {
-  std::vector<std::string> out;
-  for (const auto& s : sources) out.push_back(s.path);
+// Every folder a run was trained on, in order (the first is "data"), with its format.
+nlohmann::json source_paths(const std::vector<data::DataSource>& sources) {
+  auto out = nlohmann::json::array();
+  for (const auto& s : sources) out.push_back({{"path", s.path}, {"format", s.format}});
   return out;
 }
 

@@ -91,7 +91,7 @@ std::vector<InbetweenRow> evaluate_inbetween(TrainedModel& trained, std::vector<
   // The run's joint codes, by the evaluation dataset's skeleton order.
   std::vector<SkeletonCodes> codes;
   for (const auto& s : dataset.skeletons()) {
-    codes.push_back({s, trained.skeletons[static_cast<size_t>(match_skeleton(trained, s, "evaluation data"))].codes});
+    codes.push_back({s, trained.skeletons[static_cast<size_t>(skeleton_for(trained, s, "evaluation data"))].codes});
   }
   auto device = trained.device;
 

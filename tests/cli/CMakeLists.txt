@@ -95,7 +95,7 @@ cli_test(inbetween 0 "\\(90 frames at 30 fps\\)" REQUIRES "cli_run;cli_input"
   COMMAND inbetween ${OUT}/run ${OUT}/jog.bvh --keyframe-every 5 --out ${OUT}/jog_inbetween.bvh)
 cli_test(missing_run 1 "no_such_run: not a run folder" REQUIRES cli_input
   COMMAND encode ${OUT}/no_such_run ${OUT}/jog.bvh --out ${OUT}/x.json)
-cli_test(skeleton_unseen 0 "not one .* was trained on; it is read zero-shot" REQUIRES cli_run
+cli_test(skeleton_mismatch 1 "matches none of the run's training skeletons.*needs a run trained with --joint-code heat" REQUIRES cli_run
   COMMAND reconstruct ${OUT}/run ${FUNPHASE_SHARED_DATA}/mann_dog/bvh/D1_001_KAN01_001.bvh --out ${OUT}/never.bvh)
 cli_test(inbetween_free 0 "\\(90 frames at 30 fps\\)" REQUIRES "cli_run;cli_input"
   COMMAND inbetween ${OUT}/run ${OUT}/jog.bvh --keyframe-every 5 --free --out ${OUT}/jog_inbetween_free.bvh)

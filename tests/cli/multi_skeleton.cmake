@@ -16,6 +16,8 @@ cli_test(train_sources_one_name 1 "are both named 'synthetic'"
 cli_test(eval_one_of_two_sources 0 "\\| FunPhase-8C \\|" REQUIRES cli_multi
   COMMAND eval --data ${CHICKEN} --runs ${OUT}/multi --split all --no-inbetween --no-superres --no-pca
           --out ${OUT}/multi_eval)
+cli_test(reconstruct_zero_shot 0 "not one .* was trained on; it is read zero-shot" REQUIRES cli_multi
+  COMMAND reconstruct ${OUT}/multi ${FUNPHASE_SHARED_DATA}/mann_dog/bvh/D1_001_KAN01_001.bvh --out ${OUT}/dog_zero_shot.bvh)
 cli_test(train_init 0 "trained 5 steps .*validation: none \\(no validation windows\\)" REQUIRES cli_multi
   COMMAND train --init ${OUT}/multi --data ${CHICKEN} --out ${OUT}/finetuned --fps 30 --window 30 --stride 10
           --steps 5 --batch-size 8 --val-every 0)

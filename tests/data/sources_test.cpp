@@ -189,5 +189,11 @@ TEST(DataSources, EachTopologyHasItsOwnRootStatisticsAndOldMetasReadThePooledOne
   }
   write_text_atomically(dir / "dataset_meta.json", j.dump());
   EXPECT_EQ(data::load_dataset_meta(dir).stats.root_of(test_skeleton(4)).std, ds.stats().root_std);
+  // Such a run on two topologies trained with the pooled normalisation: it is not resumed with another.
+  EXPECT_NE(error_message([&] { data::check_same_dataset(dir, ds.meta(), "data"); })
+                .find("before root statistics were kept per topology"),
+            std::string::npos);
+  data::save_dataset_meta(dir, ds.meta());
+  EXPECT_NO_THROW(data::check_same_dataset(dir, ds.meta(), "data"));
   std::filesystem::remove_all(dir);
 }

@@ -206,12 +206,16 @@ TEST(MixedSkeletons, MetricsScoreEachSourcesHeldOutClipsOnItsOwn) {
   ASSERT_TRUE(metrics.contains("test_by_source")) << metrics.dump();
   const auto& by = metrics.at("test_by_source");
   ASSERT_EQ(by.size(), 2u);
-  const auto humans = by.at("humans").at("windows").get<int64_t>();
-  const auto birds = by.at("birds").at("windows").get<int64_t>();
-  EXPECT_GT(humans, 0);
-  EXPECT_GT(birds, 0);
-  // One clip of four per source is held out: the pooled test is both.
-  EXPECT_EQ(metrics.at("test").at("windows").get<int64_t>(), humans + birds);
+  // One clip of four per source is held out; each source's count is its own
+  // test windows (fewer than the 4 x 8 the evaluation spreads at most).
+  const auto dataset = two_sources(4, 4, 0.25);
+  int64_t humans = 0, birds = 0;
+  for (const auto& ref : dataset.windows(data::Split::Test))
+    ++(dataset.clips()[static_cast<size_t>(ref.clip)].skeleton.name == "humans" ? humans : birds);
+  ASSERT_GT(humans, 0);
+  ASSERT_GT(birds, 0);
+  EXPECT_EQ(by.at("humans").at("windows").get<int64_t>(), std::min<int64_t>(humans, 32));
+  EXPECT_EQ(by.at("birds").at("windows").get<int64_t>(), std::min<int64_t>(birds, 32));
   // With one source there is nothing to break down.
   std::filesystem::remove_all(dir);
   train_autoencoder(funphase::train::testing::tiny_config(2), two_sources(4, 0, 0.25), dir, torch::kCPU, false);

@@ -122,6 +122,9 @@ struct NormalizationStats {
     RootNormalization root;          // this topology's train windows only
   };
   std::vector<Topology> topologies;
+  // False for statistics read from a dataset_meta.json written before
+  // per-topology root statistics (each topology then holds the pooled ones).
+  bool root_per_topology = true;
   // Index of the topology of `skeleton`, or -1.
   int64_t topology_of(const motion::Skeleton& skeleton) const;
   // The root normalisation windows on `skeleton` are read with: its

@@ -81,6 +81,13 @@ std::map<std::string, double> source_weights(const std::vector<DataSource>& sour
 // `run` records none or several (naming them, and asking for --data).
 const DataSource& single_source(const std::vector<DataSource>& sources, const std::string& run);
 
+// What later commands read when their --data is `data`: with `data` empty
+// the run's single_source; else the run's source of that folder (same
+// absolute normalised path) with its format and labels; else `data` with the
+// only source's format and labels (one source: its data moved), or in format
+// auto (several). Throws as single_source for an empty `data`.
+DataSource source_for(const std::vector<DataSource>& sources, const std::string& data, const std::string& run);
+
 // For messages: "PATH" for one source, "PATH1 + PATH2 + ..." for several.
 std::string describe_sources(const std::vector<DataSource>& sources);
 

@@ -160,11 +160,12 @@ int64_t match_skeleton(const TrainedModel& trained, const motion::Skeleton& skel
 // Index of the first training skeleton named `name` (its data source's
 // name, data/sources.h); throws funphase::Error listing the run's names.
 int64_t skeleton_named(const TrainedModel& trained, const std::string& name);
-// As match_skeleton, but a skeleton the run never trained on is added to
-// trained.skeletons with joint codes computed for it from the run's model
-// config (heat-diffusion codes read any graph; zero-shot use of a new
-// skeleton), and its index returned. Throws funphase::Error naming `source`
-// when the codes cannot be computed (a Laplacian code wider than the graph).
+// As match_skeleton, but for a run with heat-diffusion joint codes a
+// skeleton it never trained on is added to trained.skeletons with codes
+// computed for its graph (zero-shot use of a new skeleton), and its index
+// returned. Throws funphase::Error naming `source` for an unseen skeleton
+// and a Laplacian run (another graph's eigenvectors mean nothing to it), or
+// when the codes cannot be computed.
 int64_t skeleton_for(TrainedModel& trained, const motion::Skeleton& skeleton, const std::string& source);
 
 }  // namespace funphase::train
