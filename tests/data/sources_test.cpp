@@ -34,7 +34,9 @@ std::vector<data::Clip> named_clips(const std::string& name, const std::string& 
                                     double speed) {
   std::vector<data::Clip> out;
   for (int i = 0; i < n; ++i) {
-    auto c = walking_clip(prefix + std::to_string(i), 24 + 2 * i, joints, 0.3 * i, speed);
+    std::string clip_name = prefix;  // += rather than +: GCC 12's false stringop-overflow in C++20 (bug 105651)
+    clip_name += std::to_string(i);
+    auto c = walking_clip(clip_name, 24 + 2 * i, joints, 0.3 * i, speed);
     c.skeleton.name = name;
     out.push_back(std::move(c));
   }

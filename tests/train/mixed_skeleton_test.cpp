@@ -105,12 +105,18 @@ namespace {
 data::MotionDataset two_sources(int humans, int birds, double test_fraction = 0) {
   std::vector<data::Clip> clips;
   for (int i = 0; i < humans; ++i) {
-    auto c = funphase::testing::walking_clip("h" + std::to_string(i), 40, 6, 0.1 * i, 2.0);
+    // The name built with += : GCC 12 in C++20 mode warns a false
+    // stringop-overflow on "h" + std::to_string(i) inlined here (bug 105651).
+    std::string name = "h";
+    name += std::to_string(i);
+    auto c = funphase::testing::walking_clip(name, 40, 6, 0.1 * i, 2.0);
     c.skeleton.name = "humans";
     clips.push_back(std::move(c));
   }
   for (int i = 0; i < birds; ++i) {
-    auto c = funphase::testing::walking_clip("b" + std::to_string(i), 40, 4, -0.2 * i, 0.5);
+    std::string name = "b";
+    name += std::to_string(i);
+    auto c = funphase::testing::walking_clip(name, 40, 4, -0.2 * i, 0.5);
     c.skeleton.name = "birds";
     clips.push_back(std::move(c));
   }
