@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "funphase/data/sources.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
 #include "funphase/core/progress.h"
@@ -50,21 +51,14 @@ std::optional<data::Split> parse_split(const std::string& s) {
   throw Error("--split: expected train, val, test or all, got '" + s + "'");
 }
 
-// A data path as compared between runs and --data.
-std::string normal_path(const std::string& p) {
-  if (p == "synthetic") return p;
-  auto s = std::filesystem::absolute(p).lexically_normal().string();
-  while (s.size() > 1 && s.back() == '/') s.pop_back();
-  return s;
-}
-
 // The folder (and its format) a run was trained on that --data names (a run
 // trained on several sources), else its first (or only) one; "" when it
 // records none.
 std::pair<std::string, std::string> trained_on_data(const eval::Method& m, const std::string& data) {
   const auto d = m.describe();
   for (const auto& s : d.value("data_sources", nlohmann::json::array()))
-    if (normal_path(s.value("path", "")) == normal_path(data)) return {s.value("path", ""), s.value("format", "auto")};
+    if (data::normal_data_path(s.value("path", "")) == data::normal_data_path(data))
+      return {s.value("path", ""), s.value("format", "auto")};
   return {d.value("data", std::string()), d.value("data_format", std::string())};
 }
 
@@ -86,7 +80,7 @@ std::vector<data::Clip> runs_training_clips(const std::vector<eval::Method*>& ru
     if (path.empty()) {
       path = p;
       format = f;
-    } else if (normal_path(p) != normal_path(path) || f != format) {
+    } else if (data::normal_data_path(p) != data::normal_data_path(path) || f != format) {
       throw Error("--split all: " + runs.front()->run_dir().string() + " was trained on " + path + " (" + format +
                   ") and " + m->run_dir().string() + " on " + p + " (" + f +
                   "), and the PCA floor is fitted on one run's training data; pass --no-pca or evaluate them separately");
@@ -94,7 +88,7 @@ std::vector<data::Clip> runs_training_clips(const std::vector<eval::Method*>& ru
   }
   try {
     const auto cut = eval::runs_cut(runs);
-    if (normal_path(path) == normal_path(a.data) && format == a.format) return data::split_clips_in_time(loaded, cut);
+    if (data::normal_data_path(path) == data::normal_data_path(a.data) && format == a.format) return data::split_clips_in_time(loaded, cut);
     data::LoadOptions load;
     load.format = data::parse_format(format);
     std::fprintf(stderr, "loading %s (the runs' training data, for the PCA floor)\n", path.c_str());
@@ -162,7 +156,7 @@ std::vector<data::Clip> load_eval_clips(const EvalArgs& a, const std::vector<eva
   // it was trained on gives back its held-out clips.
   for (auto* m : runs) {
     const auto trained_on = trained_on_data(*m, a.data).first;
-    if (!all && !trained_on.empty() && normal_path(trained_on) != normal_path(a.data)) {
+    if (!all && !trained_on.empty() && data::normal_data_path(trained_on) != data::normal_data_path(a.data)) {
       std::fprintf(stderr, "warning: %s was trained on %s, not %s: its split is reproduced on this data's clips\n",
                    m->run_dir().c_str(), trained_on.c_str(), a.data.c_str());
     }
@@ -297,7 +291,7 @@ nlohmann::json results_document(const eval::EvalResults& results, const EvalArgs
   std::strftime(when, sizeof(when), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
   auto doc = eval::results_json(results);
   doc["command"] = command_line(a);
-  doc["data"] = normal_path(a.data);
+  doc["data"] = data::normal_data_path(a.data);
   doc["split"] = a.split;
   doc["runs"] = run_list;
   doc["pca"] = pca;

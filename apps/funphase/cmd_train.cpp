@@ -83,8 +83,12 @@ data::MotionDataset load_dataset(const TrainArgs& a, const std::vector<data::Dat
   auto loaded = data::load_sources(sources, cache, [&lines](const std::string& line) { lines.push_back(line); });
   check_one_rate(sources, options, loaded.clips);
   if (model && !a.resume) {
-    std::vector<motion::Skeleton> skeletons;
-    for (const auto& c : loaded.clips) skeletons.push_back(c.skeleton);
+    std::vector<motion::Skeleton> skeletons;  // one of each topology: all the check needs
+    for (const auto& c : loaded.clips) {
+      bool known = false;
+      for (const auto& s : skeletons) known = known || s.same_topology(c.skeleton);
+      if (!known) skeletons.push_back(c.skeleton);
+    }
     train::check_joint_code(*model, skeletons);
   }
   for (const auto& line : lines)

@@ -174,19 +174,17 @@ const DataSource& single_source(const std::vector<DataSource>& sources, const st
               "): pass --data to choose the motion this model trains on");
 }
 
-namespace {
-std::string normal_path(const std::string& p) {
+std::string normal_data_path(const std::string& p) {
   if (p == "synthetic") return p;
   auto s = fs::absolute(p).lexically_normal().string();
   while (s.size() > 1 && s.back() == '/') s.pop_back();
   return s;
 }
-}  // namespace
 
 DataSource source_for(const std::vector<DataSource>& sources, const std::string& data, const std::string& run) {
   if (data.empty()) return single_source(sources, run);
   for (const auto& s : sources)
-    if (normal_path(s.path) == normal_path(data)) return s;
+    if (normal_data_path(s.path) == normal_data_path(data)) return s;
   DataSource out;
   if (sources.size() == 1) out = sources.front();
   out.path = data;

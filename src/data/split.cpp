@@ -1,6 +1,4 @@
-#include <algorithm>
 #include <cmath>
-#include <string>
 #include <numeric>
 #include <random>
 

@@ -316,9 +316,6 @@ int64_t skeleton_named(const TrainedModel& trained, const std::string& name) {
 }
 
 int64_t skeleton_for(TrainedModel& trained, const motion::Skeleton& skeleton, const std::string& source) {
-  for (size_t i = 0; i < trained.skeletons.size(); ++i) {
-    if (trained.skeletons[i].skeleton.same_topology(skeleton)) return static_cast<int64_t>(i);
-  }
   if (trained.config.model.joint_code != "heat") {
     // Laplacian eigenvectors of another graph mean nothing to this model
     // (check_joint_code refuses them in training for the same reason).
@@ -327,6 +324,9 @@ int64_t skeleton_for(TrainedModel& trained, const motion::Skeleton& skeleton, co
     } catch (const Error& e) {
       throw Error(std::string(e.what()) + "; reading a new skeleton zero-shot needs a run trained with --joint-code heat");
     }
+  }
+  for (size_t i = 0; i < trained.skeletons.size(); ++i) {
+    if (trained.skeletons[i].skeleton.same_topology(skeleton)) return static_cast<int64_t>(i);
   }
   try {
     auto codes = compute_skeleton_codes(trained.config.model, {skeleton});

@@ -199,3 +199,25 @@ TEST(DataSources, EachTopologyHasItsOwnRootStatisticsAndOldMetasReadThePooledOne
   EXPECT_NO_THROW(data::check_same_dataset(dir, ds.meta(), "data"));
   std::filesystem::remove_all(dir);
 }
+
+TEST(DataSources, LaterCommandsReadTheSourceTheirDataNames) {
+  auto dog = source("/data/mann_dog");
+  dog.format = "dog";
+  auto humans = source("/data/bandai_namco");
+  humans.format = "bandai";
+  humans.label_pattern = "(x)";
+  const auto two = data::resolve_sources({dog, humans});
+  // The folder named, with its own settings (however the path is spelled).
+  EXPECT_EQ(data::source_for(two, "/data/bandai_namco/", "run").format, "bandai");
+  EXPECT_EQ(data::source_for(two, "/data/bandai_namco/", "run").label_pattern, "(x)");
+  // Another folder: auto with several sources, the only source's settings with one.
+  EXPECT_EQ(data::source_for(two, "/elsewhere", "run").format, "auto");
+  const auto one = data::source_for(data::resolve_sources({dog}), "/elsewhere", "run");
+  EXPECT_EQ(one.path, "/elsewhere");
+  EXPECT_EQ(one.format, "dog");
+  // No --data: the run's only source, or a request for one.
+  EXPECT_EQ(data::source_for(data::resolve_sources({dog}), "", "run").path, "/data/mann_dog");
+  EXPECT_NE(error_message([&] { data::source_for(two, "", "run"); }).find("pass --data"), std::string::npos);
+  EXPECT_EQ(data::normal_data_path("synthetic"), "synthetic");
+  EXPECT_EQ(data::normal_data_path("/a/b/../c/"), "/a/c");
+}

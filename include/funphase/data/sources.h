@@ -81,6 +81,10 @@ std::map<std::string, double> source_weights(const std::vector<DataSource>& sour
 // `run` records none or several (naming them, and asking for --data).
 const DataSource& single_source(const std::vector<DataSource>& sources, const std::string& run);
 
+// A --data path as runs are compared by: absolute, normalised, without a
+// trailing '/' ("synthetic" stays itself).
+std::string normal_data_path(const std::string& path);
+
 // What later commands read when their --data is `data`: with `data` empty
 // the run's single_source; else the run's source of that folder (same
 // absolute normalised path) with its format and labels; else `data` with the
