@@ -14,7 +14,7 @@ namespace funphase::cli::cmd_generate {
 namespace {
 
 struct GenerateArgs {
-  std::string run, style, out, keyframes, complete, joints, device = "cpu";
+  std::string run, style, skeleton, out, keyframes, complete, joints, device = "cpu";
   int64_t count = 1, every = 10;
   double seconds = 0, fps = 0;
   diffusion::SamplingOptions sampling;
@@ -29,6 +29,7 @@ int run(const GenerateArgs& a) {
   if (!a.style.empty()) diffusion::style_index(run, a.style);  // unknown style: fail before any work
   diffusion::GenerateRequest request;
   request.style = a.style;
+  request.skeleton = a.skeleton;
   request.count = a.count;
   request.seconds = a.seconds;
   request.fps = a.fps;
@@ -58,6 +59,9 @@ std::function<int()> setup(CLI::App& sub) {
   auto a = std::make_shared<GenerateArgs>();
   sub.add_option("run", a->run, "diffusion run folder (from train-diffusion)")->required();
   sub.add_option("--style", a->style, "style (class) to generate; empty: unconditional");
+  sub.add_option("--skeleton", a->skeleton,
+                 "skeleton to generate on, by name (the autoencoder's skeletons.json); in a run trained with "
+                 "--condition skeleton also the class. Default: the first");
   sub.add_option("--count", a->count, "motions to generate")->capture_default_str()->check(CLI::Range(int64_t{1}, int64_t{100000}));
   sub.add_option("--seconds", a->seconds, "length of each motion (0: one window)")->capture_default_str();
   sub.add_option("--fps", a->fps, "output frame rate (0: the model's)")->capture_default_str();

@@ -13,7 +13,8 @@ namespace funphase::cli::cmd_train_diffusion {
 namespace {
 
 struct TrainDiffusionArgs {
-  std::string ae, data, out, config = "small", device = "cpu", cache_dir;
+  std::string ae, out, config = "small", device = "cpu", cache_dir, condition;
+  std::vector<std::string> data;
   bool resume = false, no_cache = false, no_phase_transform = false;
   int64_t steps = 0, batch_size = 0, checkpoint_every = 0;
   double lr = 0;
@@ -34,6 +35,7 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
     config.diffusion = diffusion::load_diffusion_preset(a.config);
     apply_shared_train_flags(a, sub, config.diffusion.train);
     if (a.no_phase_transform) config.diffusion.train.phase_transform = false;
+    if (!a.condition.empty()) config.diffusion.train.label_kind = a.condition == "skeleton" ? diffusion::kSkeletonLabel : "style";
     config.ae_run = fs::absolute(a.ae).lexically_normal().string();
     config.ae_fingerprint = train::run_fingerprint(config.ae_run);
   }
@@ -41,23 +43,21 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
   const bool speak = primary_process();
   auto ae = train::load_trained_model(config.ae_run, device);
   if (!a.resume) {
-    const auto source = data::source_for(ae.config.sources, a.data, config.ae_run);
-    config.data_path = source.path;
-    config.data_format = source.format;
-    config.label_pattern = source.label_pattern;
+    // Every source of the autoencoder unless --data names some (each read
+    // with that source's format and labels when it is one of them).
+    config.sources.clear();
+    if (a.data.empty()) config.sources = ae.config.sources;
+    for (const auto& d : a.data) config.sources.push_back(data::source_for(ae.config.sources, d, config.ae_run));
+    config.sources = data::resolve_sources(config.sources);
   }
-  data::LoadOptions load;
-  load.format = data::parse_format(config.data_format);
-  load.label_pattern = config.label_pattern;
   data::CacheOptions cache;
   cache.dir = a.cache_dir;
   cache.enabled = !a.no_cache;
-  auto loaded = data::load_clips_cached(config.data_path, load, cache);
-  if (speak) {
-    std::fprintf(stderr, "funphase train-diffusion: %zu clips from %s%s\n", loaded.clips.size(),
-                 config.data_path.c_str(), loaded.from_cache ? " (cache)" : "");
-  }
-  data::MotionDataset dataset(std::move(loaded.clips), ae.meta.options, &ae.meta);
+  auto clips = data::load_sources(config.sources, cache, [speak](const std::string& line) {
+                 if (speak) std::fprintf(stderr, "funphase train-diffusion: %s\n", line.c_str());
+               }).clips;
+  const auto meta = diffusion::diffusion_dataset_meta(ae, config.diffusion.train.label_kind, clips);
+  data::MotionDataset dataset(std::move(clips), ae.meta.options, &meta);
   auto result = diffusion::train_diffusion(config, ae, dataset, a.out, device, a.resume, command_reporting("train-diffusion"));
   if (!speak) return 0;
   std::printf("trained %lld diffusion steps (%lld parameters); mean loss of the last steps %.4f\n",
@@ -69,7 +69,11 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
 std::function<int()> setup(CLI::App& sub) {
   auto a = std::make_shared<TrainDiffusionArgs>();
   sub.add_option("--ae", a->ae, "autoencoder run folder (FunPhase or Function AE)");
-  sub.add_option("--data", a->data, "motion folder, or 'synthetic' (default: the autoencoder's data)");
+  sub.add_option("--data", a->data, "motion folder, or 'synthetic'; repeatable (default: every source of the autoencoder)");
+  sub.add_option("--condition", a->condition,
+                 "what the class is: style (the style labels) or skeleton (each source's body, the paper's species "
+                 "conditioning on the Zoo); default: the preset's")
+      ->check(CLI::IsMember({"style", "skeleton"}));
   sub.add_option("--out", a->out, "diffusion run folder to write")->required();
   sub.add_option("--config", a->config, "diffusion preset (tiny, small, paper) or a JSON file")->capture_default_str();
   sub.add_flag("--resume", a->resume, "continue the run in --out from its last checkpoint");

@@ -199,6 +199,9 @@ void check_request(const DiffusionRun& run, const GenerateRequest& request) {
   if (!(request.seconds >= 0)) throw Error("--seconds must be >= 0");
   if (!(request.fps >= 0)) throw Error("--fps must be > 0");
   if (request.keyframes && request.complete) throw Error("give either keyframes or a body to complete, not both");
+  if (!request.skeleton.empty() && (request.keyframes || request.complete)) {
+    throw Error("--skeleton is for free generation: keyframes and completion use their input's skeleton");
+  }
   ddim_timesteps(run.schedule.timesteps(), request.sampling.steps);
 }
 
@@ -207,6 +210,7 @@ struct Generation {
   DiffusionRun& run;
   const GenerateRequest& request;
   int64_t cls;            // class index (the null class when unconditional)
+  int64_t skeleton;       // index into run.ae.skeletons free generation decodes on
   double fps;             // the model's frame rate
   int64_t window_frames;  // the model's window
   double out_fps;
@@ -246,9 +250,12 @@ std::vector<GeneratedMotion> finish(Generation& g, const motion::Skeleton& skele
     auto& m = g.out[static_cast<size_t>(i)];
     m.tokens = torch::stack(g.tokens[static_cast<size_t>(i)]);
     m.clip = train::decode_clip(g.run.ae, m.code, skeleton, g.out_fps, joints, fill);
-    m.clip.name = (request.style.empty() ? std::string("generated") : request.style) + "_" + std::to_string(i);
+    const std::string& cls = request.style.empty() ? request.skeleton : request.style;
+    m.clip.name = (cls.empty() ? std::string("generated") : cls) + "_" + std::to_string(i);
     m.clip.source.clear();
-    if (!request.style.empty()) m.clip.labels[g.run.config.diffusion.train.label_kind] = request.style;
+    if (g.cls != g.run.config.diffusion.model.classes) {
+      m.clip.labels[g.run.config.diffusion.train.label_kind] = g.run.styles()[static_cast<size_t>(g.cls)];
+    }
   }
   return std::move(g.out);
 }
@@ -310,8 +317,8 @@ std::vector<GeneratedMotion> generate_conditioned(Generation& g) {
 // The overlap of window k with what motion i has so far, decoded from the
 // last two windows (the only ones covering it), in window k's canonical frame.
 View overlap_view(Generation& g, int64_t i, const std::vector<int64_t>& starts, size_t k) {
-  const int64_t skeleton = 0;
-  const auto& skel = g.run.ae.skeletons.front().skeleton;
+  const int64_t skeleton = g.skeleton;
+  const auto& skel = g.run.ae.skeletons[static_cast<size_t>(skeleton)].skeleton;
   const int64_t end = starts[k - 1] + g.window_frames;
   const int64_t base = starts[k >= 2 ? k - 2 : 0];
   train::ClipCode part;
@@ -340,7 +347,7 @@ std::vector<GeneratedMotion> generate_free(Generation& g) {
   const int64_t W = g.window_frames;
   const int64_t frames = request.seconds > 0 ? std::max<int64_t>(2, std::llround(request.seconds * g.fps)) : W;
   const auto starts = train::overlapping_window_starts(frames, W);
-  const int64_t skeleton = 0;
+  const int64_t skeleton = g.skeleton;
   set_code_layout(g, frames, W, skeleton);
   for (size_t k = 0; k < starts.size(); ++k) {
     torch::Tensor context;
@@ -360,7 +367,23 @@ std::vector<GeneratedMotion> generate_free(Generation& g) {
       append_window(g, i, z[i], starts[k], yaw, ox, oz);
     }
   }
-  return finish(g, g.run.ae.skeletons.front().skeleton, {}, nullptr);
+  return finish(g, g.run.ae.skeletons[static_cast<size_t>(skeleton)].skeleton, {}, nullptr);
+}
+
+// The class and the body of a request. A skeleton-conditioned run's class is
+// the skeleton, named by either field.
+std::pair<int64_t, int64_t> class_and_skeleton(const DiffusionRun& run, const GenerateRequest& request) {
+  std::string cls = request.style, body = request.skeleton;
+  if (run.config.diffusion.train.label_kind == kSkeletonLabel) {
+    if (!cls.empty() && !body.empty() && cls != body) {
+      throw Error("this run is conditioned on the skeleton: --style '" + cls + "' and --skeleton '" + body +
+                  "' name two (give --skeleton alone)");
+    }
+    if (cls.empty()) cls = body;
+    if (body.empty()) body = cls;
+  }
+  const int64_t class_index = cls.empty() ? run.config.diffusion.model.classes : style_index(run, cls);
+  return {class_index, body.empty() ? 0 : train::skeleton_named(run.ae, body)};
 }
 
 }  // namespace
@@ -368,12 +391,13 @@ std::vector<GeneratedMotion> generate_free(Generation& g) {
 std::vector<GeneratedMotion> generate(DiffusionRun& run, const GenerateRequest& request) {
   torch::NoGradGuard no_grad;
   check_request(run, request);
-  const int64_t cls = request.style.empty() ? run.config.diffusion.model.classes : style_index(run, request.style);
+  const auto [cls, skeleton] = class_and_skeleton(run, request);
   const double fps = run.fps();
   const auto motions = static_cast<size_t>(request.count);
   Generation g{run,
                request,
                cls,
+               skeleton,
                fps,
                run.window_frames(),
                request.fps > 0 ? request.fps : fps,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <set>
 
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
@@ -27,9 +28,7 @@ void save_diffusion_run_config(const fs::path& dir, const DiffusionRunConfig& c)
          {"diffusion", c.diffusion},
          {"ae_run", c.ae_run},
          {"ae_fingerprint", c.ae_fingerprint},
-         {"data_path", c.data_path},
-         {"data_format", c.data_format},
-         {"label_pattern", c.label_pattern},
+         {"data_sources", data::sources_to_json(c.sources)},
          {"classes", c.classes}};
   write_text_atomically(dir / diffusion_files::kConfig, j.dump(2) + "\n");
 }
@@ -47,9 +46,16 @@ DiffusionRunConfig load_diffusion_run_config(const fs::path& dir) {
     c.diffusion = j.at("diffusion").get<DiffusionConfig>();
     c.ae_run = j.at("ae_run").get<std::string>();
     c.ae_fingerprint = j.value("ae_fingerprint", "");
-    c.data_path = j.value("data_path", "");
-    c.data_format = j.value("data_format", "auto");
-    c.label_pattern = j.value("label_pattern", "");
+    if (j.contains("data_sources")) {
+      c.sources = data::sources_from_json(j.at("data_sources"), "data_sources");
+    } else {  // written before several sources: one, named as load_sources would
+      data::DataSource one;
+      one.path = j.value("data_path", "");
+      one.format = j.value("data_format", "auto");
+      one.label_pattern = j.value("label_pattern", "");
+      one.name = data::default_source_name(one.path);
+      if (!one.path.empty()) c.sources.push_back(one);
+    }
     c.classes = j.at("classes").get<std::vector<std::string>>();
   } catch (const json::exception& e) {
     throw InputError(path.string(), 0, std::string("malformed diffusion run config: ") + e.what());
@@ -210,6 +216,25 @@ struct DiffusionStep {
 };
 
 }  // namespace
+
+data::DatasetMeta diffusion_dataset_meta(const train::TrainedModel& ae, const std::string& label_kind,
+                                         std::vector<data::Clip>& clips) {
+  data::DatasetMeta meta = ae.meta;
+  if (label_kind != kSkeletonLabel) return meta;
+  std::set<std::string> names;
+  for (const auto& s : ae.skeletons) names.insert(s.skeleton.name);
+  meta.label_values[kSkeletonLabel].assign(names.begin(), names.end());
+  for (auto& clip : clips) {
+    clip.labels.erase(kSkeletonLabel);
+    const train::SkeletonCodes* body = nullptr;
+    for (const auto& s : ae.skeletons)
+      if (s.skeleton.name == clip.skeleton.name && s.skeleton.same_topology(clip.skeleton)) body = &s;
+    for (const auto& s : ae.skeletons)
+      if (!body && s.skeleton.same_topology(clip.skeleton)) body = &s;
+    if (body) clip.labels[kSkeletonLabel] = body->skeleton.name;
+  }
+  return meta;
+}
 
 torch::Tensor encode_window_tokens(train::TrainedModel& ae, const data::MotionDataset& dataset,
                                    const std::vector<data::WindowRef>& refs, bool phase_transform,

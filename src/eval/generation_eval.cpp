@@ -87,8 +87,8 @@ void validate_generation_eval_options(const GenerationEvalOptions& o) {
 
 bool differ_only_in_phase_transform(const diffusion::DiffusionRun& a, const diffusion::DiffusionRun& b) {
   if (a.phase_transform() == b.phase_transform()) return false;
-  if (a.config.ae_run != b.config.ae_run || a.config.data_path != b.config.data_path ||
-      a.config.classes != b.config.classes || a.config.label_pattern != b.config.label_pattern)
+  if (a.config.ae_run != b.config.ae_run || a.config.classes != b.config.classes ||
+      data::sources_to_json(a.config.sources) != data::sources_to_json(b.config.sources))
     return false;
   nlohmann::json ja = a.config.diffusion, jb = b.config.diffusion;
   ja["train"].erase("phase_transform");

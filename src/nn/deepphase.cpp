@@ -39,6 +39,7 @@ void DeepPhaseConfig::validate(const std::string& source, bool need_resolved) co
   require_value(hidden >= 0, source, "hidden", "must be >= 0 (0 = the joint count)");
   require_value(joints >= 0, source, "joints", "must be >= 0");
   require_value(frames >= 0, source, "frames", "must be >= 0");
+  require_value(padding == "zeros" || padding == "circular", source, "padding", "must be \"zeros\" or \"circular\"");
   require_value(fps >= 0 && std::isfinite(fps), source, "fps", "must be >= 0");
   if (need_resolved) {
     require_value(joints >= 1, source, "joints", "must be >= 1 (set from the training data)");
@@ -48,12 +49,12 @@ void DeepPhaseConfig::validate(const std::string& source, bool need_resolved) co
 }
 
 void to_json(nlohmann::json& json, const DeepPhaseConfig& c) {
-  json = nlohmann::json{{"preset", c.preset}, {"channels", c.channels}, {"hidden", c.hidden},
-                        {"joints", c.joints}, {"frames", c.frames},     {"fps", c.fps}};
+  json = nlohmann::json{{"preset", c.preset}, {"channels", c.channels}, {"hidden", c.hidden}, {"joints", c.joints},
+                        {"frames", c.frames},   {"fps", c.fps},           {"padding", c.padding}};
 }
 
 void from_json(const nlohmann::json& json, DeepPhaseConfig& c) {
-  static const std::set<std::string> known = {"preset", "channels", "hidden", "joints", "frames", "fps"};
+  static const std::set<std::string> known = {"preset", "channels", "hidden", "joints", "frames", "fps", "padding"};
   if (!json.is_object()) throw Error("DeepPhase config must be a JSON object");
   for (const auto& item : json.items()) {
     if (!known.count(item.key())) throw Error(item.key() + ": unknown key");
@@ -65,6 +66,7 @@ void from_json(const nlohmann::json& json, DeepPhaseConfig& c) {
   read_key(json, "joints", out.joints, false);
   read_key(json, "frames", out.frames, false);
   read_key(json, "fps", out.fps, false);
+  read_key(json, "padding", out.padding, false);  // runs written before it padded with zeros
   c = out;
 }
 
@@ -125,11 +127,15 @@ DeepPhaseImpl::DeepPhaseImpl(DeepPhaseConfig config) : config_(std::move(config)
 }
 
 torch::Tensor DeepPhaseImpl::conv(torch::nn::Conv1d& layer, const torch::Tensor& x) const {
-  // Kernel N over N frames: N//2 zeros before, N−1−N//2 after keeps the length
-  // N (for odd N this is DeepPhase's symmetric padding N//2).
+  // Kernel N over N frames: N//2 frames before, N−1−N//2 after keeps the
+  // length N (for odd N this is DeepPhase's symmetric padding N//2), filled
+  // with zeros or with the window's other end.
   const int64_t N = config_.frames;
-  auto padded = torch::constant_pad_nd(x, {N / 2, N - 1 - N / 2}, 0);
-  return layer->forward(padded);
+  if (config_.padding == "circular") {
+    namespace F = torch::nn::functional;
+    return layer->forward(F::pad(x, F::PadFuncOptions({N / 2, N - 1 - N / 2}).mode(torch::kCircular)));
+  }
+  return layer->forward(torch::constant_pad_nd(x, {N / 2, N - 1 - N / 2}, 0));
 }
 
 torch::Tensor DeepPhaseImpl::encode(const torch::Tensor& x) {

@@ -34,3 +34,24 @@ cli_test(decoded_on_named_skeleton_has_its_joints 0 "skeleton: 40 joints, root B
 cli_test(decode_unknown_skeleton 1 "has no skeleton named 'horse'; its skeletons are 'synthetic', 'truebones_chicken'"
   REQUIRES cli_multi_phases
   COMMAND decode ${OUT}/multi ${OUT}/jog_multi.json --skeleton horse --out ${OUT}/never.bvh)
+# Table 3's path: diffusion conditioned on the skeleton (the paper's species),
+# generation on a named body, and AnyTop's metrics against that body's clips.
+cli_test(train_diffusion_on_skeletons 0 "4 clips from .*truebones_chicken.* as 'truebones_chicken'.* 2 classes, from scratch"
+  SETUP cli_multi_diff REQUIRES cli_multi
+  COMMAND train-diffusion --ae ${OUT}/multi --condition skeleton --out ${OUT}/multi_diff --config tiny --steps 6
+          --batch-size 8 --checkpoint-every 6)
+cli_test(generate_on_named_skeleton 0 "wrote [^\n]*truebones_chicken_1\\.bvh \\(30 frames at 30 fps\\)"
+  SETUP cli_multi_generated REQUIRES cli_multi_diff
+  COMMAND generate ${OUT}/multi_diff --skeleton truebones_chicken --count 2 --steps 4 --out ${OUT}/gen_chicken)
+cli_test(generated_on_named_skeleton_has_its_joints 0 "skeleton: 40 joints, root Bip01_Pelvis"
+  REQUIRES cli_multi_generated
+  COMMAND info ${OUT}/gen_chicken/truebones_chicken_0.bvh)
+cli_test(generate_skeleton_and_other_class 1 "conditioned on the skeleton: --style 'synthetic' and --skeleton 'truebones_chicken'"
+  REQUIRES cli_multi_diff
+  COMMAND generate ${OUT}/multi_diff --style synthetic --skeleton truebones_chicken --out ${OUT}/never_gen)
+cli_test(eval_zoo 0 "\\| truebones_chicken \\| 2 \\(32\\) \\| 4 \\([0-9]+\\) \\|" REQUIRES cli_multi_generated
+  COMMAND eval-zoo --generated ${OUT}/gen_chicken --real ${CHICKEN} --label FunPhase --out ${OUT}/zoo_eval)
+cli_test(eval_zoo_wrong_body 1 "is not the one of .*mann_dog.*" REQUIRES cli_multi_generated
+  COMMAND eval-zoo --generated ${OUT}/gen_chicken --real ${FUNPHASE_SHARED_DATA}/mann_dog/bvh/D1_001_KAN01_001.bvh)
+cli_test(eval_zoo_unpaired 1 "give one --real folder for each --generated folder"
+  COMMAND eval-zoo --generated a --generated b --real c)

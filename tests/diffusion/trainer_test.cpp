@@ -62,8 +62,40 @@ DiffusionRunConfig diffusion_config(const fs::path& ae, int64_t steps) {
   c.diffusion.train.checkpoint_every = 3;
   c.diffusion.train.log_every = 1;
   c.ae_run = ae.string();
-  c.data_path = "synthetic";
+  c.sources = data::resolve_sources(data::sources_from_arguments({"synthetic"}, "auto", ""));
   return c;
+}
+
+// A skeleton-conditioned run's classes are the autoencoder's bodies by name;
+// a clip is labelled with the body of its own name, else of its topology.
+TEST(DiffusionLabels, SkeletonLabelsNameTheAutoencodersBodies) {
+  auto biped = clips().front().skeleton;
+  motion::Skeleton shorter = biped;  // another topology: the last joint gone
+  shorter.names.pop_back();
+  shorter.parents.pop_back();
+  shorter.offsets.pop_back();
+  if (shorter.end_sites.size() > shorter.names.size()) shorter.end_sites.resize(shorter.names.size());
+  train::TrainedModel ae;
+  ae.meta.label_values["style"] = {"walk"};
+  biped.name = "humans";
+  shorter.name = "bird";
+  ae.skeletons = {{shorter, torch::Tensor()}, {biped, torch::Tensor()}};
+
+  std::vector<data::Clip> data = {clips()[0], clips()[1], clips()[2]};
+  data[0].skeleton.name = "humans";     // by name
+  data[1].skeleton.name = "elsewhere";  // by topology
+  data[2].skeleton.names[0] = "Other";  // neither: unlabelled
+  auto meta = diffusion_dataset_meta(ae, kSkeletonLabel, data);
+  EXPECT_EQ(meta.label_values.at("skeleton"), (std::vector<std::string>{"bird", "humans"}));
+  EXPECT_EQ(meta.label_values.at("style"), (std::vector<std::string>{"walk"}));
+  EXPECT_EQ(data[0].labels.at("skeleton"), "humans");
+  EXPECT_EQ(data[1].labels.at("skeleton"), "humans");
+  EXPECT_EQ(data[2].labels.count("skeleton"), 0u);
+
+  std::vector<data::Clip> styled = {clips()[0]};
+  auto same = diffusion_dataset_meta(ae, "style", styled);
+  EXPECT_EQ(same.label_values.count("skeleton"), 0u);
+  EXPECT_EQ(styled[0].labels.count("skeleton"), 0u);
 }
 
 class DiffusionRunTest : public ::testing::Test {

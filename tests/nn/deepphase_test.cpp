@@ -192,6 +192,37 @@ TEST(DeepPhase, OverfitsOneBatch) {
   EXPECT_LT(last, 2e-3);
 }
 
+// With circular padding every conv (and, at its initial identity affine, the
+// LayerNorm over time) commutes with a circular shift of the window, so the
+// latent of a rolled window is the rolled latent; zero padding breaks that at
+// the edges (a frame near one end sees padding, its rolled twin does not).
+TEST(DeepPhase, CircularPaddingCommutesWithRollingTheWindow) {
+  torch::manual_seed(3);
+  auto x = torch::randn({2, 6 * 3 + 3, 12}, torch::kFloat64);
+  auto rolled = torch::roll(x, {5}, {2});
+  for (const std::string padding : {"circular", "zeros"}) {
+    auto c = make_config(3, 12, 30.0, 4, 5);
+    c.padding = padding;
+    DeepPhase model(c);
+    model->to(torch::kFloat64);
+    torch::NoGradGuard no_grad;
+    const double gap = (model->encode(rolled) - torch::roll(model->encode(x), {5}, {2})).abs().max().item<double>();
+    // A constant signal decodes to a constant over the window only when circular.
+    auto flat = model->decode(torch::ones({1, 4, 12}, torch::kFloat64));
+    const double spread = (flat - flat.mean(2, true)).abs().max().item<double>();
+    if (padding == "circular") {
+      EXPECT_LT(gap, 1e-10);
+      EXPECT_LT(spread, 1e-10);
+    } else {
+      EXPECT_GT(gap, 1e-3);
+      EXPECT_GT(spread, 1e-3);
+    }
+  }
+  auto bad = make_config(3, 12, 30.0, 4, 5);
+  bad.padding = "reflect";
+  EXPECT_THROW(DeepPhase{bad}, Error);
+}
+
 TEST(DeepPhaseConfig, PresetsAndJson) {
   auto tiny = load_deepphase_preset("tiny");
   EXPECT_EQ(tiny.preset, "deepphase_tiny");
@@ -206,6 +237,11 @@ TEST(DeepPhaseConfig, PresetsAndJson) {
   EXPECT_EQ(back.joints, 21);
   EXPECT_EQ(back.frames, 60);
   EXPECT_DOUBLE_EQ(back.window_seconds(), 1.0);
+  EXPECT_EQ(back.padding, "zeros");
+  j["padding"] = "circular";
+  EXPECT_EQ(j.get<DeepPhaseConfig>().padding, "circular");
+  j.erase("padding");  // a run written before the key pads with zeros
+  EXPECT_EQ(j.get<DeepPhaseConfig>().padding, "zeros");
   j["kernel"] = 3;
   EXPECT_THROW(j.get<DeepPhaseConfig>(), Error);
   EXPECT_THROW(load_deepphase_preset("no_such_preset"), Error);

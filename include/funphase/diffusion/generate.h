@@ -87,6 +87,11 @@ train::WindowCode tokens_to_window(const DiffusionRun& run, const torch::Tensor&
 
 struct GenerateRequest {
   std::string style;          // class name; "" = unconditional (null class)
+  // The autoencoder skeleton to generate on, by name (Skeleton::name); ""
+  // = the run's first. In a skeleton-conditioned run (train.label_kind
+  // "skeleton") it is the class as well, and `style` may name it instead.
+  // Not with keyframes or completion (their input's skeleton is used).
+  std::string skeleton;
   int64_t count = 1;          // motions
   double seconds = 0;         // length; 0 = one window. Ignored with keyframes / complete (the input's length)
   double fps = 0;             // output frame rate; 0 = the run's
@@ -109,7 +114,8 @@ struct GeneratedMotion {
   torch::Tensor tokens;       // [windows, C, D] the raw sampled tokens, standardised
 };
 
-// Throws funphase::Error for an unknown style, a keyframe / completion clip
+// Throws funphase::Error for an unknown style or skeleton, a skeleton and a
+// different class in a skeleton-conditioned run, a keyframe / completion clip
 // whose skeleton matches none of the autoencoder's, both inputs at once, or
 // bad numbers (count < 1, steps outside 1..T, negative eta or seconds).
 std::vector<GeneratedMotion> generate(DiffusionRun& run, const GenerateRequest& request);

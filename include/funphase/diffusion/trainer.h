@@ -38,6 +38,7 @@
 #include <torch/types.h>
 
 #include "funphase/data/dataset.h"
+#include "funphase/data/sources.h"
 #include "funphase/diffusion/config.h"
 #include "funphase/diffusion/phase_transform.h"
 #include "funphase/train/run.h"
@@ -49,10 +50,14 @@ struct DiffusionRunConfig {
   DiffusionConfig diffusion;
   std::string ae_run;          // the autoencoder run folder (absolute path)
   std::string ae_fingerprint;  // train::run_fingerprint(ae_run) when this run was created; checked on load
-  std::string data_path;       // --data ("synthetic" for the embedded set)
-  std::string data_format = "auto";
-  std::string label_pattern;
-  std::vector<std::string> classes;  // class names, index = class id (the AE run's label vocabulary)
+  // What it trains on (data/sources.h): the autoencoder's sources unless
+  // --data names others. A run written before sources existed reads as one
+  // source (its data_path, data_format, label_pattern).
+  std::vector<data::DataSource> sources;
+  // Class names, index = class id: the values of the label the preset's
+  // train.label_kind names ("style": the autoencoder run's label vocabulary;
+  // "skeleton": the autoencoder's skeleton names, see skeleton_label_meta).
+  std::vector<std::string> classes;
 };
 
 namespace diffusion_files {
@@ -76,6 +81,19 @@ struct DiffusionTrainResult {
   double final_loss = 0;     // mean loss of the last min(50, steps) steps of this call
   int64_t parameters = 0;
 };
+
+// The label kind of a skeleton-conditioned run (the paper's species
+// conditioning on the Zoo, Table 3): train.label_kind "skeleton".
+inline constexpr const char* kSkeletonLabel = "skeleton";
+
+// The dataset meta diffusion training reads `clips` with: the autoencoder's.
+// For `label_kind` "skeleton" it also labels every clip with the name of the
+// autoencoder skeleton it is read on (the one of the same name, else of the
+// same topology; a clip matching none stays unlabelled, the null class) and
+// sets that label's vocabulary to the autoencoder's skeleton names, sorted,
+// so that every class is a body the autoencoder decodes.
+data::DatasetMeta diffusion_dataset_meta(const train::TrainedModel& ae, const std::string& label_kind,
+                                         std::vector<data::Clip>& clips);
 
 // Tokens (raw, not standardised) of every window of `refs`: [n, C, D].
 torch::Tensor encode_window_tokens(train::TrainedModel& ae, const data::MotionDataset& dataset,

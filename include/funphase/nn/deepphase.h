@@ -3,7 +3,7 @@
 //
 //   x [B,F,N]  per-frame features, channel-major (F = 6J + 3: every joint's 6D
 //              local rotation, then the normalised root position)
-//   Conv1d(F -> H, kernel N, zero padding N//2 left, N-1-N//2 right) -> LayerNorm over time -> ELU
+//   Conv1d(F -> H, kernel N, padding N//2 left, N-1-N//2 right) -> LayerNorm over time -> ELU
 //   Conv1d(H -> M, kernel N) -> latent [B,M,N]
 //   FFT layer (no weights) + per-channel Linear(N -> 2) shift -> (s, a, f, b) each [B,M]
 //   signal = a·sin(2π(f·t − s)) + b on the window's centred frame times t   [B,M,N]
@@ -28,6 +28,8 @@
 //   a learned gain and bias per frame), the "LN_v2" revision of DeepPhase;
 //   other revisions used BatchNorm (batch-dependent at inference) or none.
 // - Conv weights keep LibTorch's default initialisation (as DeepPhase).
+// - Padding (config.padding): zeros as DeepPhase's code, or circular (the
+//   window read as one period).
 #pragma once
 
 #include <cstdint>
@@ -48,6 +50,14 @@ struct DeepPhaseConfig {
   std::string preset;     // name it was loaded as ("deepphase_small", or the file stem)
   int64_t channels = 0;   // M phase channels (2M manifold values per frame)
   int64_t hidden = 0;     // H intermediate channels; 0 = the joint count J (DeepPhase's choice)
+  // How every conv pads the window: "zeros" (DeepPhase's code) or
+  // "circular". With zeros a constant channel comes out of a kernel-N conv
+  // varying over the window (the taps that fall on padding differ per frame),
+  // so the decoder can build a whole window from the offsets b alone and the
+  // phases need not move (docs/deepphase.md, the phase known answers); with
+  // circular padding a constant stays constant and only the sinusoids carry
+  // time.
+  std::string padding = "zeros";
   // Sizes taken from the training data; presets leave them 0 and the trainer
   // fills them in (the run's config.json has them resolved).
   int64_t joints = 0;     // J joints per frame (the dataset's largest skeleton)
