@@ -20,11 +20,12 @@ namespace {
 struct EvalZooArgs {
   std::vector<std::string> generated, real, names;
   std::string out, label = "generated", format = "auto";
+  double fps = 0;  // 0: the generated motion's own rate
   eval::ZooMetricOptions options;
 };
 
 // Every clip of `dir` (one skeleton), as scaled positions at `fps` (0: the
-// clips' own rate, which must be one).
+// clips' own rate, which must be one for all of them).
 struct Character {
   std::vector<torch::Tensor> positions;
   motion::Skeleton skeleton;
@@ -56,7 +57,7 @@ Character read_character(const std::string& dir, const std::string& format, doub
 }
 
 eval::ZooScores score_character(const EvalZooArgs& a, size_t i) {
-  const auto gen = read_character(a.generated[i], "auto", 0, /*cached=*/false);
+  const auto gen = read_character(a.generated[i], "auto", a.fps, /*cached=*/false);
   const auto real = read_character(a.real[i], a.format, gen.fps, /*cached=*/true);
   if (!gen.skeleton.same_topology(real.skeleton)) {
     throw Error(a.generated[i] + ": the generated skeleton (" + std::to_string(gen.skeleton.num_joints()) +
@@ -101,6 +102,8 @@ std::function<int()> setup(CLI::App& sub) {
   sub.add_option("--name", a->names, "character names for the table, one per --generated (default: the --real folder's)");
   sub.add_option("--label", a->label, "method name for the summary row")->capture_default_str();
   sub.add_option("--format", a->format, "format of the --real folders (auto, bvh, bandai, mann, 100style, ...)")
+      ->capture_default_str();
+  sub.add_option("--fps", a->fps, "rate both sides are resampled to (0: the generated motion's own)")
       ->capture_default_str();
   sub.add_option("--window", a->options.window, "frames per compared window (AnyTop's tmin)")->capture_default_str();
   sub.add_option("--stride", a->options.stride, "frames between window starts")->capture_default_str();
