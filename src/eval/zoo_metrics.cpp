@@ -113,9 +113,19 @@ torch::Tensor nearest_costs(const torch::Tensor& a, const torch::Tensor& b) {
 double intra_diversity(const torch::Tensor& windows) {
   const int64_t n = windows.size(0);
   TORCH_CHECK(n >= 2, "intra_diversity: at least two windows are needed, got ", n);
-  auto costs = window_costs(windows, windows).to(torch::kFloat64);
-  // The diagonal is 0; each unordered pair appears twice.
-  return costs.sum().item<double>() / static_cast<double>(n * (n - 1));
+  // Row blocks against every window, so a long clip's N² pairs never sit in
+  // memory at once. The diagonal is 0; each unordered pair counts twice.
+  const int64_t rows = std::max<int64_t>(1, kBlockPairs / n);
+  double sum = 0.0;
+  for (int64_t i = 0; i < n; i += rows) {
+    for (int64_t j = 0; j < n; j += kBlockPairs) {
+      sum += window_costs(windows.slice(0, i, i + rows), windows.slice(0, j, j + kBlockPairs))
+                 .to(torch::kFloat64)
+                 .sum()
+                 .item<double>();
+    }
+  }
+  return sum / static_cast<double>(n * (n - 1));
 }
 
 ZooScores zoo_scores(const std::vector<torch::Tensor>& generated, const std::vector<torch::Tensor>& real,

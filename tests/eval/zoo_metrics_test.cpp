@@ -69,6 +69,9 @@ TEST(ZooMetrics, NearestCostsInBlocksEqualTheBruteForceMinimum) {
   auto b = torch::randn({5000, 2, 1, 3}, torch::kFloat64);
   auto brute = std::get<0>(window_costs(a, b).min(1));
   EXPECT_TRUE(torch::allclose(nearest_costs(a, b), brute, 0, 1e-12));
+  // Intra diversity, in row blocks too (100 windows: 40 rows a block).
+  auto w = a.slice(0, 0, 100);
+  EXPECT_NEAR(intra_diversity(w), window_costs(w, w).sum().item<double>() / (100.0 * 99.0), 1e-12);
 }
 
 TEST(ZooMetrics, CanonicalWindowsIgnoreWhereTheMotionIsAndWhichWayItFaces) {
