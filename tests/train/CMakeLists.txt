@@ -4,3 +4,8 @@ funphase_add_test(train_test
 funphase_add_test(deepphase_train_test
   SOURCES deepphase_run_test.cpp
   DEPENDS funphase_train)
+# The phase known answer trains a PAE for 500 steps (about 30 s on one core).
+funphase_add_test(deepphase_phase_test
+  SOURCES deepphase_phase_test.cpp
+  DEPENDS funphase_train
+  LABELS slow)
