@@ -15,8 +15,8 @@
 namespace funphase::eval {
 namespace {
 
-// Pairs of windows compared at once in nearest_costs: A·B·W·J·3 doubles of
-// differences, about 64 MB at this block size for a 40-joint, 15-frame window.
+// Pairs of windows compared at once: A·B·W·J doubles per coordinate's
+// differences, about 20 MB at this block size for a 40-joint, 15-frame window.
 constexpr int64_t kBlockPairs = 4096;
 
 // Positions [T, J, 3] moved so frame 0's root is on the ground origin and
@@ -35,6 +35,23 @@ torch::Tensor canonical(const torch::Tensor& positions, const data::FacingJoints
   const double c = std::cos(yaw), s = std::sin(yaw);
   auto turn = torch::tensor({{c, 0.0, -s}, {0.0, 1.0, 0.0}, {s, 0.0, c}}, opts);
   return torch::matmul(positions - origin, turn.transpose(0, 1));
+}
+
+// Windows [N, W, J, 3] -> [N, 3, W·J]: each coordinate a contiguous row, so
+// the distance below runs on whole rows (a norm over a last axis of 3 is
+// about ten times slower in LibTorch 1.13).
+torch::Tensor coordinate_major(const torch::Tensor& windows) {
+  return windows.to(torch::kFloat64).flatten(1, 2).permute({0, 2, 1}).contiguous();
+}
+
+// a [A, 3, K], b [B, 3, K] -> [A, B]: mean over the K joints of the distance.
+torch::Tensor costs_coordinate_major(const torch::Tensor& a, const torch::Tensor& b) {
+  torch::Tensor squared;
+  for (int64_t c = 0; c < 3; ++c) {
+    auto d = a.select(1, c).unsqueeze(1) - b.select(1, c).unsqueeze(0);  // [A, B, K]
+    squared = squared.defined() ? squared.addcmul_(d, d) : d * d;
+  }
+  return squared.sqrt_().mean(-1);
 }
 
 double finite_or_throw(double value, const char* what) {
@@ -89,21 +106,20 @@ torch::Tensor canonical_windows(const torch::Tensor& positions, const data::Faci
 torch::Tensor window_costs(const torch::Tensor& a, const torch::Tensor& b) {
   TORCH_CHECK(a.dim() == 4 && b.dim() == 4 && a.size(3) == 3 && a.sizes().slice(1) == b.sizes().slice(1),
               "window_costs: [A, W, J, 3] and [B, W, J, 3] expected, got ", a.sizes(), " and ", b.sizes());
-  auto x = a.flatten(1, 2).unsqueeze(1);  // [A, 1, WJ, 3]
-  auto y = b.flatten(1, 2).unsqueeze(0);  // [1, B, WJ, 3]
-  return (x - y).norm(2, -1).mean(-1);
+  return costs_coordinate_major(coordinate_major(a), coordinate_major(b));
 }
 
 torch::Tensor nearest_costs(const torch::Tensor& a, const torch::Tensor& b) {
   TORCH_CHECK(b.size(0) > 0, "nearest_costs: the set to match against is empty");
   const int64_t rows = std::max<int64_t>(1, kBlockPairs / std::max<int64_t>(1, std::min<int64_t>(b.size(0), kBlockPairs)));
   const int64_t cols = std::min<int64_t>(b.size(0), kBlockPairs);
-  auto best = torch::full({a.size(0)}, std::numeric_limits<double>::infinity(), a.options().dtype(torch::kFloat64));
+  const auto x = coordinate_major(a), y = coordinate_major(b);
+  auto best = torch::full({a.size(0)}, std::numeric_limits<double>::infinity(), x.options());
   for (int64_t i = 0; i < a.size(0); i += rows) {
-    auto block = a.slice(0, i, i + rows);
+    auto block = x.slice(0, i, i + rows);
     auto block_best = best.slice(0, i, i + rows);
     for (int64_t j = 0; j < b.size(0); j += cols) {
-      auto costs = window_costs(block, b.slice(0, j, j + cols)).to(torch::kFloat64);
+      auto costs = costs_coordinate_major(block, y.slice(0, j, j + cols));
       block_best.copy_(torch::minimum(block_best, std::get<0>(costs.min(1))));
     }
   }
@@ -116,13 +132,11 @@ double intra_diversity(const torch::Tensor& windows) {
   // Row blocks against every window, so a long clip's N² pairs never sit in
   // memory at once. The diagonal is 0; each unordered pair counts twice.
   const int64_t rows = std::max<int64_t>(1, kBlockPairs / n);
+  const auto x = coordinate_major(windows);
   double sum = 0.0;
   for (int64_t i = 0; i < n; i += rows) {
     for (int64_t j = 0; j < n; j += kBlockPairs) {
-      sum += window_costs(windows.slice(0, i, i + rows), windows.slice(0, j, j + kBlockPairs))
-                 .to(torch::kFloat64)
-                 .sum()
-                 .item<double>();
+      sum += costs_coordinate_major(x.slice(0, i, i + rows), x.slice(0, j, j + kBlockPairs)).sum().item<double>();
     }
   }
   return sum / static_cast<double>(n * (n - 1));
