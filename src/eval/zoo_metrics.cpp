@@ -185,7 +185,9 @@ ZooScores zoo_scores(const std::vector<torch::Tensor>& generated, const std::vec
   s.generated_windows = gen.size(0);
   s.real_windows = ref.size(0);
   s.local_diversity = finite_or_throw(nearest_costs(gen, ref).mean().item<double>(), "local diversity");
-  s.coverage = (nearest_costs(ref, gen) < options.threshold).to(torch::kFloat64).mean().item<double>();
+  const auto covered = nearest_costs(ref, gen);
+  s.coverage = (covered < options.threshold).to(torch::kFloat64).mean().item<double>();
+  s.median_match = covered.median().item<double>();
   // Inter diversity: whole generated motions, each in its own canonical frame,
   // over the frames every one of them has.
   int64_t frames = generated.front().size(0);
@@ -227,13 +229,14 @@ std::string zoo_markdown(const ZooSummary& summary, const std::string& label, co
   md += "| method | Cov. % ↑ | Div. (Local) ↑ | Div. (Inter) ↑ | Intra Div. Diff. ↓ |\n|---|---:|---:|---:|---:|\n";
   md += "| " + label + " | " + pm(summary.coverage, 100.0, 0) + " | " + pm(summary.local_diversity, 1.0, 2) + " | " +
         pm(summary.inter_diversity, 1.0, 2) + " | " + pm(summary.intra_diversity_diff, 1.0, 2) + " |\n\n";
-  md += "| character | generated (windows) | real (windows) | Cov. % | Local | Inter | Intra gen. | Intra real | Diff. |\n";
-  md += "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  md += "| character | generated (windows) | real (windows) | Cov. % | median match | Local | Inter | Intra gen. | "
+        "Intra real | Diff. |\n";
+  md += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const auto& c : summary.characters) {
-    md += format_text("| %s | %lld (%lld) | %lld (%lld) | %.1f | %.3f | %.3f | %.3f | %.3f | %.3f |\n",
+    md += format_text("| %s | %lld (%lld) | %lld (%lld) | %.1f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f |\n",
                       c.character.c_str(), static_cast<long long>(c.generated_motions),
                       static_cast<long long>(c.generated_windows), static_cast<long long>(c.real_motions),
-                      static_cast<long long>(c.real_windows), 100.0 * c.coverage, c.local_diversity,
+                      static_cast<long long>(c.real_windows), 100.0 * c.coverage, c.median_match, c.local_diversity,
                       c.inter_diversity, c.intra_generated, c.intra_real, c.intra_diversity_diff);
   }
   return md;
@@ -246,6 +249,7 @@ nlohmann::json zoo_json(const ZooSummary& summary, const ZooMetricOptions& optio
   for (const auto& c : summary.characters) {
     characters.push_back({{"character", c.character},
                           {"coverage", number(c.coverage)},
+                          {"median_match", number(c.median_match)},
                           {"local_diversity", number(c.local_diversity)},
                           {"inter_diversity", number(c.inter_diversity)},
                           {"intra_generated", number(c.intra_generated)},

@@ -49,7 +49,7 @@ cli_test(generated_on_named_skeleton_has_its_joints 0 "skeleton: 40 joints, root
 cli_test(generate_skeleton_and_other_class 1 "conditioned on the skeleton: --style 'synthetic' and --skeleton 'truebones_chicken'"
   REQUIRES cli_multi_diff
   COMMAND generate ${OUT}/multi_diff --style synthetic --skeleton truebones_chicken --out ${OUT}/never_gen)
-cli_test(eval_zoo 0 "\\| truebones_chicken \\| 2 \\(32\\) \\| 4 \\([0-9]+\\) \\|" REQUIRES cli_multi_generated
+cli_test(eval_zoo 0 "\\| truebones_chicken \\| 2 \\(32\\) \\| 4 \\([0-9]+\\) \\| [0-9.]+ \\| [0-9.]+ \\|" REQUIRES cli_multi_generated
   COMMAND eval-zoo --generated ${OUT}/gen_chicken --real ${CHICKEN} --label FunPhase --out ${OUT}/zoo_eval)
 cli_test(eval_zoo_wrong_body 1 "is not the one of .*mann_dog.*" REQUIRES cli_multi_generated
   COMMAND eval-zoo --generated ${OUT}/gen_chicken --real ${FUNPHASE_SHARED_DATA}/mann_dog/bvh/D1_001_KAN01_001.bvh)

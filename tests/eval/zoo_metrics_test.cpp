@@ -96,6 +96,7 @@ TEST(ZooMetrics, CopiesOfTheRealMotionCoverItAtNoCost) {
   std::vector<torch::Tensor> generated = {moved(real[0], 2.0, 1.0, 1.0), moved(real[1], -1.0, 0.0, 4.0)};
   auto s = zoo_scores(generated, real, kHips, options());
   EXPECT_DOUBLE_EQ(s.coverage, 1.0);
+  EXPECT_NEAR(s.median_match, 0.0, 1e-9);
   EXPECT_NEAR(s.local_diversity, 0.0, 1e-9);
   EXPECT_NEAR(s.intra_diversity_diff, 0.0, 1e-9);
   EXPECT_GT(s.intra_real, 0.0);
@@ -122,6 +123,7 @@ TEST(ZooMetrics, ALiftedCopyIsOneUnitAwayEverywhere) {
 
   auto far = zoo_scores({lifted, lifted + torch::tensor({0.0, 1.0, 0.0}, torch::kFloat64)}, real, kHips, options());
   EXPECT_DOUBLE_EQ(far.coverage, 0.0);  // the nearest is 1 > 0.349 away
+  EXPECT_NEAR(far.median_match, 1.0, 1e-9);
   EXPECT_NEAR(far.local_diversity, 1.5, 1e-9);
 }
 

@@ -72,6 +72,9 @@ double intra_diversity(const torch::Tensor& windows);
 struct ZooScores {
   std::string character;
   double coverage = 0.0;           // share of real windows whose best generated match costs < threshold, [0, 1]
+  // The median over real windows of that best-match cost: the threshold at
+  // which coverage would be one half (no threshold to choose; mean bones).
+  double median_match = 0.0;
   double local_diversity = 0.0;    // mean over generated windows of the best-match cost against real windows
   double inter_diversity = 0.0;    // mean over pairs of generated motions of their per-frame joint distance
   double intra_generated = 0.0;    // mean intra_diversity over generated motions
