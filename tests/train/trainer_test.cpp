@@ -128,11 +128,13 @@ TEST(Trainer, Bf16AutocastTrainsCloseToFp32AndIsRecorded) {
   auto [m32, log32] = run("fp32", d32);
   auto [m16, log16] = run("bf16", d16);
   EXPECT_EQ(load_run_config(d16).train.precision, "bf16");
-  // Autocast is on (the weights differ) but the run still learns like the
-  // float32 one: every weight finite, the loss after 20 steps well below its
-  // first and within 35 % of float32's. How close depends on the CPU's bf16
-  // kernels (oneDNN picks them by CPU): within 10 % on an Intel CPU with AMX,
-  // 27 % (10.53 against 8.27) on an AMD EPYC with AVX512-BF16 and no AMX.
+  // Autocast is on (the weights differ), and its forward pass is float32's
+  // to about 1 %: the first step's loss (the same batch and initial weights)
+  // within 3 % (measured 0.9 %: 18.27 against 18.11). After that training is
+  // chaotic: the 20th loss moved from 7.56 to 8.27 between two float32 runs
+  // on 2 threads, and bf16's ends 10-40 % away depending on the CPU's bf16
+  // kernels (oneDNN picks them by CPU). So of the whole run only learning is
+  // asked: well below its first loss, every weight finite.
   double largest = 0;
   auto p32 = m32->parameters(), p16 = m16->parameters();
   for (size_t i = 0; i < p32.size(); ++i) {
@@ -140,9 +142,9 @@ TEST(Trainer, Bf16AutocastTrainsCloseToFp32AndIsRecorded) {
     largest = std::max(largest, (p32[i] - p16[i]).abs().max().item<double>());
   }
   EXPECT_GT(largest, 0.0) << "bf16 changed nothing: autocast was not on";
-  const double l32 = log32.back()["loss"].get<double>(), l16 = log16.back()["loss"].get<double>();
-  EXPECT_LT(l16, 0.7 * log16.front()["loss"].get<double>()) << "bf16 did not learn";
-  EXPECT_NEAR(l16, l32, 0.35 * l32) << "fp32 " << l32 << ", bf16 " << l16;
+  const double first32 = log32.front()["loss"].get<double>(), first16 = log16.front()["loss"].get<double>();
+  EXPECT_NEAR(first16, first32, 0.03 * first32) << "first step: fp32 " << first32 << ", bf16 " << first16;
+  EXPECT_LT(log16.back()["loss"].get<double>(), 0.7 * first16) << "bf16 did not learn";
   auto bad = tiny_config(2);
   bad.train.precision = "fp16";
   EXPECT_THROW(validate(bad.train), Error);
