@@ -1,6 +1,7 @@
 // funphase eval-zoo: Table 3 of the paper (AnyTop's coverage and diversity
 // metrics) for generated motion of several characters, each against that
 // character's real motion. Any generator's BVH files can be scored.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -9,6 +10,7 @@
 #include "command.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/text.h"
 #include "funphase/data/cache.h"
 #include "funphase/data/resample.h"
 #include "funphase/data/sources.h"
@@ -27,7 +29,7 @@ struct EvalZooArgs {
 // Every clip of `dir` (one skeleton), as scaled positions at `fps` (0: the
 // clips' own rate, which must be one for all of them).
 struct Character {
-  std::vector<torch::Tensor> positions;
+  std::vector<eval::ZooMotion> motions;
   motion::Skeleton skeleton;
   double fps = 0;
 };
@@ -48,10 +50,11 @@ Character read_character(const std::string& dir, const std::string& format, doub
                   "'s: one character per folder (" + dir + ")");
     }
     if (fps <= 0 && clip.fps != c.fps) {
-      throw Error(clip.source + ": " + std::to_string(clip.fps) + " fps where " + clips.front().source + " has " +
-                  std::to_string(c.fps) + ": the generated motions of one character need one rate");
+      throw Error(format_text("%s: %g fps where %s has %g: the generated motions of one character need one rate "
+                              "(or pass --fps)",
+                              clip.source.c_str(), clip.fps, clips.front().source.c_str(), c.fps));
     }
-    c.positions.push_back(eval::scaled_positions(clip.fps == c.fps ? clip : data::resample(clip, c.fps)));
+    c.motions.push_back(eval::zoo_motion(clip.fps == c.fps ? clip : data::resample(clip, c.fps)));
   }
   return c;
 }
@@ -64,7 +67,7 @@ eval::ZooScores score_character(const EvalZooArgs& a, size_t i) {
                 " joints) is not the one of " + a.real[i] + " (" + std::to_string(real.skeleton.num_joints()) +
                 " joints)");
   }
-  auto scores = eval::zoo_scores(gen.positions, real.positions, data::find_facing_joints(real.skeleton), a.options);
+  auto scores = eval::zoo_scores(gen.motions, real.motions, a.options);
   scores.character = i < a.names.size() ? a.names[i] : data::default_source_name(a.real[i]);
   std::fprintf(stderr, "funphase eval-zoo: %s: %lld generated motions, %lld real at %g fps: coverage %.1f %%\n",
                scores.character.c_str(), static_cast<long long>(scores.generated_motions),
@@ -78,6 +81,7 @@ int run(const EvalZooArgs& a) {
                 " --generated, " + std::to_string(a.real.size()) + " --real)");
   }
   if (!a.names.empty() && a.names.size() != a.generated.size()) throw Error("give one --name per character, or none");
+  if (!(a.fps >= 0) || !std::isfinite(a.fps)) throw Error("--fps must be >= 0 (0: the generated motion's own rate)");
   eval::validate_zoo_options(a.options);
   std::vector<eval::ZooScores> characters;
   for (size_t i = 0; i < a.generated.size(); ++i) characters.push_back(score_character(a, i));

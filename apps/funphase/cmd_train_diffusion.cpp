@@ -25,6 +25,9 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
   diffusion::DiffusionRunConfig config;
   namespace fs = std::filesystem;
   if (a.resume) {
+    for (const char* fixed : {"--ae", "--data", "--condition", "--config"}) {
+      if (sub.count(fixed)) throw Error(std::string(fixed) + " is fixed when the run was created; --resume continues it as configured");
+    }
     config = diffusion::load_diffusion_run_config(a.out);
     if (sub.count("--steps")) config.diffusion.train.steps = a.steps;  // a resumed run may be extended
   } else {

@@ -20,15 +20,10 @@ namespace {
 constexpr int64_t kBlockPairs = 4096;
 
 // Positions [T, J, 3] moved so frame 0's root is on the ground origin and
-// turned about +Y so frame 0 faces +Z.
-torch::Tensor canonical(const torch::Tensor& positions, const data::FacingJoints& facing) {
+// turned about +Y so `forward` (frame 0's facing, [3] on the ground) is +Z.
+torch::Tensor canonical(const torch::Tensor& positions, const torch::Tensor& forward) {
   auto opts = positions.options();
   auto first = positions[0];
-  torch::Tensor forward = torch::tensor({0.0, 0.0, 1.0}, opts);
-  if (facing.found()) {
-    // No root rotation here: the identity makes the fallback +Z, i.e. no turn.
-    forward = data::facing_directions(first, torch::tensor({1.0, 0.0, 0.0, 0.0}, opts), facing);
-  }
   const double yaw = data::facing_yaw(forward).item<double>();
   auto origin = torch::stack({first[0][0], torch::zeros({}, opts), first[0][2]});
   // R_y(-yaw): takes the facing (sin yaw, 0, cos yaw) to +Z. Rows are points, so multiply by its transpose.
@@ -83,21 +78,36 @@ double mean_bone_length(const motion::Skeleton& skeleton) {
   return sum / static_cast<double>(bones);
 }
 
-torch::Tensor scaled_positions(const data::Clip& clip) {
+ZooMotion zoo_motion(const data::Clip& clip) {
   auto fk = motion::forward_kinematics(motion::quat_to_matrix(clip.rotations.to(torch::kFloat64)),
                                        clip.root_positions.to(torch::kFloat64), clip.skeleton);
-  return fk.positions / mean_bone_length(clip.skeleton);
+  ZooMotion m;
+  m.positions = fk.positions / mean_bone_length(clip.skeleton);
+  m.facing = data::facing_directions(fk.positions, clip.rotations.to(torch::kFloat64).select(1, 0),
+                                     data::find_facing_joints(clip.skeleton));
+  return m;
 }
 
-torch::Tensor canonical_windows(const torch::Tensor& positions, const data::FacingJoints& facing,
-                                const ZooMetricOptions& options) {
-  TORCH_CHECK(positions.dim() == 3 && positions.size(2) == 3, "canonical_windows: positions [T, J, 3] expected, got ",
+ZooMotion zoo_motion(const torch::Tensor& positions, const data::FacingJoints& facing) {
+  TORCH_CHECK(positions.dim() == 3 && positions.size(2) == 3, "zoo_motion: positions [T, J, 3] expected, got ",
               positions.sizes());
-  const auto x = positions.to(torch::kFloat64);
+  ZooMotion m;
+  m.positions = positions.to(torch::kFloat64);
+  // Identity root rotations: where there is no joint pair, +Z (no turn).
+  auto identity = torch::tensor({1.0, 0.0, 0.0, 0.0}, m.positions.options()).expand({positions.size(0), 4});
+  m.facing = data::facing_directions(m.positions, identity, facing);
+  return m;
+}
+
+torch::Tensor canonical_windows(const ZooMotion& motion, const ZooMetricOptions& options) {
+  const auto& x = motion.positions;
+  TORCH_CHECK(x.dim() == 3 && x.size(2) == 3 && motion.facing.dim() == 2 && motion.facing.size(0) == x.size(0),
+              "canonical_windows: positions [T, J, 3] and facing [T, 3] expected, got ", x.sizes(), " and ",
+              motion.facing.sizes());
   const int64_t T = x.size(0), W = options.window;
   std::vector<torch::Tensor> windows;
   for (int64_t start = 0; start + W <= T; start += options.stride) {
-    windows.push_back(canonical(x.slice(0, start, start + W), facing));
+    windows.push_back(canonical(x.slice(0, start, start + W), motion.facing[start]));
   }
   if (windows.empty()) return torch::zeros({0, W, x.size(1), 3}, x.options());
   return torch::stack(windows);
@@ -142,13 +152,13 @@ double intra_diversity(const torch::Tensor& windows) {
   return sum / static_cast<double>(n * (n - 1));
 }
 
-ZooScores zoo_scores(const std::vector<torch::Tensor>& generated, const std::vector<torch::Tensor>& real,
-                     const data::FacingJoints& facing, const ZooMetricOptions& options) {
+ZooScores zoo_scores(const std::vector<ZooMotion>& generated, const std::vector<ZooMotion>& real,
+                     const ZooMetricOptions& options) {
   validate_zoo_options(options);
   if (generated.size() < 2) throw Error("zoo metrics: at least two generated motions are needed (inter diversity)");
   if (real.empty()) throw Error("zoo metrics: no real motion to compare with");
-  const int64_t joints = generated.front().size(1);
-  auto windows_of = [&](const std::vector<torch::Tensor>& motions, const char* side, int64_t stride, double& intra,
+  const int64_t joints = generated.front().positions.size(1);
+  auto windows_of = [&](const std::vector<ZooMotion>& motions, const char* side, int64_t stride, double& intra,
                         int64_t& intra_n) {
     ZooMetricOptions cut = options;
     cut.stride = stride;
@@ -156,10 +166,10 @@ ZooScores zoo_scores(const std::vector<torch::Tensor>& generated, const std::vec
     intra = 0.0;
     intra_n = 0;
     for (const auto& m : motions) {
-      if (m.dim() != 3 || m.size(1) != joints || m.size(2) != 3) {
+      if (m.positions.dim() != 3 || m.positions.size(1) != joints || m.positions.size(2) != 3) {
         throw Error(std::string("zoo metrics: a ") + side + " motion is not [T, " + std::to_string(joints) + ", 3]");
       }
-      auto w = canonical_windows(m, facing, cut);
+      auto w = canonical_windows(m, cut);
       if (w.size(0) >= 2) {
         intra += intra_diversity(w);
         ++intra_n;
@@ -190,10 +200,10 @@ ZooScores zoo_scores(const std::vector<torch::Tensor>& generated, const std::vec
   s.median_match = covered.median().item<double>();
   // Inter diversity: whole generated motions, each in its own canonical frame,
   // over the frames every one of them has.
-  int64_t frames = generated.front().size(0);
-  for (const auto& m : generated) frames = std::min<int64_t>(frames, m.size(0));
+  int64_t frames = generated.front().positions.size(0);
+  for (const auto& m : generated) frames = std::min<int64_t>(frames, m.positions.size(0));
   std::vector<torch::Tensor> whole;
-  for (const auto& m : generated) whole.push_back(canonical(m.to(torch::kFloat64).slice(0, 0, frames), facing));
+  for (const auto& m : generated) whole.push_back(canonical(m.positions.slice(0, 0, frames), m.facing[0]));
   auto [sum, pairs] = diversity_sums(torch::stack(whole));
   s.inter_diversity = finite_or_throw(sum / pairs, "inter diversity");
   return s;
@@ -202,11 +212,13 @@ ZooScores zoo_scores(const std::vector<torch::Tensor>& generated, const std::vec
 ZooSummary zoo_summary(std::vector<ZooScores> characters) {
   ZooSummary out;
   std::vector<double> cov, local, inter, intra;
+  // A character without two windows in one motion has no intra diversity
+  // (NaN): it is left out of that mean only.
   for (const auto& c : characters) {
     cov.push_back(c.coverage);
     local.push_back(c.local_diversity);
     inter.push_back(c.inter_diversity);
-    intra.push_back(c.intra_diversity_diff);
+    if (std::isfinite(c.intra_diversity_diff)) intra.push_back(c.intra_diversity_diff);
   }
   out.coverage = mean_std(cov);
   out.local_diversity = mean_std(local);

@@ -49,8 +49,11 @@ void DeepPhaseConfig::validate(const std::string& source, bool need_resolved) co
 }
 
 void to_json(nlohmann::json& json, const DeepPhaseConfig& c) {
-  json = nlohmann::json{{"preset", c.preset}, {"channels", c.channels}, {"hidden", c.hidden}, {"joints", c.joints},
-                        {"frames", c.frames},   {"fps", c.fps},           {"padding", c.padding}};
+  json = nlohmann::json{{"preset", c.preset}, {"channels", c.channels}, {"hidden", c.hidden},
+                        {"joints", c.joints}, {"frames", c.frames},     {"fps", c.fps}};
+  // Zero padding is written as no key: checkpoints compare the config they
+  // were trained with as JSON, and those written before the key had none.
+  if (c.padding != "zeros") json["padding"] = c.padding;
 }
 
 void from_json(const nlohmann::json& json, DeepPhaseConfig& c) {

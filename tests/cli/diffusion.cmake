@@ -8,6 +8,8 @@ cli_test(train_diffusion_refuses_to_overwrite 1 "already holds a trained diffusi
   COMMAND train-diffusion --ae ${OUT}/run --out ${OUT}/diff --config tiny)
 cli_test(train_diffusion_resume 0 "trained 5 diffusion steps" SETUP cli_diff_resumed REQUIRES "cli_diff;cli_diff_refused"
   COMMAND train-diffusion --out ${OUT}/diff --resume --steps 25)
+cli_test(train_diffusion_resume_with_new_settings 1 "--condition is fixed when the run was created" REQUIRES cli_diff
+  COMMAND train-diffusion --out ${OUT}/diff --resume --condition skeleton)
 cli_test(train_diffusion_unknown_preset 1 "diffusion preset 'huge' not found" REQUIRES cli_run_resumed
   COMMAND train-diffusion --ae ${OUT}/run --out ${OUT}/never_diff --config huge)
 cli_test(train_diffusion_on_a_missing_run 1 "no_such_run: not a run folder"

@@ -4,6 +4,7 @@
 #include "funphase/eval/zoo_metrics.h"
 
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -34,6 +35,13 @@ torch::Tensor moved(const torch::Tensor& p, double yaw, double dx, double dz) {
 }
 
 const data::FacingJoints kHips{1, 2};
+
+ZooMotion motion(const torch::Tensor& p) { return zoo_motion(p, kHips); }
+std::vector<ZooMotion> motions(const std::vector<torch::Tensor>& ps) {
+  std::vector<ZooMotion> out;
+  for (const auto& p : ps) out.push_back(motion(p));
+  return out;
+}
 
 ZooMetricOptions options(int64_t window = 4) {
   ZooMetricOptions o;
@@ -76,9 +84,9 @@ TEST(ZooMetrics, NearestCostsInBlocksEqualTheBruteForceMinimum) {
 
 TEST(ZooMetrics, CanonicalWindowsIgnoreWhereTheMotionIsAndWhichWayItFaces) {
   auto p = walker(12);
-  auto w = canonical_windows(p, kHips, options());
+  auto w = canonical_windows(motion(p), options());
   ASSERT_EQ(w.sizes(), (std::vector<int64_t>{9, 4, 3, 3}));
-  auto w2 = canonical_windows(moved(p, 0.7, 5.0, -3.0), kHips, options());
+  auto w2 = canonical_windows(motion(moved(p, 0.7, 5.0, -3.0)), options());
   EXPECT_TRUE(torch::allclose(w, w2, 0, 1e-9));
   // Frame 0 of every window: root over the origin, hips along X (facing +Z).
   EXPECT_NEAR(w.select(1, 0).select(1, 0).select(-1, 0).abs().max().item<double>(), 0.0, 1e-12);
@@ -86,15 +94,46 @@ TEST(ZooMetrics, CanonicalWindowsIgnoreWhereTheMotionIsAndWhichWayItFaces) {
               0.0, 1e-12);
   ZooMetricOptions strided = options();
   strided.stride = 4;
-  EXPECT_EQ(canonical_windows(p, kHips, strided).size(0), 3);  // starts 0, 4, 8
-  EXPECT_EQ(canonical_windows(walker(3), kHips, options()).size(0), 0);
+  EXPECT_EQ(canonical_windows(motion(p), strided).size(0), 3);  // starts 0, 4, 8
+  EXPECT_EQ(canonical_windows(motion(walker(3)), options()).size(0), 0);
+}
+
+// Without a left/right pair (the chicken's Bip01_L_Thigh is not read as one)
+// the facing is the root rotation's +Z, as in training's canonical windows:
+// the same clip turned about +Y gives the same windows.
+TEST(ZooMetrics, WithoutAJointPairTheRootRotationGivesTheFacing) {
+  data::Clip clip;
+  clip.skeleton.names = {"body", "head"};
+  clip.skeleton.parents = {-1, 0};
+  clip.skeleton.offsets = {{0.0, 0.0, 0.0}, {0.0, 0.0, 10.0}};
+  clip.skeleton.end_sites.resize(2);
+  const int64_t T = 8;
+  auto turned = [&](double yaw) {
+    data::Clip c = clip;
+    c.rotations = torch::zeros({T, 2, 4});
+    c.rotations.select(2, 0).fill_(1.0);
+    c.rotations[0][0] = torch::tensor({static_cast<float>(std::cos(yaw / 2)), 0.f,
+                                       static_cast<float>(std::sin(yaw / 2)), 0.f});
+    c.root_positions = torch::zeros({T, 3});
+    for (int64_t t = 0; t < T; ++t) {
+      const double d = 2.0 * static_cast<double>(t);  // walking forward, along the turned +Z
+      c.rotations[t][0] = c.rotations[0][0];
+      c.root_positions[t] = torch::tensor({static_cast<float>(d * std::sin(yaw)), 50.f,
+                                           static_cast<float>(d * std::cos(yaw))});
+    }
+    return canonical_windows(zoo_motion(c), options());
+  };
+  auto straight = turned(0.0), aside = turned(1.1);
+  ASSERT_EQ(straight.size(0), 5);
+  EXPECT_TRUE(torch::allclose(straight, aside, 0, 1e-5)) << (straight - aside).abs().max();
+  EXPECT_NEAR(straight[0][3][1][2].item<double>() - straight[0][3][0][2].item<double>(), 1.0, 1e-5);  // head ahead: +Z
 }
 
 TEST(ZooMetrics, CopiesOfTheRealMotionCoverItAtNoCost) {
   std::vector<torch::Tensor> real = {walker(10), walker(10, 1.0)};
   // The generated set is the real one moved and turned: nothing changes.
   std::vector<torch::Tensor> generated = {moved(real[0], 2.0, 1.0, 1.0), moved(real[1], -1.0, 0.0, 4.0)};
-  auto s = zoo_scores(generated, real, kHips, options());
+  auto s = zoo_scores(motions(generated), motions(real), options());
   EXPECT_DOUBLE_EQ(s.coverage, 1.0);
   EXPECT_NEAR(s.median_match, 0.0, 1e-9);
   EXPECT_NEAR(s.local_diversity, 0.0, 1e-9);
@@ -104,7 +143,7 @@ TEST(ZooMetrics, CopiesOfTheRealMotionCoverItAtNoCost) {
   EXPECT_EQ(s.real_windows, 14);
   ZooMetricOptions thin = options();
   thin.real_stride = 3;  // real starts 0, 3, 6 of each 10-frame motion
-  auto t = zoo_scores(generated, real, kHips, thin);
+  auto t = zoo_scores(motions(generated), motions(real), thin);
   EXPECT_EQ(t.real_windows, 6);
   EXPECT_EQ(t.generated_windows, 14);
   EXPECT_DOUBLE_EQ(t.coverage, 1.0);
@@ -113,7 +152,7 @@ TEST(ZooMetrics, CopiesOfTheRealMotionCoverItAtNoCost) {
 TEST(ZooMetrics, ALiftedCopyIsOneUnitAwayEverywhere) {
   std::vector<torch::Tensor> real = {walker(10)};
   auto lifted = real[0] + torch::tensor({0.0, 1.0, 0.0}, torch::kFloat64);  // height is kept by the canonical frame
-  auto s = zoo_scores({real[0], lifted}, real, kHips, options());
+  auto s = zoo_scores(motions({real[0], lifted}), motions(real), options());
   // Inter: the two generated motions are 1 apart at every joint and frame.
   EXPECT_NEAR(s.inter_diversity, 1.0, 1e-9);
   // Half the generated windows match exactly, half are 1 away.
@@ -121,7 +160,7 @@ TEST(ZooMetrics, ALiftedCopyIsOneUnitAwayEverywhere) {
   EXPECT_DOUBLE_EQ(s.coverage, 1.0);
   EXPECT_NEAR(s.intra_diversity_diff, 0.0, 1e-9);  // lifting does not change a motion's own variety
 
-  auto far = zoo_scores({lifted, lifted + torch::tensor({0.0, 1.0, 0.0}, torch::kFloat64)}, real, kHips, options());
+  auto far = zoo_scores(motions({lifted, lifted + torch::tensor({0.0, 1.0, 0.0}, torch::kFloat64)}), motions(real), options());
   EXPECT_DOUBLE_EQ(far.coverage, 0.0);  // the nearest is 1 > 0.349 away
   EXPECT_NEAR(far.median_match, 1.0, 1e-9);
   EXPECT_NEAR(far.local_diversity, 1.5, 1e-9);
@@ -129,7 +168,7 @@ TEST(ZooMetrics, ALiftedCopyIsOneUnitAwayEverywhere) {
 
 TEST(ZooMetrics, AStillMotionHasNoIntraDiversity) {
   auto still = walker(1).expand({10, 3, 3}).contiguous();
-  auto s = zoo_scores({still, still.clone()}, {walker(10)}, kHips, options());
+  auto s = zoo_scores(motions({still, still.clone()}), motions({walker(10)}), options());
   EXPECT_NEAR(s.intra_generated, 0.0, 1e-12);
   EXPECT_NEAR(s.intra_diversity_diff, s.intra_real, 1e-12);
   EXPECT_NEAR(s.inter_diversity, 0.0, 1e-12);
@@ -146,16 +185,23 @@ TEST(ZooMetrics, SummaryIsMeanAndSampleStdOverCharacters) {
   EXPECT_NEAR(m.coverage.std, std::sqrt(0.125), 1e-12);
   EXPECT_NEAR(m.local_diversity.mean, 0.3, 1e-12);
   EXPECT_EQ(m.characters.size(), 2u);
+  // A character without intra diversity is left out of that mean only.
+  a.intra_diversity_diff = 0.2;
+  b.intra_diversity_diff = std::numeric_limits<double>::quiet_NaN();
+  auto n = zoo_summary({a, b});
+  EXPECT_DOUBLE_EQ(n.intra_diversity_diff.mean, 0.2);
+  EXPECT_EQ(n.intra_diversity_diff.count, 1);
+  EXPECT_EQ(n.coverage.count, 2);
 }
 
 TEST(ZooMetrics, RefusesWhatItCannotScore) {
   auto p = walker(10);
-  EXPECT_THROW(zoo_scores({p}, {p}, kHips, options()), Error);                    // one generated motion
-  EXPECT_THROW(zoo_scores({p, p}, {walker(3)}, kHips, options()), Error);         // no real window
-  EXPECT_THROW(zoo_scores({p, torch::zeros({10, 4, 3}, torch::kFloat64)}, {p}, kHips, options()), Error);
+  EXPECT_THROW(zoo_scores(motions({p}), motions({p}), options()), Error);                    // one generated motion
+  EXPECT_THROW(zoo_scores(motions({p, p}), motions({walker(3)}), options()), Error);         // no real window
+  EXPECT_THROW(zoo_scores(motions({p, torch::zeros({10, 4, 3}, torch::kFloat64)}), motions({p}), options()), Error);
   ZooMetricOptions bad = options();
   bad.threshold = 0;
-  EXPECT_THROW(zoo_scores({p, p}, {p}, kHips, bad), Error);
+  EXPECT_THROW(zoo_scores(motions({p, p}), motions({p}), bad), Error);
 }
 
 }  // namespace

@@ -238,6 +238,12 @@ TEST(DeepPhaseConfig, PresetsAndJson) {
   EXPECT_EQ(back.frames, 60);
   EXPECT_DOUBLE_EQ(back.window_seconds(), 1.0);
   EXPECT_EQ(back.padding, "zeros");
+  // Zeros is written as no key, so the JSON of a default config equals what
+  // checkpoints written before the key hold (load_checkpoint compares them).
+  EXPECT_FALSE(j.contains("padding"));
+  auto circular = resolved;
+  circular.padding = "circular";
+  EXPECT_EQ(nlohmann::json(circular).at("padding"), "circular");
   j["padding"] = "circular";
   EXPECT_EQ(j.get<DeepPhaseConfig>().padding, "circular");
   j.erase("padding");  // a run written before the key pads with zeros

@@ -47,15 +47,21 @@ void validate_zoo_options(const ZooMetricOptions& options);
 // positive length.
 double mean_bone_length(const motion::Skeleton& skeleton);
 
-// Global joint positions [T, J, 3] of a clip divided by its mean bone length.
-torch::Tensor scaled_positions(const data::Clip& clip);
+// One motion as the metrics read it.
+struct ZooMotion {
+  torch::Tensor positions;  // [T, J, 3] float64 global joint positions in mean bone lengths
+  torch::Tensor facing;     // [T, 3] unit facing directions on the ground (data::facing_directions)
+};
+// A clip's: forward kinematics divided by its mean bone length, facing by
+// training's rule (the hip or shoulder pair, else the root rotation's +Z).
+ZooMotion zoo_motion(const data::Clip& clip);
+// From positions already in the unit wanted: facing from the joint pair, +Z
+// where there is none.
+ZooMotion zoo_motion(const torch::Tensor& positions, const data::FacingJoints& facing);
 
-// Canonical windows [N, window, J, 3] of one motion's positions [T, J, 3]
-// (float64; N = 0 when T < window). `facing` picks the facing joints
-// (data::find_facing_joints of the clip's skeleton); without a pair the
-// windows are only moved, not turned (no root rotation is read here).
-torch::Tensor canonical_windows(const torch::Tensor& positions, const data::FacingJoints& facing,
-                                const ZooMetricOptions& options);
+// Canonical windows [N, window, J, 3] of one motion (float64; N = 0 when it
+// is shorter than a window), each turned by its first frame's facing.
+torch::Tensor canonical_windows(const ZooMotion& motion, const ZooMetricOptions& options);
 
 // Cost of every pair: a [A, W, J, 3], b [B, W, J, 3] -> [A, B], the mean over
 // W·J joints of ‖a − b‖.
@@ -72,8 +78,8 @@ double intra_diversity(const torch::Tensor& windows);
 struct ZooScores {
   std::string character;
   double coverage = 0.0;           // share of real windows whose best generated match costs < threshold, [0, 1]
-  // The median over real windows of that best-match cost: the threshold at
-  // which coverage would be one half (no threshold to choose; mean bones).
+  // The median over real windows of that best-match cost (the lower middle
+  // value): about the threshold at which coverage is one half (mean bones).
   double median_match = 0.0;
   double local_diversity = 0.0;    // mean over generated windows of the best-match cost against real windows
   double inter_diversity = 0.0;    // mean over pairs of generated motions of their per-frame joint distance
@@ -84,15 +90,17 @@ struct ZooScores {
   int64_t generated_windows = 0, real_windows = 0;
 };
 
-// generated and real: one character's motions, each [T_i, J, 3] scaled
-// positions (scaled_positions), all of one skeleton. Inter diversity reads
-// every generated motion whole in its canonical frame, over the frames all
-// of them have. Throws funphase::Error when either side has no window, fewer
-// than two generated motions, or joint counts differ.
-ZooScores zoo_scores(const std::vector<torch::Tensor>& generated, const std::vector<torch::Tensor>& real,
-                     const data::FacingJoints& facing, const ZooMetricOptions& options);
+// generated and real: one character's motions (zoo_motion), all of one
+// skeleton. Inter diversity reads every generated motion whole in its
+// canonical frame, over the frames all of them have. Intra diversity is NaN
+// for a side where no motion holds two windows. Throws funphase::Error when
+// either side has no window, fewer than two generated motions, or joint
+// counts differ.
+ZooScores zoo_scores(const std::vector<ZooMotion>& generated, const std::vector<ZooMotion>& real,
+                     const ZooMetricOptions& options);
 
-// Table 3's row: each score's mean ± sample std over characters.
+// Table 3's row: each score's mean ± sample std over characters (intra
+// diversity diff over those where it is defined).
 struct ZooSummary {
   MeanStd coverage, local_diversity, inter_diversity, intra_diversity_diff;
   std::vector<ZooScores> characters;
