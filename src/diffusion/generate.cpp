@@ -381,12 +381,13 @@ std::pair<int64_t, int64_t> class_and_skeleton(const DiffusionRun& run, const Ge
     }
     if (cls.empty()) cls = body;
     if (body.empty()) body = cls;
-    // The body first: its error lists the skeletons, which are the classes here.
-    if (!body.empty() && !request.keyframes && !request.complete) train::skeleton_named(run.ae, body);
   }
+  // The body is looked up first: its error lists the skeletons (the classes
+  // of a skeleton-conditioned run). Keyframes and completion use the input's.
+  const bool from_input = request.keyframes || request.complete;
+  const int64_t body_index = body.empty() || from_input ? 0 : train::skeleton_named(run.ae, body);
   const int64_t class_index = cls.empty() ? run.config.diffusion.model.classes : style_index(run, cls);
-  const bool from_input = request.keyframes || request.complete;  // their skeleton is the input's
-  return {class_index, body.empty() || from_input ? 0 : train::skeleton_named(run.ae, body)};
+  return {class_index, body_index};
 }
 
 }  // namespace
