@@ -201,8 +201,8 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
   return 0;
 }
 
-std::function<int()> setup(CLI::App& sub) {
-  auto a = std::make_shared<TrainArgs>();
+// What to train on what, where: model, data, run folder, device, cache.
+void add_run_options(CLI::App& sub, TrainArgs* a) {
   sub.add_option("--config", a->config,
                  "model preset (tiny, small, paper; with --model deepphase: deepphase_tiny, deepphase_small) or a JSON file")
       ->capture_default_str();
@@ -228,6 +228,10 @@ std::function<int()> setup(CLI::App& sub) {
   sub.add_option("--label-pattern", a->label_pattern, "generic folders: regex with one capture group for the label");
   sub.add_option("--cache-dir", a->cache_dir, "where parsed datasets are cached");
   sub.add_flag("--no-cache", a->no_cache, "always parse the BVH files");
+}
+
+// The optimizer's schedule and what each step decodes, sees and weighs.
+void add_recipe_options(CLI::App& sub, TrainArgs* a) {
   sub.add_option("--steps", a->train.steps, "optimizer steps")->capture_default_str();
   sub.add_option("--batch-size", a->train.batch_size, "windows per step")->capture_default_str();
   sub.add_option("--lr", a->train.lr, "AdamW peak learning rate")->capture_default_str();
@@ -271,6 +275,10 @@ std::function<int()> setup(CLI::App& sub) {
                  "loss weight of phase consistency: each channel's shift advances with its frequency between a "
                  "window and the same clip moved by up to half a window (FunPhase; 0 = off)")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
+}
+
+// Windows and the train/val/test split.
+void add_dataset_options(CLI::App& sub, TrainArgs* a) {
   sub.add_option("--fps", a->dataset.fps, "resample clips to this rate (0 keeps each clip's)")->capture_default_str();
   sub.add_option("--window", a->dataset.window_frames, "frames per window (0: one second at the data's rate)")
       ->capture_default_str();
@@ -284,6 +292,13 @@ std::function<int()> setup(CLI::App& sub) {
       ->capture_default_str();
   sub.add_flag("--split-in-time", a->dataset.split_in_time,
                "split every clip in time (train, then val, then test frames) instead of holding out whole clips");
+}
+
+std::function<int()> setup(CLI::App& sub) {
+  auto a = std::make_shared<TrainArgs>();
+  add_run_options(sub, a.get());
+  add_recipe_options(sub, a.get());
+  add_dataset_options(sub, a.get());
   return [a, &sub] { return run_train(*a, sub); };
 }
 

@@ -62,6 +62,21 @@ int exit_code_of(int status) {
   return 1;
 }
 
+// What rank `rank` of `nproc` on this machine gets: `base`, then torchrun's
+// variables and the two that tie it to this launcher.
+std::vector<std::string> rank_environment(const std::vector<std::string>& base, int rank, int nproc, int port) {
+  std::vector<std::string> env = base;
+  env.push_back("RANK=" + std::to_string(rank));
+  env.push_back("LOCAL_RANK=" + std::to_string(rank));
+  env.push_back("WORLD_SIZE=" + std::to_string(nproc));
+  env.push_back("LOCAL_WORLD_SIZE=" + std::to_string(nproc));
+  env.push_back("MASTER_ADDR=127.0.0.1");
+  env.push_back("MASTER_PORT=" + std::to_string(port));
+  env.push_back("FUNPHASE_LAUNCHED_NPROC=" + std::to_string(nproc));  // main() lets the rank through
+  env.push_back("FUNPHASE_LAUNCHER_PID=" + std::to_string(::getpid()));  // the rank stops when we do
+  return env;
+}
+
 // How long ranks asked to stop (SIGTERM) get before SIGKILL.
 constexpr int kGraceSeconds = 20;
 
@@ -94,15 +109,7 @@ int launch_local_group(int nproc, char** argv) {
       if (pid > 0) ::kill(pid, sig);
   };
   for (int rank = 0; rank < nproc; ++rank) {
-    std::vector<std::string> env = base;
-    env.push_back("RANK=" + std::to_string(rank));
-    env.push_back("LOCAL_RANK=" + std::to_string(rank));
-    env.push_back("WORLD_SIZE=" + std::to_string(nproc));
-    env.push_back("LOCAL_WORLD_SIZE=" + std::to_string(nproc));
-    env.push_back("MASTER_ADDR=127.0.0.1");
-    env.push_back("MASTER_PORT=" + std::to_string(port));
-    env.push_back("FUNPHASE_LAUNCHED_NPROC=" + std::to_string(nproc));  // main() lets the rank through
-    env.push_back("FUNPHASE_LAUNCHER_PID=" + std::to_string(::getpid()));  // the rank stops when we do
+    std::vector<std::string> env = rank_environment(base, rank, nproc, port);
     std::vector<char*> envp;
     for (auto& e : env) envp.push_back(e.data());
     envp.push_back(nullptr);

@@ -237,6 +237,38 @@ ControllerData controller_data(const ControllerRunInfo& info, const std::vector<
   return d;
 }
 
+// One step's loss: `batch` frames drawn with `rng`, normalised, MSE of the
+// network's output against the next pose.
+torch::Tensor batch_loss(ControllerNet& net, const Matrices& train_m, int64_t batch, std::mt19937_64& rng) {
+  std::uniform_int_distribution<int64_t> pick(0, train_m.frames() - 1);
+  std::vector<int64_t> rows(static_cast<size_t>(batch));
+  for (auto& r : rows) r = pick(rng);
+  // Dropout draws from torch's generator: seeded per step for exact resume.
+  torch::manual_seed(static_cast<uint64_t>(rng()));
+  auto idx = torch::tensor(rows, torch::kInt64);
+  auto x = net->normalize_input(train_m.input.index_select(0, idx));
+  auto g = net->normalize_gating(train_m.gating.index_select(0, idx));
+  auto y = net->normalize_output(train_m.output.index_select(0, idx));
+  return torch::mse_loss(net->forward(x, g), y);
+}
+
+// Up to `wanted` (at least 1) rows spread evenly over `frames` (> 0).
+torch::Tensor spread_rows(int64_t frames, int64_t wanted) {
+  const int64_t n = std::min(frames, std::max<int64_t>(1, wanted));
+  return torch::linspace(0, static_cast<double>(frames - 1), n, torch::kFloat64).round().to(torch::kInt64);
+}
+
+void write_metrics(const fs::path& dir, int64_t steps, const ControllerTrainResult& result) {
+  auto finite_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  write_text_atomically(dir / files::kMetrics, json{{"step", steps},
+                                                    {"final_loss", finite_or_null(result.final_loss)},
+                                                    {"val_loss", finite_or_null(result.val_loss)},
+                                                    {"parameters", result.parameters},
+                                                    {"train_frames", result.train_frames},
+                                                    {"val_frames", result.val_frames}}
+                                                   .dump(2) + "\n");
+}
+
 }  // namespace
 
 ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector<ControllerClip>& clips,
@@ -283,28 +315,13 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
                static_cast<long long>(result.train_frames), static_cast<long long>(result.val_frames), info.fps,
                first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch"));
 
-  torch::Tensor val_rows;
-  if (val_m.frames() > 0) {
-    const int64_t n = std::min(val_m.frames(), std::max<int64_t>(1, opt.val_frames));
-    val_rows = torch::linspace(0, static_cast<double>(val_m.frames() - 1), n, torch::kFloat64)
-                   .round().to(torch::kInt64);
-  }
+  const torch::Tensor val_rows = val_m.frames() > 0 ? spread_rows(val_m.frames(), opt.val_frames) : torch::Tensor();
   const train::CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
   double val_loss = std::nan("");
-  const int64_t N = train_m.frames(), B = opt.batch_size;
   train::DriverHooks hooks;
   hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
   hooks.step = [&](int64_t, std::mt19937_64& rng) {
-    std::uniform_int_distribution<int64_t> pick(0, N - 1);
-    std::vector<int64_t> rows(static_cast<size_t>(B));
-    for (auto& r : rows) r = pick(rng);
-    // Dropout draws from torch's generator: seeded per step for exact resume.
-    torch::manual_seed(static_cast<uint64_t>(rng()));
-    auto idx = torch::tensor(rows, torch::kInt64);
-    auto x = net->normalize_input(train_m.input.index_select(0, idx));
-    auto g = net->normalize_gating(train_m.gating.index_select(0, idx));
-    auto y = net->normalize_output(train_m.output.index_select(0, idx));
-    return train::StepResult{torch::mse_loss(net->forward(x, g), y)};
+    return train::StepResult{batch_loss(net, train_m, opt.batch_size, rng)};
   };
   if (val_rows.defined()) {
     hooks.validate = [&](int64_t) {
@@ -319,14 +336,7 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   if (!writer) return result;  // the primary scores and writes the run
   if (val_rows.defined() && std::isnan(val_loss)) val_loss = mean_loss(net, val_m, val_rows);
   result.val_loss = val_loss;
-  auto finite_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  write_text_atomically(dir / files::kMetrics, json{{"step", opt.steps},
-                                                    {"final_loss", finite_or_null(result.final_loss)},
-                                                    {"val_loss", finite_or_null(result.val_loss)},
-                                                    {"parameters", result.parameters},
-                                                    {"train_frames", result.train_frames},
-                                                    {"val_frames", result.val_frames}}
-                                                   .dump(2) + "\n");
+  write_metrics(dir, opt.steps, result);
   return result;
 }
 

@@ -253,29 +253,40 @@ torch::Tensor encode_window_tokens(train::TrainedModel& ae, const data::MotionDa
   return torch::cat(parts, 0);
 }
 
-DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedModel& ae,
-                                     const data::MotionDataset& dataset, const fs::path& dir, torch::Device device,
-                                     bool resume, const train::Reporting& reporting) {
-  const auto& train_refs = dataset.windows(data::Split::Train);
-  if (train_refs.empty()) {
+namespace {
+
+// Checks the training options and fills what the autoencoder and the data
+// decide: tokens (channels), token size, the class vocabulary.
+void complete_config(DiffusionRunConfig& config, const train::TrainedModel& ae, const data::MotionDataset& dataset) {
+  if (dataset.windows(data::Split::Train).empty()) {
     throw Error("no training windows: every train clip is shorter than " +
                 std::to_string(dataset.options().window_frames) + " frames");
   }
-  auto& opt = config.diffusion.train;
+  const auto& opt = config.diffusion.train;
   if (opt.steps < 1 || opt.batch_size < 1) throw Error("diffusion training needs steps >= 1 and batch_size >= 1");
   for (double p : {opt.class_drop, opt.context_drop}) {
     if (!(p >= 0 && p <= 1)) throw Error("class_drop and context_drop must be in [0, 1]");
   }
-  const bool use_phase = ae.config.model.use_phase;
-  const bool transform = use_phase && opt.phase_transform;
   auto& mc = config.diffusion.model;
   mc.tokens = ae.config.model.channels;
-  mc.token_dim = use_phase ? 4 : ae.config.model.latent_length;
+  mc.token_dim = ae.config.model.use_phase ? 4 : ae.config.model.latent_length;
   auto vocabulary = dataset.label_values().find(opt.label_kind);
   config.classes = vocabulary == dataset.label_values().end() ? std::vector<std::string>{} : vocabulary->second;
   mc.classes = static_cast<int64_t>(config.classes.size());
   mc.validate("diffusion config");
+}
 
+}  // namespace
+
+DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedModel& ae,
+                                     const data::MotionDataset& dataset, const fs::path& dir, torch::Device device,
+                                     bool resume, const train::Reporting& reporting) {
+  complete_config(config, ae, dataset);
+  const auto& train_refs = dataset.windows(data::Split::Train);
+  auto& opt = config.diffusion.train;
+  const auto& mc = config.diffusion.model;
+  const bool use_phase = ae.config.model.use_phase;
+  const bool transform = use_phase && opt.phase_transform;
   fs::create_directories(dir);
 
   reporting.say(format_text("encoding %zu train windows with %s", train_refs.size(), ae.dir.string().c_str()));

@@ -165,6 +165,46 @@ std::vector<int64_t> common_clips(const std::vector<Method*>& methods, const std
   return spread_evenly(all, max_clips);
 }
 
+namespace {
+
+// A run that works at each clip's own rate can share a table with runs at
+// `rate` only when every selected clip is at that rate.
+void require_one_rate(const std::vector<Method*>& methods, const std::vector<data::Clip>& clips,
+                      const std::vector<int64_t>& selected, double rate) {
+  if (!(rate > 0)) return;
+  for (auto* m : methods) {
+    if (m->model_fps() > 0) continue;
+    for (int64_t i : selected) {
+      const auto& c = clips[static_cast<size_t>(i)];
+      if (std::abs(c.fps - rate) > 1e-6)
+        throw Error(who(m) + " works at each clip's own frame rate and the other runs at " + fps_text(rate) +
+                    ", but clip '" + c.name + "' is at " + fps_text(c.fps) +
+                    ": Table 1 needs one rate for every run; evaluate them separately");
+    }
+  }
+}
+
+// Every method's reconstruction of every reference; `frames` ([refs] on
+// entry, each reference's length) is cut to the shortest reconstruction.
+std::vector<std::vector<data::Clip>> reconstruct_all(const std::vector<Method*>& methods,
+                                                     const std::vector<data::Clip>& refs, const ProgressFn& progress,
+                                                     std::vector<int64_t>& frames) {
+  const auto total = static_cast<int64_t>(refs.size());
+  std::vector<std::vector<data::Clip>> recon(methods.size());
+  for (size_t m = 0; m < methods.size(); ++m) {
+    const std::string what = methods[m]->label() + " reconstruct";
+    for (size_t i = 0; i < refs.size(); ++i) {
+      if (progress) progress(what, static_cast<int64_t>(i), total);
+      recon[m].push_back(methods[m]->reconstruct(refs[i]));
+      frames[i] = std::min(frames[i], recon[m].back().num_frames());
+    }
+    if (progress) progress(what, total, total);
+  }
+  return recon;
+}
+
+}  // namespace
+
 EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data::Clip>& clips,
                      const std::vector<int64_t>& selected, const EvalOptions& options, const ProgressFn& progress) {
   torch::NoGradGuard no_grad;
@@ -181,18 +221,7 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
   // One rate for every method: Table 1 is scored where the models work.
   const double rate = runs_fps(methods);
   out.fps = rate;
-  if (rate > 0) {
-    for (auto* m : methods) {
-      if (m->model_fps() > 0) continue;
-      for (int64_t i : selected) {
-        const auto& c = clips[static_cast<size_t>(i)];
-        if (std::abs(c.fps - rate) > 1e-6)
-          throw Error(who(m) + " works at each clip's own frame rate and the other runs at " + fps_text(rate) +
-                      ", but clip '" + c.name + "' is at " + fps_text(c.fps) +
-                      ": Table 1 needs one rate for every run; evaluate them separately");
-      }
-    }
-  }
+  require_one_rate(methods, clips, selected, rate);
 
   // References, once: the clips resampled to the methods' rate (as loaded
   // when they work at each clip's own).
@@ -211,15 +240,7 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
   std::vector<int64_t> frames(refs.size());
   for (size_t i = 0; i < refs.size(); ++i) frames[i] = refs[i].num_frames();
 
-  std::vector<std::vector<data::Clip>> recon(methods.size());
-  for (size_t m = 0; m < methods.size(); ++m) {
-    for (size_t i = 0; i < refs.size(); ++i) {
-      if (progress) progress(methods[m]->label() + " reconstruct", static_cast<int64_t>(i), static_cast<int64_t>(refs.size()));
-      recon[m].push_back(methods[m]->reconstruct(refs[i]));
-      frames[i] = std::min(frames[i], recon[m].back().num_frames());
-    }
-    if (progress) progress(methods[m]->label() + " reconstruct", static_cast<int64_t>(refs.size()), static_cast<int64_t>(refs.size()));
-  }
+  const auto recon = reconstruct_all(methods, refs, progress, frames);
 
   std::vector<Motion> ref_motions;
   for (size_t i = 0; i < refs.size(); ++i) {

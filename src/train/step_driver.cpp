@@ -190,6 +190,51 @@ int64_t open_run_state(const DriverOptions& o, torch::nn::Module& model, torch::
   return step;
 }
 
+namespace {
+
+// Writes the checkpoint when one is due after `done` steps: never of weights
+// that are not finite (the run stops instead, the last good file kept), and
+// only once every replica holds the same weights.
+void checkpoint_if_due(const DriverOptions& o, torch::nn::Module& model, torch::optim::Optimizer& optimizer,
+                       bool log_open, int64_t done) {
+  if (o.checkpoint.empty() || !due(done, o.checkpoint_every, o.steps)) return;
+  const std::string bad = first_non_finite(model);
+  if (!bad.empty())
+    diverged(o, done - 1, bad + " is not finite; " + o.checkpoint.string() + " keeps the last finite weights");
+  check_replicas_agree(o, model, done);
+  if (!writes_run_files(o)) return;
+  // The log up to here goes to disk with the checkpoint it will be cut back to.
+  if (log_open) sync_file(o.log);
+  save_checkpoint(o.checkpoint, model, &optimizer, done, o.model_config);
+}
+
+// What the loop counts: steps applied and skipped, busy time, recent losses.
+struct StepTally {
+  DriverResult result;
+  std::deque<double> recent;
+  int64_t skipped_in_a_row = 0;
+
+  // A skipped step; more than o.max_skipped_steps in a row stop the run.
+  void skipped(const DriverOptions& o, int64_t step, const std::string& bad, bool writer) {
+    ++result.steps_skipped;
+    if (++skipped_in_a_row > o.max_skipped_steps) {
+      diverged(o, step, bad + (skipped_in_a_row > 1 ? " on " + std::to_string(skipped_in_a_row) + " steps in a row" : ""));
+    }
+    if (writer) o.reporting.warning(o.what + ": step " + std::to_string(step) + " skipped (" + bad + ")");
+  }
+
+  void applied(double loss, double seconds) {
+    skipped_in_a_row = 0;
+    result.busy_seconds += seconds;
+    ++result.steps_done;
+    result.last_loss = loss;
+    recent.push_back(loss);
+    if (recent.size() > 50) recent.pop_front();
+  }
+};
+
+}  // namespace
+
 DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::nn::Module& model,
                        torch::optim::Optimizer& optimizer, int64_t first_step) {
   validate(o);
@@ -197,7 +242,8 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
   const bool writer = writes_run_files(o);
   const int world = o.group ? o.group->world_size() : 1;
   const uint64_t seed = rank_seed(o.seed, o.group ? o.group->rank() : 0);
-  DriverResult result;
+  StepTally tally;
+  DriverResult& result = tally.result;
   result.first_step = first_step;
   result.items_per_step = o.items_per_step * world;
   result.recent_loss = result.last_loss = std::nan("");
@@ -208,21 +254,7 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
   std::ofstream log;
   if (!o.log.empty() && writer) log.open(o.log, std::ios::app);
   Reporter report(o, first_step);
-  std::deque<double> recent;
   double last_val = std::nan("");
-  int64_t skipped_in_a_row = 0;
-  auto checkpoint_if_due = [&](int64_t done) {
-    if (o.checkpoint.empty() || !due(done, o.checkpoint_every, o.steps)) return;
-    // Every process checks its own weights, then that they agree.
-    const std::string bad = first_non_finite(model);
-    if (!bad.empty())
-      diverged(o, done - 1, bad + " is not finite; " + o.checkpoint.string() + " keeps the last finite weights");
-    check_replicas_agree(o, model, done);
-    if (!writer) return;
-    // The log up to here goes to disk with the checkpoint it will be cut back to.
-    if (log.is_open()) sync_file(o.log);
-    save_checkpoint(o.checkpoint, model, &optimizer, done, o.model_config);
-  };
   model.train();
   for (int64_t step = first_step; step < o.steps; ++step) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -237,21 +269,12 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
     double dt = 0;
     if (!bad.empty()) {
       // Skipped: the weights and the optimizer state stay as they were.
-      ++result.steps_skipped;
-      if (++skipped_in_a_row > o.max_skipped_steps) {
-        diverged(o, step, bad + (skipped_in_a_row > 1 ? " on " + std::to_string(skipped_in_a_row) + " steps in a row" : ""));
-      }
-      if (writer) o.reporting.warning(o.what + ": step " + std::to_string(step) + " skipped (" + bad + ")");
+      tally.skipped(o, step, bad, writer);
     } else {
-      skipped_in_a_row = 0;
       optimizer.step();
       if (hooks.after_update) extra = hooks.after_update(step);
       dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      result.busy_seconds += dt;
-      ++result.steps_done;
-      result.last_loss = loss;
-      recent.push_back(loss);
-      if (recent.size() > 50) recent.pop_front();
+      tally.applied(loss, dt);
     }
     const int64_t done = step + 1;
 
@@ -272,10 +295,11 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
       log << line.dump() << "\n";
       log.flush();
     }
-    checkpoint_if_due(done);
+    checkpoint_if_due(o, model, optimizer, log.is_open(), done);
     report({step, first_step, o.steps, loss, lr, last_val, false});
   }
   report({o.steps - 1, first_step, o.steps, result.last_loss, 0, last_val, true});
+  const auto& recent = tally.recent;
   if (!recent.empty()) result.recent_loss = std::accumulate(recent.begin(), recent.end(), 0.0) / recent.size();
   return result;
 }

@@ -31,6 +31,68 @@ fs::path find_program(const std::string& program) {
   return {};
 }
 
+namespace {
+
+// Writes what `feed` produces into `fd` (the child's stdin), then closes it.
+// A child that exits early closes the pipe: the writer returns false from
+// then on, and SIGPIPE is ignored meanwhile so that it cannot kill us.
+// Returns what `feed` threw, empty when nothing.
+std::string feed_child(int fd, const std::function<void(const std::function<bool(const void*, size_t)>&)>& feed) {
+  struct sigaction ignore {}, old {};
+  ignore.sa_handler = SIG_IGN;
+  ::sigaction(SIGPIPE, &ignore, &old);
+  bool open = true;
+  auto write_all = [&](const void* data, size_t size) {
+    const char* p = static_cast<const char*>(data);
+    while (open && size > 0) {
+      ssize_t n = ::write(fd, p, size);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        open = false;
+        break;
+      }
+      p += n;
+      size -= static_cast<size_t>(n);
+    }
+    return open;
+  };
+  std::string error;
+  try {
+    feed(write_all);
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  ::close(fd);
+  ::sigaction(SIGPIPE, &old, nullptr);
+  return error;
+}
+
+// Up to 64 KB of what the child wrote to `fd` (its stderr file); closes it.
+std::string read_back(int fd) {
+  std::string text;
+  ::lseek(fd, 0, SEEK_SET);
+  char buf[4096];
+  ssize_t n;
+  while ((n = ::read(fd, buf, sizeof buf)) > 0 && text.size() < 65536) text.append(buf, static_cast<size_t>(n));
+  ::close(fd);
+  return text;
+}
+
+// The error for a child that ended with `status`, naming its last message:
+// the most useful line is usually the last non-empty one.
+Error failure(const std::string& what, const std::string& tool, int status, const std::string& err) {
+  std::string line;
+  std::istringstream lines(err);
+  for (std::string l; std::getline(lines, l);) {
+    if (l.find_first_not_of(" \t\r^") != std::string::npos) line = l;
+  }
+  const std::string code = WIFEXITED(status) ? "exit " + std::to_string(WEXITSTATUS(status))
+                                             : "signal " + std::to_string(WTERMSIG(status));
+  return Error(what + ": " + tool + " failed (" + code + ")" + (line.empty() ? "" : ": " + line));
+}
+
+}  // namespace
+
 void run_program(const std::vector<std::string>& argv, const std::string& what, const std::string& package,
                  const std::function<void(const std::function<bool(const void*, size_t)>&)>& feed) {
   const std::string tool = argv.at(0);
@@ -70,57 +132,13 @@ void run_program(const std::vector<std::string>& argv, const std::string& what, 
     ::close(err_fd);
     throw Error(what + ": cannot start " + exe.string() + ": " + std::strerror(rc));
   }
-  std::string feed_error;
-  if (feed) {
-    // A child that exits early must not kill us with SIGPIPE.
-    struct sigaction ignore {}, old {};
-    ignore.sa_handler = SIG_IGN;
-    ::sigaction(SIGPIPE, &ignore, &old);
-    bool open = true;
-    auto write_all = [&](const void* data, size_t size) {
-      const char* p = static_cast<const char*>(data);
-      while (open && size > 0) {
-        ssize_t n = ::write(in_pipe[1], p, size);
-        if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) {
-          open = false;
-          break;
-        }
-        p += n;
-        size -= static_cast<size_t>(n);
-      }
-      return open;
-    };
-    try {
-      feed(write_all);
-    } catch (const std::exception& e) {
-      feed_error = e.what();
-    }
-    ::close(in_pipe[1]);
-    ::sigaction(SIGPIPE, &old, nullptr);
-  }
+  const std::string feed_error = feed ? feed_child(in_pipe[1], feed) : std::string();
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
-  std::string err;
-  ::lseek(err_fd, 0, SEEK_SET);
-  char buf[4096];
-  ssize_t n;
-  while ((n = ::read(err_fd, buf, sizeof buf)) > 0 && err.size() < 65536) err.append(buf, static_cast<size_t>(n));
-  ::close(err_fd);
+  const std::string err = read_back(err_fd);
   if (!feed_error.empty()) throw Error(what + ": " + feed_error);
-  const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-  if (!ok) {
-    // The most useful line is usually the last non-empty one.
-    std::string line;
-    std::istringstream lines(err);
-    for (std::string l; std::getline(lines, l);) {
-      if (l.find_first_not_of(" \t\r^") != std::string::npos) line = l;
-    }
-    const std::string code = WIFEXITED(status) ? "exit " + std::to_string(WEXITSTATUS(status))
-                                               : "signal " + std::to_string(WTERMSIG(status));
-    throw Error(what + ": " + tool + " failed (" + code + ")" + (line.empty() ? "" : ": " + line));
-  }
+  if (!(WIFEXITED(status) && WEXITSTATUS(status) == 0)) throw failure(what, tool, status, err);
 }
 
 }  // namespace funphase::viz

@@ -169,88 +169,10 @@ struct Renderer {
     cairo_set_source_rgb(cr, 1, 1, 1);
     cairo_paint(cr);
     const double t = frame / options.fps;
-    const double lw = std::max(2.0, options.height / 150.0);
-    std::vector<double> xyz;
     for (size_t i = 0; i < motions.size(); ++i) {
-      const auto& m = motions[i];
-      const auto& p = projected[i];
-      double root[3];
-      sample(p, m.fps, t, xyz, root);
-      const double px0 = options.panel_width * static_cast<double>(i);
-      const ScreenPoint root_screen = project_three_quarter(root[0], root[1], root[2]);
-      const double cx = lay.follow[i] ? root_screen.x : lay.centre_x[i];
-      const double cy = lay.follow[i] ? root_screen.y + lay.centre_y[i] : lay.centre_y[i];
-      const double mid_y = lay.top_margin + 0.5 * (height - lay.top_margin - lay.bottom_margin);
-      auto to_px = [&](double sx, double sy, double& X, double& Y) {
-        X = px0 + 0.5 * options.panel_width + (sx - cx) * lay.scale;
-        Y = mid_y - (sy - cy) * lay.scale;
-      };
-      cairo_save(cr);
-      cairo_rectangle(cr, px0, 0, options.panel_width, height);
-      cairo_clip(cr);
-      // Ground marks: a 1 m grid on the floor around the root.
-      cairo_set_source_rgb(cr, 0.82, 0.82, 0.82);
-      cairo_set_line_width(cr, 1.0);
-      const double g = p.ground, step = 100.0, reach = 600.0;
-      const double gx = std::round(root[0] / step) * step, gz = std::round(root[2] / step) * step;
-      for (double k = -reach; k <= reach; k += step) {
-        for (int axis = 0; axis < 2; ++axis) {
-          double ax, az, bx, bz;
-          if (axis == 0) { ax = gx + k; bx = gx + k; az = gz - reach; bz = gz + reach; }
-          else { az = gz + k; bz = gz + k; ax = gx - reach; bx = gx + reach; }
-          auto a = project_three_quarter(ax, g, az), b = project_three_quarter(bx, g, bz);
-          double X0, Y0, X1, Y1;
-          to_px(a.x, a.y, X0, Y0);
-          to_px(b.x, b.y, X1, Y1);
-          cairo_move_to(cr, X0, Y0);
-          cairo_line_to(cr, X1, Y1);
-        }
-      }
-      cairo_stroke(cr);
-      // Bones far to near so the near limbs stay on top.
-      std::vector<std::pair<double, int64_t>> order;
-      for (int64_t j = 1; j < p.joints; ++j) {
-        if (m.parents[j] < 0) continue;
-        order.push_back({0.5 * (xyz[j * 3 + 2] + xyz[m.parents[j] * 3 + 2]), j});
-      }
-      std::sort(order.begin(), order.end(), [](auto& a, auto& b) { return a.first > b.first; });
-      cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
-      cairo_set_line_width(cr, lw);
-      for (const auto& [depth, j] : order) {
-        const int side = m.side.empty() ? 0 : m.side[j];
-        if (side < 0) cairo_set_source_rgb(cr, 0.12, 0.42, 0.75);
-        else if (side > 0) cairo_set_source_rgb(cr, 0.84, 0.19, 0.15);
-        else cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
-        double X0, Y0, X1, Y1;
-        const int64_t q = m.parents[j];
-        to_px(xyz[q * 3], xyz[q * 3 + 1], X0, Y0);
-        to_px(xyz[j * 3], xyz[j * 3 + 1], X1, Y1);
-        cairo_move_to(cr, X0, Y0);
-        cairo_line_to(cr, X1, Y1);
-        cairo_stroke(cr);
-      }
-      cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
-      for (int64_t j = 0; j < p.joints; ++j) {
-        double X, Y;
-        to_px(xyz[j * 3], xyz[j * 3 + 1], X, Y);
-        cairo_arc(cr, X, Y, lw * 0.7, 0, 2 * M_PI);
-        cairo_fill(cr);
-      }
-      // Labels: name on top, time and frame below.
-      cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_BOLD);
-      cairo_set_font_size(cr, std::max(10.0, lay.top_margin * 0.55));
-      cairo_move_to(cr, px0 + 8, lay.top_margin * 0.72);
-      cairo_show_text(cr, m.label.c_str());
-      cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-      cairo_set_font_size(cr, std::max(9.0, lay.bottom_margin * 0.55));
-      const int64_t shown = std::min<int64_t>(p.frames - 1, static_cast<int64_t>(std::llround(t * m.fps)));
-      char info[128];
-      std::snprintf(info, sizeof info, "t %.2f s   frame %lld/%lld @ %g fps", t, static_cast<long long>(shown + 1),
-                    static_cast<long long>(p.frames), m.fps);
-      cairo_move_to(cr, px0 + 8, height - lay.bottom_margin * 0.35);
-      cairo_show_text(cr, info);
-      cairo_restore(cr);
-      if (i > 0) {
+      draw_panel(cr, i, t);
+      if (i > 0) {  // a thin rule between panels
+        const double px0 = options.panel_width * static_cast<double>(i);
         cairo_set_source_rgb(cr, 0.6, 0.6, 0.6);
         cairo_set_line_width(cr, 1);
         cairo_move_to(cr, px0 + 0.5, 0);
@@ -262,6 +184,113 @@ struct Renderer {
     cairo_surface_flush(surface);
     cairo_surface_destroy(surface);
     return pixels;
+  }
+
+ private:
+  // Screen units of one panel (project_three_quarter's) to its pixels.
+  struct PanelMap {
+    double px0, half_width, cx, cy, mid_y, scale;
+    void operator()(double sx, double sy, double& X, double& Y) const {
+      X = px0 + half_width + (sx - cx) * scale;
+      Y = mid_y - (sy - cy) * scale;
+    }
+  };
+
+  // Motion i at time t seconds, clipped to its panel: ground, bones, labels.
+  void draw_panel(cairo_t* cr, size_t i, double t) const {
+    const auto& m = motions[i];
+    const auto& p = projected[i];
+    std::vector<double> xyz;
+    double root[3];
+    sample(p, m.fps, t, xyz, root);
+    const ScreenPoint root_screen = project_three_quarter(root[0], root[1], root[2]);
+    PanelMap map;
+    map.px0 = options.panel_width * static_cast<double>(i);
+    map.half_width = 0.5 * options.panel_width;
+    map.cx = lay.follow[i] ? root_screen.x : lay.centre_x[i];
+    map.cy = lay.follow[i] ? root_screen.y + lay.centre_y[i] : lay.centre_y[i];
+    map.mid_y = lay.top_margin + 0.5 * (height - lay.top_margin - lay.bottom_margin);
+    map.scale = lay.scale;
+    cairo_save(cr);
+    cairo_rectangle(cr, map.px0, 0, options.panel_width, height);
+    cairo_clip(cr);
+    draw_ground(cr, map, p.ground, root);
+    draw_skeleton(cr, map, m, p.joints, xyz);
+    draw_labels(cr, map.px0, m, p.frames, t);
+    cairo_restore(cr);
+  }
+
+  // A 1 m grid on the floor (height `ground`) around the root.
+  static void draw_ground(cairo_t* cr, const PanelMap& to_px, double ground, const double root[3]) {
+    cairo_set_source_rgb(cr, 0.82, 0.82, 0.82);
+    cairo_set_line_width(cr, 1.0);
+    const double step = 100.0, reach = 600.0;
+    const double gx = std::round(root[0] / step) * step, gz = std::round(root[2] / step) * step;
+    for (double k = -reach; k <= reach; k += step) {
+      for (int axis = 0; axis < 2; ++axis) {
+        double ax, az, bx, bz;
+        if (axis == 0) { ax = gx + k; bx = gx + k; az = gz - reach; bz = gz + reach; }
+        else { az = gz + k; bz = gz + k; ax = gx - reach; bx = gx + reach; }
+        auto a = project_three_quarter(ax, ground, az), b = project_three_quarter(bx, ground, bz);
+        double X0, Y0, X1, Y1;
+        to_px(a.x, a.y, X0, Y0);
+        to_px(b.x, b.y, X1, Y1);
+        cairo_move_to(cr, X0, Y0);
+        cairo_line_to(cr, X1, Y1);
+      }
+    }
+    cairo_stroke(cr);
+  }
+
+  // Bones far to near so the near limbs stay on top (left blue, right red),
+  // then a dot on every joint. `xyz` is [joints * 3] in screen units.
+  void draw_skeleton(cairo_t* cr, const PanelMap& to_px, const StickMotion& m, int64_t joints,
+                     const std::vector<double>& xyz) const {
+    const double lw = std::max(2.0, options.height / 150.0);
+    std::vector<std::pair<double, int64_t>> order;
+    for (int64_t j = 1; j < joints; ++j) {
+      if (m.parents[j] < 0) continue;
+      order.push_back({0.5 * (xyz[j * 3 + 2] + xyz[m.parents[j] * 3 + 2]), j});
+    }
+    std::sort(order.begin(), order.end(), [](auto& a, auto& b) { return a.first > b.first; });
+    cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
+    cairo_set_line_width(cr, lw);
+    for (const auto& [depth, j] : order) {
+      const int side = m.side.empty() ? 0 : m.side[j];
+      if (side < 0) cairo_set_source_rgb(cr, 0.12, 0.42, 0.75);
+      else if (side > 0) cairo_set_source_rgb(cr, 0.84, 0.19, 0.15);
+      else cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
+      double X0, Y0, X1, Y1;
+      const int64_t q = m.parents[j];
+      to_px(xyz[q * 3], xyz[q * 3 + 1], X0, Y0);
+      to_px(xyz[j * 3], xyz[j * 3 + 1], X1, Y1);
+      cairo_move_to(cr, X0, Y0);
+      cairo_line_to(cr, X1, Y1);
+      cairo_stroke(cr);
+    }
+    cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
+    for (int64_t j = 0; j < joints; ++j) {
+      double X, Y;
+      to_px(xyz[j * 3], xyz[j * 3 + 1], X, Y);
+      cairo_arc(cr, X, Y, lw * 0.7, 0, 2 * M_PI);
+      cairo_fill(cr);
+    }
+  }
+
+  // The motion's name on top; time and frame below.
+  void draw_labels(cairo_t* cr, double px0, const StickMotion& m, int64_t frames, double t) const {
+    cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_BOLD);
+    cairo_set_font_size(cr, std::max(10.0, lay.top_margin * 0.55));
+    cairo_move_to(cr, px0 + 8, lay.top_margin * 0.72);
+    cairo_show_text(cr, m.label.c_str());
+    cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_font_size(cr, std::max(9.0, lay.bottom_margin * 0.55));
+    const int64_t shown = std::min<int64_t>(frames - 1, static_cast<int64_t>(std::llround(t * m.fps)));
+    char info[128];
+    std::snprintf(info, sizeof info, "t %.2f s   frame %lld/%lld @ %g fps", t, static_cast<long long>(shown + 1),
+                  static_cast<long long>(frames), m.fps);
+    cairo_move_to(cr, px0 + 8, height - lay.bottom_margin * 0.35);
+    cairo_show_text(cr, info);
   }
 };
 
