@@ -192,6 +192,8 @@ class FunPhase(nn.Module):
         c = self.config = dict(config)
         self.time_encoding = FourierTimeEncoding(c["time_frequencies"], c["time_min_freq"], c["time_max_freq"])
         td = self.time_encoding.dim()
+        if c.get("latent_time_queries"):
+            raise ValueError("the peer does not implement latent_time_queries (encoder curves read at the axis times)")
         tokens = c["joint_latents"] + c["root_latents"]
         ratio, heads, depth = c["mlp_ratio"], c["heads"], c.get("encoder_depth", 1)
         self.joint_embed = nn.Linear(6 + c["joint_code_dim"] + td, c["joint_dim"])

@@ -90,6 +90,9 @@ void to_json(nlohmann::json& json, const FunPhaseConfig& c) {
                         {"latent_at_query_time", c.latent_at_query_time},
                         {"root_trend", c.root_trend},
                         {"root_velocity_input", c.root_velocity_input}};
+  // Written only when on, so the configs (and checkpoints) of runs made
+  // before the option existed compare equal to what they read back as.
+  if (c.latent_time_queries) json["latent_time_queries"] = true;
 }
 
 void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
@@ -123,6 +126,7 @@ void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
   r.optional("latent_at_query_time", out.latent_at_query_time);
   r.optional("root_trend", out.root_trend);
   r.optional("root_velocity_input", out.root_velocity_input);
+  r.optional("latent_time_queries", out.latent_time_queries);
   r.finish();
   c = out;
 }

@@ -65,8 +65,17 @@ FunPhaseImpl::FunPhaseImpl(FunPhaseConfig config)
   root_encoder = register_module(
       "root_encoder",
       PerceiverEncoder(c.root_dim, c.root_latents, c.root_encoder_blocks, c.encoder_depth, c.heads, c.mlp_ratio));
-  joint_to_latent = register_module("joint_to_latent", torch::nn::Linear(c.joint_dim, c.latent_length));
-  root_to_latent = register_module("root_to_latent", torch::nn::Linear(c.root_dim, c.latent_length));
+  if (c.latent_time_queries) {
+    joint_time_query = register_module("joint_time_query", Mlp(time_dim, c.joint_dim, c.joint_dim));
+    root_time_query = register_module("root_time_query", Mlp(time_dim, c.root_dim, c.root_dim));
+    joint_time_reader = register_module(
+        "joint_time_reader", PerceiverDecoder(c.joint_dim, 1, c.heads, c.mlp_ratio, c.joint_latents));
+    root_time_reader = register_module(
+        "root_time_reader", PerceiverDecoder(c.root_dim, 1, c.heads, c.mlp_ratio, c.root_latents));
+  } else {
+    joint_to_latent = register_module("joint_to_latent", torch::nn::Linear(c.joint_dim, c.latent_length));
+    root_to_latent = register_module("root_to_latent", torch::nn::Linear(c.root_dim, c.latent_length));
+  }
   bottleneck = register_module("bottleneck", torch::nn::Conv1d(torch::nn::Conv1dOptions(tokens, c.channels,
                                                                                           c.bottleneck_kernel)));
   unbottleneck = register_module(
@@ -144,7 +153,9 @@ EncodeResult FunPhaseImpl::encode(const MotionInput& input) {
   torch::Tensor root_latents = root_encoder(root_tokens);  // [B,Lr,dr]
 
   // Tokens become the convolution's channels, the latent axis its length.
-  torch::Tensor stacked = torch::cat({joint_to_latent(joint_latents), root_to_latent(root_latents)}, 1);
+  const torch::Tensor axis_code = c.latent_time_queries ? latent_axis_code(batch) : torch::Tensor();
+  torch::Tensor stacked =
+      torch::cat({joint_curves(joint_latents, axis_code), root_curves(root_latents, axis_code)}, 1);
   EncodeResult result;
   result.latent = circular_conv(bottleneck, stacked);  // [B,C,N]
   if (c.use_phase) {
@@ -154,6 +165,24 @@ EncodeResult FunPhaseImpl::encode(const MotionInput& input) {
     result.decoder_latent = result.latent;
   }
   return result;
+}
+
+torch::Tensor FunPhaseImpl::latent_axis_code(int64_t batch) {
+  const auto& c = config_;
+  const auto options = joint_embed->weight.options();
+  torch::Tensor times =
+      torch::arange(c.latent_length, options) * (c.window_seconds / static_cast<double>(c.latent_length));
+  return time_encoding_(times.unsqueeze(0)).expand({batch, c.latent_length, -1});  // [B,N,2K]
+}
+
+torch::Tensor FunPhaseImpl::joint_curves(const torch::Tensor& joint_latents, const torch::Tensor& axis_code) {
+  if (!config_.latent_time_queries) return joint_to_latent(joint_latents);        // [B,Lj,N]
+  return joint_time_reader(joint_time_query(axis_code), joint_latents).transpose(1, 2);  // [B,N,Lj] -> [B,Lj,N]
+}
+
+torch::Tensor FunPhaseImpl::root_curves(const torch::Tensor& root_latents, const torch::Tensor& axis_code) {
+  if (!config_.latent_time_queries) return root_to_latent(root_latents);
+  return root_time_reader(root_time_query(axis_code), root_latents).transpose(1, 2);
 }
 
 torch::Tensor FunPhaseImpl::latent_from_params(const PhaseParams& params) {

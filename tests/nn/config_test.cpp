@@ -75,6 +75,12 @@ TEST(Config, PresetsLoadAndRoundTrip) {
   const FunPhaseConfig back = nlohmann::json(trend).get<FunPhaseConfig>();
   EXPECT_EQ(back.root_trend, trend.root_trend);
   EXPECT_EQ(back.root_velocity_input, trend.root_velocity_input);
+  // latent_time_queries is written only when on: configs from before it read back equal.
+  FunPhaseConfig axis = load_preset("tiny");
+  EXPECT_FALSE(nlohmann::json(axis).contains("latent_time_queries"));
+  axis.latent_time_queries = true;
+  EXPECT_EQ(nlohmann::json(axis)["latent_time_queries"], true);
+  EXPECT_TRUE(nlohmann::json(axis).get<FunPhaseConfig>().latent_time_queries);
   auto dir = funphase::testing::temp_dir("nn_config_save");
   FunPhaseConfig tiny = load_preset("tiny");
   save_config((dir / "saved.json").string(), tiny);

@@ -302,3 +302,61 @@ TEST(FunPhase, RootVelocityInputReachesTheEncoder) {
   EXPECT_FALSE(torch::allclose(model->encode(shifted).latent, flat, 1e-3, 1e-3));
   EXPECT_FALSE(torch::allclose(base, flat, 1e-3, 1e-3));
 }
+
+namespace {
+
+int64_t count(const torch::nn::Module& m) {
+  int64_t n = 0;
+  for (const auto& p : m.parameters()) n += p.numel();
+  return n;
+}
+
+}  // namespace
+
+TEST(FunPhase, LatentTimeQueriesReplaceThePerTokenLinears) {
+  FunPhaseConfig c = load_preset("tiny");
+  c.latent_time_queries = true;
+  FunPhase model(c);
+  auto named = model->named_parameters();
+  EXPECT_EQ(named.find("joint_to_latent.weight"), nullptr);
+  EXPECT_EQ(named.find("root_to_latent.weight"), nullptr);
+  ASSERT_NE(named.find("joint_time_query.fc1.weight"), nullptr);
+  // Parameters: the two Linear(d -> N) out, per path an MLP(time code -> d -> d)
+  // and one Perceiver decoder block with an L-wide head in.
+  const int64_t time_dim = model->time_encoding().dim();
+  const int64_t linears = (c.joint_dim + 1) * c.latent_length + (c.root_dim + 1) * c.latent_length;
+  const int64_t readers = count(*Mlp(time_dim, c.joint_dim, c.joint_dim)) + count(*Mlp(time_dim, c.root_dim, c.root_dim)) +
+                          count(*PerceiverDecoder(c.joint_dim, 1, c.heads, c.mlp_ratio, c.joint_latents)) +
+                          count(*PerceiverDecoder(c.root_dim, 1, c.heads, c.mlp_ratio, c.root_latents));
+  EXPECT_EQ(model->parameter_count(), FunPhase(load_preset("tiny"))->parameter_count() - linears + readers);
+
+  MotionInput in = random_input(c, 3, 10, 5, 6);
+  EncodeResult enc = model->encode(in);
+  EXPECT_EQ(enc.latent.sizes(), torch::IntArrayRef({3, c.channels, c.latent_length}));
+  DecodeOutput out = model->forward(in, query_of(in));
+  (out.rot6d.pow(2).mean() + out.root.pow(2).mean()).backward();
+  for (const auto& p : model->named_parameters()) {
+    ASSERT_TRUE(p.value().grad().defined()) << p.key();
+    EXPECT_GT(p.value().grad().abs().sum().item<double>(), 0.0) << p.key();
+  }
+}
+
+TEST(FunPhase, LatentTimeQueriesAskAtTheAxisTimes) {
+  // Sample n of every curve is read by a query at n·window/N: with the
+  // readers' queries made independent of time (the time MLPs' first layers
+  // zeroed), every sample of the stacked curves is the same, so the
+  // bottleneck sees a constant along the latent axis; with them, it does not.
+  FunPhaseConfig c = load_preset("tiny");
+  c.latent_time_queries = true;
+  c.use_phase = false;  // the latent is the bottleneck's output itself
+  FunPhase model(c);
+  torch::NoGradGuard no_grad;
+  MotionInput in = random_input(c, 2, 10, 5, 7);
+  auto varying = model->encode(in).latent;
+  EXPECT_GT(varying.std(2).mean().item<double>(), 1e-4);
+  auto named = model->named_parameters();
+  named["joint_time_query.fc1.weight"].zero_();
+  named["root_time_query.fc1.weight"].zero_();
+  auto flat = model->encode(in).latent;  // [B,C,N]: a circular conv of a constant is constant
+  EXPECT_LT((flat - flat.mean(2, true)).abs().max().item<double>(), 1e-5);
+}

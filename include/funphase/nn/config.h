@@ -62,6 +62,14 @@ struct FunPhaseConfig {
   // the one before it): a walk's velocity is nearly constant and periodic
   // where its position is a ramp. Needs increasing input times.
   bool root_velocity_input = false;
+  // The latent axis is the window's time: instead of Linear(d -> N) per
+  // Perceiver latent, N queries at times n·window_seconds/N (n = 0..N-1,
+  // their Fourier time code through an MLP) cross-attend to the encoder's
+  // latents (one Perceiver decoder block per path) and give Lj (Lr) values
+  // each, so a curve's sample n describes the motion near time n/N of the
+  // window and moving the window moves the curve (as DeepPhase's
+  // convolutions over time do). Off by default: docs/fidelity.md.
+  bool latent_time_queries = false;
 
   // Throws funphase::Error naming `source` and the offending key when a value
   // is out of range or the sizes are inconsistent.

@@ -3,6 +3,8 @@
 //
 //   joint tokens (t,j): Linear([6D, joint code, time enc]) -> d_j ─ PerceiverEncoder -> [B,Lj,dj] ─ Linear -> [B,Lj,N] ┐
 //   root tokens  (t):   Linear([root (, velocity), time enc]) -> d_r ─ PerceiverEncoder -> [B,Lr,dr] ─ Linear -> [B,Lr,N] ┤ cat
+//                       (latent_time_queries: instead of each Linear, N queries at times n/N of the window
+//                        read the latents: PerceiverDecoder(MLP(time enc)) -> [B,N,Lj] / [B,N,Lr], transposed)
 //   Conv1d(Lj+Lr -> C, kernel K, circular) over the latent axis -> latent [B,C,N]
 //   phase layer: latent -> (s,a,f,b) [B,C] each -> a·sin(2π(f·τ − s)) + b [B,C,N]    (FunPhase only)
 //   Conv1d(C -> Lj+Lr, kernel K, circular) -> split -> Linear -> [B,Lj,dj], [B,Lr,dr]
@@ -114,6 +116,14 @@ class FunPhaseImpl : public torch::nn::Module {
   Mlp joint_query{nullptr}, root_query{nullptr};
   PerceiverDecoder joint_decoder{nullptr}, root_decoder{nullptr};
   torch::nn::Linear root_trend{nullptr};  // config.root_trend only
+  // config.latent_time_queries only (instead of joint_to_latent, root_to_latent):
+  // queries at the latent axis's times and the blocks that read the latents with them.
+  Mlp joint_time_query{nullptr}, root_time_query{nullptr};
+  PerceiverDecoder joint_time_reader{nullptr}, root_time_reader{nullptr};
+  // [B,L,d] latents -> [B,L',N] curves over the latent axis.
+  torch::Tensor joint_curves(const torch::Tensor& joint_latents, const torch::Tensor& axis_code);
+  torch::Tensor root_curves(const torch::Tensor& root_latents, const torch::Tensor& axis_code);
+  torch::Tensor latent_axis_code(int64_t batch);  // [B,N,2K] time code of n·window_seconds/N
 };
 TORCH_MODULE(FunPhase);
 
