@@ -65,16 +65,17 @@ void check_time_frequencies(const nn::FunPhaseConfig& model, const data::MotionD
   }
 }
 
-// latent_at_query_time places a window's times on the latent axis as
-// fractions of window_seconds: every training window must last that long.
+// latent_at_query_time and latent_time_queries place a window's times on
+// the latent axis as fractions of window_seconds: every training window must
+// last that long.
 void check_window_seconds(const nn::FunPhaseConfig& model, const data::MotionDataset& dataset) {
-  if (!model.latent_at_query_time) return;
+  if (!model.latent_at_query_time && !model.latent_time_queries) return;
   const auto frames = static_cast<double>(dataset.options().window_frames);
   for (const auto& clip : dataset.clips()) {
     if (std::abs(frames / clip.fps - model.window_seconds) > 1e-6 * model.window_seconds) {
       char text[256];
       std::snprintf(text, sizeof text,
-                    "model %s reads the latent at query times over %.4g s windows, but %.0f frames at %.4g fps "
+                    "model %s places times on its latent axis over %.4g s windows, but %.0f frames at %.4g fps "
                     "(clip %s) last %.4g s; train with --window %lld or change window_seconds",
                     model.preset.c_str(), model.window_seconds, frames, clip.fps, clip.name.c_str(), frames / clip.fps,
                     static_cast<long long>(std::llround(model.window_seconds * clip.fps)));

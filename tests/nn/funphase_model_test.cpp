@@ -342,21 +342,31 @@ TEST(FunPhase, LatentTimeQueriesReplaceThePerTokenLinears) {
 }
 
 TEST(FunPhase, LatentTimeQueriesAskAtTheAxisTimes) {
-  // Sample n of every curve is read by a query at n·window/N: with the
-  // readers' queries made independent of time (the time MLPs' first layers
-  // zeroed), every sample of the stacked curves is the same, so the
-  // bottleneck sees a constant along the latent axis; with them, it does not.
+  // Sample n of every curve is read by a query at n·window_seconds/N. With a
+  // single time frequency f the axis code is sin/cos of 2π f n w/N: for
+  // f = N/w every sample's code is the same, so the bottleneck sees a
+  // constant along the latent axis (and its circular convolution returns
+  // one); for f = N/(2w) the codes alternate, and so does the latent.
+  // w = 2 s, so reading at n/N instead would swap the two cases.
   FunPhaseConfig c = load_preset("tiny");
   c.latent_time_queries = true;
   c.use_phase = false;  // the latent is the bottleneck's output itself
-  FunPhase model(c);
+  c.window_seconds = 2.0;
+  c.time_frequencies = 1;
+  const double n = static_cast<double>(c.latent_length);
   torch::NoGradGuard no_grad;
-  MotionInput in = random_input(c, 2, 10, 5, 7);
-  auto varying = model->encode(in).latent;
-  EXPECT_GT(varying.std(2).mean().item<double>(), 1e-4);
-  auto named = model->named_parameters();
-  named["joint_time_query.fc1.weight"].zero_();
-  named["root_time_query.fc1.weight"].zero_();
-  auto flat = model->encode(in).latent;  // [B,C,N]: a circular conv of a constant is constant
-  EXPECT_LT((flat - flat.mean(2, true)).abs().max().item<double>(), 1e-5);
+  for (bool same : {true, false}) {
+    c.time_min_freq = c.time_max_freq = same ? n / c.window_seconds : n / (2 * c.window_seconds);
+    torch::manual_seed(3);
+    FunPhase model(c);
+    auto latent = model->encode(random_input(c, 2, 10, 5, 7)).latent;  // [B,C,N]
+    auto step1 = (latent - latent.roll(1, 2)).abs().max().item<double>();
+    auto step2 = (latent - latent.roll(2, 2)).abs().max().item<double>();
+    if (same) {
+      EXPECT_LT(step1, 1e-4) << "f = N/w";
+    } else {
+      EXPECT_GT(step1, 1e-3) << "f = N/(2w)";
+      EXPECT_LT(step2, 1e-4) << "f = N/(2w)";
+    }
+  }
 }

@@ -249,6 +249,27 @@ TEST(Trainer, RefusesTimeCodesAboveHalfTheNyquistRate) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Trainer, RefusesLatentAxisTimesOverAnotherWindowLength) {
+  // latent_time_queries reads the curves at n·window_seconds/N: windows of
+  // another length would put those times somewhere else in the window.
+  auto dataset = small_dataset();
+  const double seconds = static_cast<double>(dataset.options().window_frames) / dataset.clips().front().fps;
+  auto config = tiny_config(1);
+  config.model.latent_time_queries = true;
+  config.model.window_seconds = 2 * seconds;
+  auto dir = funphase::testing::temp_dir("train_axis_window");
+  try {
+    train_autoencoder(config, dataset, dir, torch::kCPU, false);
+    ADD_FAILURE() << "trained latent axis times over " << 2 * seconds << " s on " << seconds << " s windows";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("latent axis"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / run_files::kCheckpoint));
+  config.model.window_seconds = seconds;
+  EXPECT_NO_THROW(train_autoencoder(config, dataset, dir, torch::kCPU, false));
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Trainer, TrainingWindowsArePlayedAtSpeedsInsideTheirRangeAndClip) {
   const auto dataset = small_dataset();
   const auto& refs = dataset.windows(data::Split::Train);
