@@ -24,6 +24,8 @@ data::Clip first_frames(const data::Clip& clip, int64_t frames);
 std::string row_label(const std::vector<Method*>& methods, size_t m);
 // "30 fps", "29.97 fps"; "each clip's own rate" for 0.
 std::string fps_text(double fps);
+// "60 fps" / "60, 120 fps" for a list of clip rates.
+std::string rates_text(const std::vector<double>& rates);
 // `v` with `decimals` decimals; "n/a" when not finite.
 std::string format_value(double v, int decimals);
 
