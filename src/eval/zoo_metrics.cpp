@@ -79,12 +79,12 @@ double mean_bone_length(const motion::Skeleton& skeleton) {
 }
 
 ZooMotion zoo_motion(const data::Clip& clip) {
-  auto fk = motion::forward_kinematics(motion::quat_to_matrix(clip.rotations.to(torch::kFloat64)),
-                                       clip.root_positions.to(torch::kFloat64), clip.skeleton);
+  const auto rotations = clip.rotations.to(torch::kFloat64);
+  auto fk = motion::forward_kinematics(motion::quat_to_matrix(rotations), clip.root_positions.to(torch::kFloat64),
+                                       clip.skeleton);
   ZooMotion m;
   m.positions = fk.positions / mean_bone_length(clip.skeleton);
-  m.facing = data::facing_directions(fk.positions, clip.rotations.to(torch::kFloat64).select(1, 0),
-                                     data::find_facing_joints(clip.skeleton));
+  m.facing = data::facing_directions(fk.positions, rotations.select(1, 0), data::find_facing_joints(clip.skeleton));
   return m;
 }
 
