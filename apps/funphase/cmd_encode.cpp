@@ -10,6 +10,7 @@
 #include "funphase/runtime/runtime.h"
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/deepphase_run.h"
+#include "funphase/train/run_folder.h"
 
 namespace funphase::cli::cmd_encode {
 namespace {
@@ -27,7 +28,7 @@ std::function<int()> setup(CLI::App& sub) {
   sub.add_flag("--no-manifold", a->no_manifold, "skip the per-frame phase manifold (one window per frame)");
   sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
   return [a] {
-    if (train::is_deepphase_run(a->run)) {
+    if (train::RunFolder(a->run).kind() == train::RunKind::DeepPhase) {
       // DeepPhase: per-frame (s, a, f, b) and manifold through a window centred on each frame.
       auto trained = train::load_trained_deepphase(a->run, parse_device(a->device));
       auto clip = read_clip(a->input);

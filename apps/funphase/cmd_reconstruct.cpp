@@ -9,6 +9,7 @@
 #include "funphase/data/resample.h"
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/deepphase_run.h"
+#include "funphase/train/run_folder.h"
 
 namespace funphase::cli::cmd_reconstruct {
 namespace {
@@ -29,7 +30,7 @@ std::function<int()> setup(CLI::App& sub) {
                  "decode only these joints (names or indices, comma-separated); the others keep the input's motion");
   sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
   return [a] {
-    if (train::is_deepphase_run(a->run)) {
+    if (train::RunFolder(a->run).kind() == train::RunKind::DeepPhase) {
       // The PAE reconstructs whole windows at its own frame rate; other rates
       // are interpolated from that (SLERP), not decoded.
       if (!a->joints.empty()) throw Error("--joints: a DeepPhase run reconstructs every joint (" + a->run + ")");

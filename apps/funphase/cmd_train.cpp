@@ -13,6 +13,7 @@
 #include "funphase/runtime/runtime.h"
 #include "funphase/data/cache.h"
 #include "funphase/train/deepphase_run.h"
+#include "funphase/train/run_folder.h"
 #include "funphase/train/trainer.h"
 
 namespace funphase::cli::cmd_train {
@@ -118,10 +119,8 @@ void print_result(const TrainArgs& a, const train::TrainResult& result) {
   std::printf("run folder: %s\n", a.out.c_str());
 }
 
-void refuse_existing(const TrainArgs& a) {
-  if (std::filesystem::exists(std::filesystem::path(a.out) / train::run_files::kCheckpoint)) {
-    throw Error(a.out + ": already holds a trained run; pass --resume to continue it, or choose another --out");
-  }
+void refuse_existing(const TrainArgs& a, train::RunKind kind) {
+  train::RunFolder(a.out).check_open(kind, false);
   if (a.data.empty()) throw Error("--data is required (a folder of BVH files, 'synthetic', or a manifest .json)");
 }
 
@@ -144,7 +143,7 @@ int run_deepphase(const TrainArgs& a, const CLI::App& sub) {
     config = train::load_deepphase_run_config(a.out);
     if (sub.count("--steps")) extend_steps(a, config.train);
   } else {
-    refuse_existing(a);
+    refuse_existing(a, train::RunKind::DeepPhase);
     // "small" / "tiny" pick configs/deepphase_small.json / deepphase_tiny.json.
     config.model = nn::load_deepphase_preset(a.config);
     config.train = a.train;
@@ -163,7 +162,9 @@ int run_deepphase(const TrainArgs& a, const CLI::App& sub) {
 int run_train(const TrainArgs& a, const CLI::App& sub) {
   if (a.function_ae && a.model == "deepphase") throw Error("--function-ae and --model deepphase exclude each other");
   if (!a.init.empty() && a.resume) throw Error("--init starts a new run; --resume continues one: give one of them");
-  if ((a.resume && train::is_deepphase_run(a.out)) || (!a.resume && a.model == "deepphase")) {
+  const bool deepphase = a.resume ? train::RunFolder(a.out).kind() == train::RunKind::DeepPhase : a.model == "deepphase";
+  if (a.resume) train::RunFolder(a.out).check_open(deepphase ? train::RunKind::DeepPhase : train::RunKind::Autoencoder, true);
+  if (deepphase) {
     return run_deepphase(a, sub);
   }
   train::RunConfig config;
@@ -171,7 +172,7 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
     config = train::load_run_config(a.out);
     if (sub.count("--steps")) extend_steps(a, config.train);  // a resumed run may be extended
   } else {
-    refuse_existing(a);
+    refuse_existing(a, train::RunKind::Autoencoder);
     if (!a.init.empty()) {
       if (sub.count("--config") || a.function_ae || a.model != "funphase")
         throw Error("--init takes the model of " + a.init + "; leave out --config, --model and --function-ae");

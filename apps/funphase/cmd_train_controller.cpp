@@ -15,6 +15,7 @@
 #include "funphase/data/resample.h"
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/deepphase_run.h"
+#include "funphase/train/run_folder.h"
 
 namespace funphase::cli::cmd_train_controller {
 namespace {
@@ -31,9 +32,6 @@ struct TrainControllerArgs {
 // and the phase run it is trained on (phase source and data come later).
 control::ControllerRunInfo new_run_info(const TrainControllerArgs& a, const CLI::App& sub) {
   namespace fs = std::filesystem;
-  if (fs::exists(fs::path(a.out) / "checkpoint.pt")) {
-    throw Error(a.out + ": already holds a trained controller; pass --resume to continue it, or choose another --out");
-  }
   if (a.ae.empty()) throw Error("--ae is required (the FunPhase or DeepPhase run whose phases drive the controller)");
   control::ControllerRunInfo info;
   info.config = control::load_controller_preset(a.config);
@@ -139,6 +137,7 @@ std::vector<control::ControllerClip> controller_clips(const data::MotionDataset&
 
 int run(const TrainControllerArgs& a, const CLI::App& sub) {
   control::ControllerRunInfo info;
+  train::RunFolder(a.out).check_open(train::RunKind::Controller, a.resume);
   if (a.resume) {
     info = control::load_controller_run_info(a.out);
     if (sub.count("--steps")) info.config.train.steps = a.steps;
@@ -146,7 +145,7 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
     info = new_run_info(a, sub);
   }
   const auto device = training_device(a.device);
-  const bool deep = train::is_deepphase_run(info.ae_run);
+  const bool deep = train::RunFolder(info.ae_run).kind() == train::RunKind::DeepPhase;
   if (!a.resume) info.phase = choose_phase_source(a.phase, deep, info.ae_run);
   auto phase_run = load_phase_run(info.ae_run, deep, device);
   if (!a.resume) {

@@ -8,6 +8,7 @@
 #include "funphase/runtime/runtime.h"
 #include "funphase/data/cache.h"
 #include "funphase/diffusion/trainer.h"
+#include "funphase/train/run_folder.h"
 
 namespace funphase::cli::cmd_train_diffusion {
 namespace {
@@ -24,6 +25,7 @@ struct TrainDiffusionArgs {
 int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
   diffusion::DiffusionRunConfig config;
   namespace fs = std::filesystem;
+  train::RunFolder(a.out).check_open(train::RunKind::Diffusion, a.resume);
   if (a.resume) {
     for (const char* fixed : {"--ae", "--data", "--condition", "--config"}) {
       if (sub.count(fixed)) throw Error(std::string(fixed) + " is fixed when the run was created; --resume continues it as configured");
@@ -31,9 +33,6 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
     config = diffusion::load_diffusion_run_config(a.out);
     if (sub.count("--steps")) config.diffusion.train.steps = a.steps;  // a resumed run may be extended
   } else {
-    if (fs::exists(fs::path(a.out) / diffusion::diffusion_files::kCheckpoint)) {
-      throw Error(a.out + ": already holds a trained diffusion run; pass --resume to continue it, or choose another --out");
-    }
     if (a.ae.empty()) throw Error("--ae is required (the autoencoder run to diffuse in)");
     config.diffusion = diffusion::load_diffusion_preset(a.config);
     apply_shared_train_flags(a, sub, config.diffusion.train);

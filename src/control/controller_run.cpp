@@ -21,14 +21,8 @@ namespace funphase::control {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-namespace files {
-constexpr const char* kConfig = "config.json";
-constexpr const char* kStarts = "start_states.json";
-constexpr const char* kLog = "log.jsonl";
-constexpr const char* kCheckpoint = "checkpoint.pt";
-constexpr const char* kMetrics = "metrics.json";
-}  // namespace files
-constexpr const char* kFormat = "funphase-controller-run";
+// The controller run's own file (the common ones: train/run_folder.h).
+constexpr const char* kStartsFile = "start_states.json";
 
 namespace {
 
@@ -104,36 +98,32 @@ void save_start_states(const fs::path& path, const std::map<std::string, StartSt
 }  // namespace
 
 void save_controller_run_info(const fs::path& dir, const ControllerRunInfo& info) {
-  json j{{"format", kFormat},
-         {"controller", info.config},
-         {"layout", info.layout},
-         {"phase", phase_source_name(info.phase)},
-         {"ae_run", info.ae_run},
-         {"ae_fingerprint", info.ae_fingerprint},
-         {"data_path", info.data_path},
-         {"data_format", info.data_format},
-         {"label_pattern", info.label_pattern},
-         {"fps", info.fps},
-         {"styles", info.styles},
-         {"skeleton", skeleton_to_json(info.skeleton)}};
-  write_text_atomically(dir / files::kConfig, j.dump(2) + "\n");
+  train::RunConfigFile file;
+  file.kind = train::RunKind::Controller;
+  file.parent = {info.ae_run, info.ae_fingerprint, train::ParentUse::Encoder};
+  file.body = json{{"controller", info.config},
+                   {"layout", info.layout},
+                   {"phase", phase_source_name(info.phase)},
+                   {"data_path", info.data_path},
+                   {"data_format", info.data_format},
+                   {"label_pattern", info.label_pattern},
+                   {"fps", info.fps},
+                   {"styles", info.styles},
+                   {"skeleton", skeleton_to_json(info.skeleton)}};
+  train::RunFolder(dir).write_config(file);
 }
 
 ControllerRunInfo load_controller_run_info(const fs::path& dir) {
-  const fs::path path = dir / files::kConfig;
-  if (!fs::is_directory(dir)) throw InputError(dir.string(), 0, "not a controller run folder (no such folder)");
-  if (!fs::exists(path)) throw InputError(dir.string(), 0, "not a controller run folder (no config.json)");
+  const fs::path path = dir / train::run_files::kConfig;
+  const train::RunConfigFile file = train::RunFolder(dir).read_config(train::RunKind::Controller);
   ControllerRunInfo info;
   try {
-    auto j = json::parse(read_file(path));
-    if (j.value("format", "") != kFormat) {
-      throw InputError(path.string(), 0, "not a controller run (train one with train-controller)");
-    }
+    const json& j = file.body;
     info.config = j.at("controller").get<ControllerConfig>();
     info.layout = j.at("layout").get<FeatureLayout>();
     info.phase = parse_phase_source(j.at("phase").get<std::string>());
-    info.ae_run = j.value("ae_run", "");
-    info.ae_fingerprint = j.value("ae_fingerprint", "");
+    info.ae_run = file.parent.run;
+    info.ae_fingerprint = file.parent.fingerprint;
     info.data_path = j.value("data_path", "");
     info.data_format = j.value("data_format", "auto");
     info.label_pattern = j.value("label_pattern", "");
@@ -147,7 +137,6 @@ ControllerRunInfo load_controller_run_info(const fs::path& dir) {
   } catch (const Error& e) {
     throw InputError(path.string(), 0, e.what());
   }
-  if (!info.ae_run.empty()) train::check_parent_run(path, info.ae_run, info.ae_fingerprint);
   return info;
 }
 
@@ -260,13 +249,12 @@ torch::Tensor spread_rows(int64_t frames, int64_t wanted) {
 
 void write_metrics(const fs::path& dir, int64_t steps, const ControllerTrainResult& result) {
   auto finite_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  write_text_atomically(dir / files::kMetrics, json{{"step", steps},
-                                                    {"final_loss", finite_or_null(result.final_loss)},
-                                                    {"val_loss", finite_or_null(result.val_loss)},
-                                                    {"parameters", result.parameters},
-                                                    {"train_frames", result.train_frames},
-                                                    {"val_frames", result.val_frames}}
-                                                   .dump(2) + "\n");
+  train::RunFolder(dir).write_metrics(json{{"step", steps},
+                                           {"final_loss", finite_or_null(result.final_loss)},
+                                           {"val_loss", finite_or_null(result.val_loss)},
+                                           {"parameters", result.parameters},
+                                           {"train_frames", result.train_frames},
+                                           {"val_frames", result.val_frames}});
 }
 
 }  // namespace
@@ -292,14 +280,14 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   torch::optim::AdamW optimizer(net->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
   train::DriverOptions driver = train::driver_options_for(opt, opt.val_every, "train-controller", "controller training",
-                                                          dir / files::kCheckpoint, dir / files::kLog);
+                                                          dir / train::run_files::kCheckpoint, dir / train::run_files::kLog);
   driver.reporting = reporting;
   driver.model_config = cfg.net;
   const int64_t first_step = train::open_run_state(driver, *net, optimizer, torch::kCPU, resume);
   const bool writer = train::writes_run_files(driver);
   if (!resume && writer) {
     save_controller_run_info(dir, info);
-    save_start_states(dir / files::kStarts, data.starts);
+    save_start_states(dir / kStartsFile, data.starts);
   }
 
   ControllerTrainResult result;
@@ -344,10 +332,10 @@ TrainedController load_trained_controller(const fs::path& dir) {
   TrainedController t;
   t.dir = dir;
   t.info = load_controller_run_info(dir);
-  const fs::path starts = dir / files::kStarts;
-  if (!fs::exists(dir / files::kCheckpoint)) throw Error(dir.string() + ": no checkpoint.pt (training never saved one)");
+  const fs::path starts = dir / kStartsFile;
+  if (!train::RunFolder(dir).has_checkpoint()) throw Error(dir.string() + ": no checkpoint.pt (training never saved one)");
   t.net = ControllerNet(t.info.config.net);
-  t.step = train::load_inference_weights(dir / files::kCheckpoint, *t.net, torch::kCPU, json(t.info.config.net));
+  t.step = train::load_inference_weights(dir / train::run_files::kCheckpoint, *t.net, torch::kCPU, json(t.info.config.net));
   t.net->eval();
   try {
     auto j = json::parse(read_file(starts));

@@ -35,7 +35,7 @@ DiffusionRun load_diffusion_run(const fs::path& dir, torch::Device device) {
   DiffusionRun run;
   run.dir = dir;
   run.config = load_diffusion_run_config(dir);
-  const fs::path checkpoint = dir / diffusion_files::kCheckpoint;
+  const fs::path checkpoint = train::RunFolder(dir).checkpoint_path();
   if (!fs::exists(checkpoint)) throw Error(dir.string() + ": checkpoint not found (" + checkpoint.string() + ")");
   run.ae = train::load_trained_model(run.config.ae_run, device);
   run.stats = load_latent_stats(dir);

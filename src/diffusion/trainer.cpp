@@ -24,28 +24,23 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 void save_diffusion_run_config(const fs::path& dir, const DiffusionRunConfig& c) {
-  json j{{"format", "funphase-diffusion-run"},
-         {"diffusion", c.diffusion},
-         {"ae_run", c.ae_run},
-         {"ae_fingerprint", c.ae_fingerprint},
-         {"data_sources", data::sources_to_json(c.sources)},
-         {"classes", c.classes}};
-  write_text_atomically(dir / diffusion_files::kConfig, j.dump(2) + "\n");
+  train::RunConfigFile file;
+  file.kind = train::RunKind::Diffusion;
+  file.parent = {c.ae_run, c.ae_fingerprint, train::ParentUse::Encoder};
+  file.body = json{{"diffusion", c.diffusion}, {"data_sources", data::sources_to_json(c.sources)}, {"classes", c.classes}};
+  train::RunFolder(dir).write_config(file);
 }
 
 DiffusionRunConfig load_diffusion_run_config(const fs::path& dir) {
-  const fs::path path = dir / diffusion_files::kConfig;
-  if (!fs::is_directory(dir)) throw InputError(dir.string(), 0, "not a diffusion run folder (no such folder)");
-  if (!fs::exists(path)) throw InputError(dir.string(), 0, "not a diffusion run folder (no config.json)");
+  const fs::path path = dir / train::run_files::kConfig;
+  const train::RunConfigFile file = train::RunFolder(dir).read_config(train::RunKind::Diffusion);
+  const json& j = file.body;
   DiffusionRunConfig c;
   try {
-    auto j = json::parse(read_file(path));
-    if (j.value("format", "") != "funphase-diffusion-run") {
-      throw InputError(path.string(), 0, "not a diffusion run (an autoencoder run? train one with train-diffusion)");
-    }
     c.diffusion = j.at("diffusion").get<DiffusionConfig>();
-    c.ae_run = j.at("ae_run").get<std::string>();
-    c.ae_fingerprint = j.value("ae_fingerprint", "");
+    c.ae_run = file.parent.run;
+    c.ae_fingerprint = file.parent.fingerprint;
+    if (c.ae_run.empty()) throw Error("no autoencoder run (the config's parent)");
     if (j.contains("data_sources")) {
       c.sources = data::sources_from_json(j.at("data_sources"), "data_sources");
     } else {  // written before several sources: one, named as load_sources would
@@ -64,7 +59,6 @@ DiffusionRunConfig load_diffusion_run_config(const fs::path& dir) {
   } catch (const Error& e) {
     throw InputError(path.string(), 0, e.what());
   }
-  train::check_parent_run(path, c.ae_run, c.ae_fingerprint);
   return c;
 }
 
@@ -307,8 +301,8 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
   // No validation: the diffusion loss on held-out windows says little; eval-gen scores samples.
   train::DriverOptions driver =
-      train::driver_options_for(opt, 0, "train-diffusion", "diffusion training", dir / diffusion_files::kCheckpoint,
-                                dir / diffusion_files::kLog);
+      train::driver_options_for(opt, 0, "train-diffusion", "diffusion training", dir / train::run_files::kCheckpoint,
+                                dir / train::run_files::kLog);
   driver.reporting = reporting;
   driver.model_config = mc;
   const int64_t first_step = train::open_run_state(driver, *state, optimizer, device, resume);
@@ -346,12 +340,11 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
   result.steps_done = run.steps_done;
   result.final_loss = run.recent_loss;
   if (!writer) return result;
-  write_text_atomically(dir / diffusion_files::kMetrics,
-                        json{{"step", opt.steps},
-                             {"final_loss", std::isfinite(result.final_loss) ? json(result.final_loss) : json(nullptr)},
-                             {"parameters", result.parameters},
-                             {"train_windows", train_refs.size()}}
-                                .dump(2) + "\n");
+  train::RunFolder(dir).write_metrics(
+      json{{"step", opt.steps},
+           {"final_loss", std::isfinite(result.final_loss) ? json(result.final_loss) : json(nullptr)},
+           {"parameters", result.parameters},
+           {"train_windows", train_refs.size()}});
   return result;
 }
 

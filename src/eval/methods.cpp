@@ -10,6 +10,7 @@
 #include "funphase/data/resample.h"
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/deepphase_run.h"
+#include "funphase/train/run_folder.h"
 #include "funphase/train/run.h"
 
 
@@ -127,7 +128,7 @@ std::unique_ptr<Method> make_funphase_method(train::TrainedModel trained) {
 
 std::unique_ptr<Method> load_method(const std::filesystem::path& dir, torch::Device device) {
   if (!std::filesystem::is_directory(dir)) throw Error(dir.string() + ": not a run folder (no such directory)");
-  if (train::is_deepphase_run(dir)) {
+  if (train::RunFolder(dir).kind() == train::RunKind::DeepPhase) {
     return std::make_unique<DeepPhaseMethod>(train::load_trained_deepphase(dir, device));
   }
   return make_funphase_method(train::load_trained_model(dir, device));

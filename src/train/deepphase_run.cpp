@@ -118,33 +118,20 @@ nn::DeepPhaseOutput run_windows(TrainedDeepPhase& trained, const std::vector<Can
 
 }  // namespace
 
-bool is_deepphase_run(const fs::path& dir) {
-  try {
-    const fs::path path = dir / run_files::kConfig;
-    if (!fs::is_regular_file(path)) return false;
-    auto j = json::parse(read_file(path));
-    return j.is_object() && j.value("model_kind", std::string()) == kDeepPhaseKind;
-  } catch (const std::exception&) {
-    return false;
-  }
-}
-
 void save_deepphase_run_config(const fs::path& dir, const DeepPhaseRunConfig& c) {
   json model;
   nn::to_json(model, c.model);
-  json j{{"model_kind", kDeepPhaseKind},
-         {"model", model},
-         {"train", train_options_json(c.train)},
-         {"data", data::run_data_json(c.sources, data::dataset_options_to_json(c.dataset))}};
-  write_text_atomically(dir / run_files::kConfig, j.dump(2) + "\n");
+  RunConfigFile file;
+  file.kind = RunKind::DeepPhase;
+  file.body = json{{"model", model},
+                   {"train", train_options_json(c.train)},
+                   {"data", data::run_data_json(c.sources, data::dataset_options_to_json(c.dataset))}};
+  RunFolder(dir).write_config(file);
 }
 
 DeepPhaseRunConfig load_deepphase_run_config(const fs::path& dir) {
   const fs::path path = dir / run_files::kConfig;
-  json j = read_run_json(path);
-  if (!j.is_object() || j.value("model_kind", std::string()) != kDeepPhaseKind) {
-    throw InputError(path.string(), 0, "not a DeepPhase run (no \"model_kind\": \"deepphase\")");
-  }
+  const json j = RunFolder(dir).read_config(RunKind::DeepPhase).body;
   DeepPhaseRunConfig c;
   try {
     nn::from_json(j.at("model"), c.model);
@@ -246,13 +233,6 @@ ReconstructionMetrics evaluate_deepphase(nn::DeepPhase& model, const data::Motio
 std::string TrainedDeepPhase::label() const { return "DeepPhase-" + std::to_string(config.model.channels) + "C"; }
 
 TrainedDeepPhase load_trained_deepphase(const fs::path& dir, torch::Device device) {
-  if (!fs::is_directory(dir)) throw Error(dir.string() + ": not a run folder (no such directory)");
-  if (!is_deepphase_run(dir)) {
-    if (!fs::exists(dir / run_files::kConfig)) {
-      throw Error(dir.string() + ": not a run folder (no " + run_files::kConfig + ")");
-    }
-    throw Error(dir.string() + ": not a DeepPhase run (its config.json has no \"model_kind\": \"deepphase\")");
-  }
   TrainedDeepPhase t;
   t.dir = dir;
   t.config = load_deepphase_run_config(dir);

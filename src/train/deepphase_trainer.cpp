@@ -81,7 +81,7 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
   return run_autoencoder_steps(
       driver, hooks, *model, optimizer, first_step, opt, dataset, dir,
       [&](const std::vector<data::WindowRef>& refs) { return evaluate_deepphase(model, dataset, refs, device); },
-      json{{"model_kind", kDeepPhaseKind}});
+      json{{"kind", run_kind_name(RunKind::DeepPhase)}});
 }
 
 }  // namespace funphase::train

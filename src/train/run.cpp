@@ -6,7 +6,6 @@
 #include <torch/torch.h>
 
 #include "funphase/core/atomic_file.h"
-#include "funphase/core/checksum.h"
 #include "funphase/core/error.h"
 #include "funphase/core/json_reader.h"
 #include "funphase/train/checkpoint.h"
@@ -139,62 +138,32 @@ std::vector<motion::Vec3> vec3_list_from(const json& j) {
 
 }  // namespace
 
-json read_run_json(const fs::path& path) {
-  if (!fs::exists(path)) throw InputError(path.string(), 0, "missing (is this a funphase run folder?)");
-  try {
-    return json::parse(read_file(path));
-  } catch (const json::exception& e) {
-    throw InputError(path.string(), 0, std::string("malformed JSON: ") + e.what());
-  }
-}
-
-std::string run_fingerprint(const fs::path& run_dir) {
-  if (!fs::is_regular_file(run_dir / run_files::kCheckpoint))
-    throw Error(run_dir.string() + ": not a run folder (no " + run_files::kCheckpoint + ")");
-  const std::string bytes = read_file(run_dir / run_files::kCheckpoint);
-  const uint64_t h = checksum(bytes.data(), bytes.size());
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
-  return hex;
-}
-
-void check_parent_run(const fs::path& child_config, const fs::path& parent_run, const std::string& recorded) {
-  if (recorded.empty()) return;  // written before fingerprints were recorded
-  const std::string now = run_fingerprint(parent_run);
-  if (now != recorded)
-    throw Error(child_config.string() + ": the autoencoder run " + parent_run.string() +
-                " has changed since this run was built on it (checkpoint fingerprint " + now + ", recorded " +
-                recorded + "); its latents mean something else now: retrain this run on it");
-}
-
 void save_run_config(const fs::path& dir, const RunConfig& c) {
   json model;
   nn::to_json(model, c.model);
   json train;
   to_json(train, c.train);
-  json j{{"model", model},
-         {"train", train},
-         {"data", data::run_data_json(c.sources, data::dataset_options_to_json(c.dataset))}};
-  if (!c.init_run.empty()) j["init"] = {{"run", c.init_run}, {"fingerprint", c.init_fingerprint}};
-  write_text_atomically(dir / run_files::kConfig, j.dump(2) + "\n");
+  RunConfigFile file;
+  file.kind = RunKind::Autoencoder;
+  file.body = json{{"model", model},
+                   {"train", train},
+                   {"data", data::run_data_json(c.sources, data::dataset_options_to_json(c.dataset))}};
+  file.parent = {c.init_run, c.init_fingerprint, ParentUse::InitialWeights};
+  RunFolder(dir).write_config(file);
 }
 
 RunConfig load_run_config(const fs::path& dir) {
+  const RunConfigFile file = RunFolder(dir).read_config(RunKind::Autoencoder);
+  const json& j = file.body;
   const fs::path path = dir / run_files::kConfig;
-  json j = read_run_json(path);
-  if (j.is_object() && j.value("model_kind", std::string()) == "deepphase") {  // train/deepphase_run.h
-    throw InputError(path.string(), 0, "a DeepPhase run (model_kind \"deepphase\"); this needs a FunPhase or Function AE run");
-  }
   RunConfig c;
   try {
     nn::from_json(j.at("model"), c.model);
     from_json(j.at("train"), c.train);
     const auto& d = j.at("data");
     c.sources = data::run_data_sources(d, "data");
-    if (j.contains("init")) {
-      c.init_run = j.at("init").at("run").get<std::string>();
-      c.init_fingerprint = j.at("init").value("fingerprint", std::string());
-    }
+    c.init_run = file.parent.run;
+    c.init_fingerprint = file.parent.fingerprint;
     c.dataset = data::dataset_options_from_json(d.at("options"));
   } catch (const json::exception& e) {
     throw InputError(path.string(), 0, std::string("bad run config: ") + e.what());

@@ -13,6 +13,7 @@
 #include "funphase/core/error.h"
 #include "funphase/core/text.h"
 #include "funphase/motion/rotation.h"
+#include "funphase/train/checkpoint.h"
 #include "funphase/train/query_targets.h"
 #include "funphase/train/schedule.h"
 #include "funphase/train/step_driver.h"

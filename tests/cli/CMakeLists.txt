@@ -33,7 +33,7 @@ cli_test(synth_unknown_style 1 "unknown style 'moonwalk'" COMMAND synth --style 
 cli_test(train 0 "trained 20 steps" SETUP cli_run REQUIRES cli_clean
   COMMAND train --config tiny --data synthetic --out ${OUT}/run --fps 30 --window 30 --stride 10
           --steps 20 --batch-size 8 --val-every 10 --checkpoint-every 10)
-cli_test(train_refuses_to_overwrite 1 "already holds a trained run" SETUP cli_refused REQUIRES cli_run
+cli_test(train_refuses_to_overwrite 1 "already holds a trained autoencoder run" SETUP cli_refused REQUIRES cli_run
   COMMAND train --config tiny --data synthetic --out ${OUT}/run)
 cli_test(train_unknown_preset 1 "huge" COMMAND train --config huge --data synthetic --out ${OUT}/never)
 # The diffusion and controller runs are built on the run as resumed here: they

@@ -15,7 +15,7 @@ cli_test(deepphase_reconstruct_60fps 0 "\\(179 frames at 60 fps\\)" REQUIRES "cl
   COMMAND reconstruct ${OUT}/deepphase_run ${OUT}/jog.bvh --fps 60 --out ${OUT}/jog_deepphase_60fps.bvh)
 cli_test(deepphase_reconstruct_joints 1 "a DeepPhase run reconstructs every joint" REQUIRES "cli_deepphase_resumed;cli_input"
   COMMAND reconstruct ${OUT}/deepphase_run ${OUT}/jog.bvh --joints LeftLeg --out ${OUT}/never.bvh)
-cli_test(deepphase_run_as_funphase 1 "a DeepPhase run \\(model_kind" REQUIRES "cli_deepphase_phases"
+cli_test(deepphase_run_as_funphase 1 "a DeepPhase run, not an autoencoder run" REQUIRES "cli_deepphase_phases"
   COMMAND decode ${OUT}/deepphase_run ${OUT}/jog_deepphase.json --out ${OUT}/never.bvh)
 cli_test(deepphase_funphase_preset 1 "paper.json: [a-z_]+: unknown key \\(is this a DeepPhase preset\\?\\)"
   COMMAND train --model deepphase --config paper --data synthetic --out ${OUT}/never)

@@ -37,7 +37,7 @@ cli_test(generate_skeleton_mismatch 1 "matches none of the run's training skelet
           --out ${OUT}/never_gen)
 cli_test(generate_from_an_autoencoder_run 1 "not a diffusion run" REQUIRES cli_run_resumed
   COMMAND generate ${OUT}/run --style jog --out ${OUT}/never_gen)
-cli_test(generate_missing_run 1 "no_such_diffusion: not a diffusion run folder"
+cli_test(generate_missing_run 1 "no_such_diffusion: not a run folder"
   COMMAND generate ${OUT}/no_such_diffusion --style jog --out ${OUT}/never_gen)
 cli_test(generate_bad_steps 1 "DDIM steps must be in 1..1000, got 2000" REQUIRES cli_diff_resumed
   COMMAND generate ${OUT}/diff --style jog --steps 2000 --out ${OUT}/never_gen)

@@ -289,7 +289,7 @@ TEST(DiffusionRun, MissingPiecesGiveClearErrors) {
     load_diffusion_run(dir / "nope");
     FAIL();
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("not a diffusion run folder"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("not a run folder"), std::string::npos) << e.what();
   }
   DiffusionRunConfig c;
   c.diffusion = load_diffusion_preset("tiny");

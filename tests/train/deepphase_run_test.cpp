@@ -73,13 +73,13 @@ TEST(DeepPhaseRun, WritesTheRunFolderAndResumesExactly) {
                         run_files::kMetrics, "dataset_meta.json"}) {
     EXPECT_TRUE(std::filesystem::exists(straight / f)) << f;
   }
-  EXPECT_TRUE(is_deepphase_run(straight));
+  EXPECT_EQ(RunFolder(straight).kind(), RunKind::DeepPhase);
   auto saved = load_deepphase_run_config(straight);
   EXPECT_EQ(saved.model.frames, 30);
   EXPECT_EQ(saved.model.joints, dataset.max_joints());
   EXPECT_EQ(saved.train.steps, 10);
   auto metrics = nlohmann::json::parse(read_file(straight / run_files::kMetrics));
-  EXPECT_EQ(metrics["model_kind"], "deepphase");
+  EXPECT_EQ(metrics["kind"], "deepphase");
   EXPECT_GT(metrics["test"]["position_error_cm"].get<double>(), 0.0);
   EXPECT_GT(metrics["val"]["windows"].get<int64_t>(), 0);
 
@@ -142,7 +142,7 @@ TEST_F(TrainedTinyPae, LoadsWithLabelAndRefusesOtherFolders) {
     EXPECT_NE(std::string(e.what()).find("a DeepPhase run"), std::string::npos) << e.what();
   }
   auto missing = *dir_ / "nope";
-  EXPECT_FALSE(is_deepphase_run(missing));
+  EXPECT_FALSE(RunFolder(missing).kind().has_value());
   try {
     load_trained_deepphase(missing, torch::kCPU);
     ADD_FAILURE() << "loaded a missing folder";
@@ -154,7 +154,7 @@ TEST_F(TrainedTinyPae, LoadsWithLabelAndRefusesOtherFolders) {
   RunConfig fp;
   fp.model = nn::load_preset("tiny");
   save_run_config(funphase_dir, fp);
-  EXPECT_FALSE(is_deepphase_run(funphase_dir));
+  EXPECT_EQ(RunFolder(funphase_dir).kind(), RunKind::Autoencoder);
   EXPECT_THROW(load_trained_deepphase(funphase_dir, torch::kCPU), Error);
   std::filesystem::remove_all(funphase_dir);
 }

@@ -1,11 +1,11 @@
 // Controller runs: training data from clips and per-frame phase vectors,
 // training (progress, log, atomic checkpoints, exact resume) and loading.
 //
-// A controller run folder (CRUN):
-//   config.json        {"format": "funphase-controller-run", "controller": ControllerConfig,
+// A controller run folder (CRUN), in the layout of train/run_folder.h (kind
+// "controller"; its parent, use "encoder", the phase run):
+//   config.json        {"kind": "controller", "format_version", "parent", "controller": ControllerConfig,
 //                       "layout": FeatureLayout, "phase": "funphase"|"deepphase"|"none",
-//                       "ae_run", "ae_fingerprint", "data_path", "data_format", "label_pattern", "fps",
-//                       "styles", "skeleton"}
+//                       "data_path", "data_format", "label_pattern", "fps", "styles", "skeleton"}
 //   start_states.json  per style (or "" without styles), one training frame to start from:
 //                      its pose, trajectory and phase vectors
 //   log.jsonl          one line per logged step (loss, lr, step time; val_loss when validated)

@@ -1,8 +1,10 @@
 // A diffusion run: the phase-manifold diffusion model trained on the frozen
-// encodings of an autoencoder run (paper §4.2, supp. §7.2).
+// encodings of an autoencoder run (paper §4.2, supp. §7.2), in the run folder
+// layout of train/run_folder.h (kind "diffusion", its parent the autoencoder
+// run, use "encoder").
 //
-//   DRUN/config.json        diffusion config (model + training, seed), the autoencoder run it
-//                           was trained on, the data source, the class (style) names
+//   DRUN/config.json        the header, diffusion config (model + training, seed), the data
+//                           sources, the class (style) names
 //   DRUN/latent_stats.json  per-(channel, component) token mean / std of the training windows
 //   DRUN/log.jsonl          one JSON object per logged step: loss, lr, EMA decay, step time
 //   DRUN/checkpoint.pt      model + EMA model + optimizer + step (train/checkpoint.h), atomic
@@ -48,7 +50,7 @@ namespace funphase::diffusion {
 
 struct DiffusionRunConfig {
   DiffusionConfig diffusion;
-  std::string ae_run;          // the autoencoder run folder (absolute path)
+  std::string ae_run;          // the autoencoder run folder (absolute path): the config's parent
   std::string ae_fingerprint;  // train::run_fingerprint(ae_run) when this run was created; checked on load
   // What it trains on (data/sources.h): the autoencoder's sources unless
   // --data names others. A run written before sources existed reads as one
@@ -60,12 +62,8 @@ struct DiffusionRunConfig {
   std::vector<std::string> classes;
 };
 
-namespace diffusion_files {
-inline constexpr const char* kConfig = "config.json";
+namespace diffusion_files {  // the diffusion run's own file (the common ones: train/run_folder.h)
 inline constexpr const char* kLatentStats = "latent_stats.json";
-inline constexpr const char* kLog = "log.jsonl";
-inline constexpr const char* kCheckpoint = "checkpoint.pt";
-inline constexpr const char* kMetrics = "metrics.json";
 }  // namespace diffusion_files
 
 // (load_diffusion_run_config also checks that the autoencoder run is the one

@@ -68,7 +68,7 @@ class Method {
 };
 
 // Loads the run in `dir`: a DeepPhase run (train/deepphase_run.h) when its
-// config names model_kind "deepphase", else a FunPhase or Function AE run
+// config.json names kind "deepphase", else a FunPhase or Function AE run
 // (train/run.h). Throws funphase::Error "DIR: not a run folder ..." when
 // `dir` is neither.
 std::unique_ptr<Method> load_method(const std::filesystem::path& dir, torch::Device device);

@@ -3,14 +3,15 @@
 // phase manifold). The network is nn/deepphase.h; docs/deepphase.md says how
 // this baseline differs from the original.
 //
-// A DeepPhase run folder holds the same files as a FunPhase run (run.h):
-//   config.json        {"model_kind": "deepphase", "model": DeepPhaseConfig (resolved),
+// A DeepPhase run folder holds the same files as a FunPhase run (run.h), in
+// the layout of train/run_folder.h with kind "deepphase":
+//   config.json        {"kind": "deepphase", "format_version", "model": DeepPhaseConfig (resolved),
 //                       "train": {...}, "data": {...}}
 //   dataset_meta.json  dataset options and normalisation statistics
 //   skeletons.json     the training skeletons (no joint codes: the PAE has none)
 //   log.jsonl, checkpoint.pt, metrics.json (val / test position and rotation error after FK)
 // train::load_trained_model refuses such a folder with a one-line error; use
-// is_deepphase_run to pick the loader.
+// RunFolder(dir).kind() to pick the loader.
 #pragma once
 
 #include <cstdint>
@@ -30,8 +31,6 @@
 
 namespace funphase::train {
 
-inline constexpr const char* kDeepPhaseKind = "deepphase";
-
 struct DeepPhaseRunConfig {
   nn::DeepPhaseConfig model;  // resolved (joints, frames, fps) once training has started
   // Used: steps, batch_size, lr, min_lr, warmup_steps, weight_decay,
@@ -44,10 +43,6 @@ struct DeepPhaseRunConfig {
   std::vector<data::DataSource> sources;
   data::DatasetOptions dataset;
 };
-
-// True when `dir`/config.json exists and names model_kind "deepphase"
-// (false for FunPhase runs, missing folders and unreadable files).
-bool is_deepphase_run(const std::filesystem::path& dir);
 
 void save_deepphase_run_config(const std::filesystem::path& dir, const DeepPhaseRunConfig& config);
 // Throws funphase::InputError naming the file when missing, malformed or not

@@ -1,7 +1,8 @@
-// A run folder: everything needed to reproduce, resume and use a training
-// run.
+// An autoencoder run (FunPhase or Function AE): everything needed to
+// reproduce, resume and use it, in the run folder layout of
+// train/run_folder.h (kind "autoencoder").
 //
-//   RUN/config.json        model architecture, training options, data source, seed
+//   RUN/config.json        the header, model architecture, training options, data source, seed
 //   RUN/dataset_meta.json  dataset options and normalisation statistics (data/dataset.h)
 //   RUN/skeletons.json     the training skeletons and their joint codes, stored so a
 //                          checkpoint decodes identically on any machine
@@ -25,6 +26,7 @@
 #include "funphase/nn/config.h"
 #include "funphase/nn/funphase_model.h"
 #include "funphase/train/losses.h"
+#include "funphase/train/run_folder.h"
 
 namespace funphase::train {
 
@@ -89,31 +91,14 @@ struct RunConfig {
   data::DatasetOptions dataset;
   // Fine-tuning: the run whose weights this one starts from (its model
   // config is this one's), and run_fingerprint of it when it started; "" = from scratch.
+  // Stored as the config's parent, use "initial-weights".
   std::string init_run;
   std::string init_fingerprint;
 };
 
-namespace run_files {
-inline constexpr const char* kConfig = "config.json";
+namespace run_files {  // the autoencoder's own file (the common ones: train/run_folder.h)
 inline constexpr const char* kSkeletons = "skeletons.json";
-inline constexpr const char* kLog = "log.jsonl";
-inline constexpr const char* kCheckpoint = "checkpoint.pt";
-inline constexpr const char* kMetrics = "metrics.json";
 }  // namespace run_files
-
-// A fingerprint of a trained run's weights: checksum() of its checkpoint.pt, as
-// 16 hex digits. A diffusion or controller run records its autoencoder's when
-// it is created, and checks it whenever it is opened again.
-// One JSON file of a run folder, parsed. Throws funphase::InputError naming
-// the file when it is missing or not valid JSON.
-nlohmann::json read_run_json(const std::filesystem::path& path);
-
-std::string run_fingerprint(const std::filesystem::path& run_dir);
-// Throws funphase::Error naming `child_config`, `parent_run` and what changed
-// when `recorded` is not empty and differs from the parent's fingerprint now
-// (the autoencoder was retrained or replaced under the run built on it).
-void check_parent_run(const std::filesystem::path& child_config, const std::filesystem::path& parent_run,
-                      const std::string& recorded);
 
 void save_run_config(const std::filesystem::path& dir, const RunConfig& config);
 // Throws funphase::InputError naming the file when missing or malformed.
