@@ -49,7 +49,7 @@ control::PhaseSource choose_phase_source(const std::string& phase, bool deep, co
     throw Error(ae_run + ": a DeepPhase run; use --phase deepphase (or none) with it");
   }
   if (source == control::PhaseSource::DeepPhase && !deep) {
-    throw Error(ae_run + ": not a DeepPhase run; --phase deepphase needs one (train it with train-deepphase)");
+    throw Error(ae_run + ": not a DeepPhase run; --phase deepphase needs one (train one with funphase train --model deepphase)");
   }
   return source;
 }

@@ -35,8 +35,8 @@ DiffusionRun load_diffusion_run(const fs::path& dir, torch::Device device) {
   DiffusionRun run;
   run.dir = dir;
   run.config = load_diffusion_run_config(dir);
-  const fs::path checkpoint = train::RunFolder(dir).checkpoint_path();
-  if (!fs::exists(checkpoint)) throw Error(dir.string() + ": checkpoint not found (" + checkpoint.string() + ")");
+  const train::RunFolder folder(dir);
+  if (!folder.has_checkpoint()) throw Error(dir.string() + ": checkpoint not found (" + folder.checkpoint_path().string() + ")");
   run.ae = train::load_trained_model(run.config.ae_run, device);
   run.stats = load_latent_stats(dir);
   const auto& mc = run.config.diffusion.model;
@@ -47,7 +47,7 @@ DiffusionRun load_diffusion_run(const fs::path& dir, torch::Device device) {
   }
   detail::DiffusionState state(mc);
   state->to(device);
-  run.step = train::load_inference_weights(checkpoint, *state, device, nlohmann::json(mc));
+  run.step = train::load_inference_weights(folder.checkpoint_path(), *state, device, nlohmann::json(mc));
   run.model = state->ema;
   run.model->eval();
   const auto& opt = run.config.diffusion.train;

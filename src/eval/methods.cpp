@@ -127,7 +127,6 @@ std::unique_ptr<Method> make_funphase_method(train::TrainedModel trained) {
 }
 
 std::unique_ptr<Method> load_method(const std::filesystem::path& dir, torch::Device device) {
-  if (!std::filesystem::is_directory(dir)) throw Error(dir.string() + ": not a run folder (no such directory)");
   if (train::RunFolder(dir).kind() == train::RunKind::DeepPhase) {
     return std::make_unique<DeepPhaseMethod>(train::load_trained_deepphase(dir, device));
   }

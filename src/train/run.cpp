@@ -249,7 +249,6 @@ RootStats root_stats(const data::NormalizationStats& stats, const motion::Skelet
 }
 
 TrainedModel load_trained_model(const fs::path& dir, torch::Device device) {
-  if (!fs::is_directory(dir)) throw Error(dir.string() + ": not a run folder (no such directory)");
   TrainedModel t;
   t.dir = dir;
   t.config = load_run_config(dir);

@@ -46,37 +46,58 @@ const char* use_name(ParentUse use) { return use == ParentUse::Encoder ? "encode
 // The header keys of format version 1; a body may not hold them.
 constexpr std::array<const char*, 3> kHeaderKeys{{"kind", "format_version", "parent"}};
 
+// The parent's use each kind has: an autoencoder starts from another's
+// weights (--init), a diffusion or controller run reads its parent's encoder,
+// a DeepPhase run has none (nullopt).
+std::optional<ParentUse> parent_use_of(RunKind kind) {
+  switch (kind) {
+    case RunKind::Autoencoder: return ParentUse::InitialWeights;
+    case RunKind::Diffusion:
+    case RunKind::Controller: return ParentUse::Encoder;
+    case RunKind::DeepPhase: break;
+  }
+  return std::nullopt;
+}
+
+// Removes `key` from `body` and returns its string ("" when absent); throws
+// naming the key when it holds anything but a string.
+std::string take_string(json& body, const char* key) {
+  auto it = body.find(key);
+  if (it == body.end()) return "";
+  if (!it->is_string()) throw Error(std::string(key) + ": expected a string, got " + it->dump());
+  std::string value = it->get<std::string>();
+  body.erase(it);
+  return value;
+}
+
 // Format version 0 (before the header): the kind from each trainer's marker,
 // the parent from where each kept it. Removes what it reads from `file.body`.
 // Returns false when the object is no run config of any kind.
 bool read_legacy_header(RunConfigFile& file) {
   json& body = file.body;
   file.format_version = 0;
+  for (const char* key : {"format_version", "parent"}) {
+    if (body.contains(key)) throw Error(std::string("kind: missing key (the file has \"") + key + "\")");
+  }
   const std::string format = body.value("format", std::string());
-  auto take_string = [&](const char* key) {
-    std::string value;
-    if (auto it = body.find(key); it != body.end()) {
-      if (it->is_string()) value = it->get<std::string>();
-      body.erase(it);
-    }
-    return value;
-  };
   if (body.value("model_kind", std::string()) == "deepphase") {
     file.kind = RunKind::DeepPhase;
     body.erase("model_kind");
   } else if (format == "funphase-diffusion-run" || format == "funphase-controller-run") {
     file.kind = format == "funphase-diffusion-run" ? RunKind::Diffusion : RunKind::Controller;
     body.erase("format");
-    file.parent.run = take_string("ae_run");
-    file.parent.fingerprint = take_string("ae_fingerprint");
+    file.parent.run = take_string(body, "ae_run");
+    file.parent.fingerprint = take_string(body, "ae_fingerprint");
     file.parent.use = ParentUse::Encoder;
   } else if (body.contains("model") && body.contains("train")) {
     file.kind = RunKind::Autoencoder;
-    if (auto it = body.find("init"); it != body.end() && it->is_object()) {
-      file.parent.run = it->value("run", std::string());
-      file.parent.fingerprint = it->value("fingerprint", std::string());
-      file.parent.use = ParentUse::InitialWeights;
+    if (auto it = body.find("init"); it != body.end()) {
+      if (!it->is_object()) throw Error("init: expected an object, got " + it->dump());
+      json init = *it;
       body.erase(it);
+      file.parent.run = take_string(init, "run");
+      file.parent.fingerprint = take_string(init, "fingerprint");
+      file.parent.use = ParentUse::InitialWeights;
     }
   } else {
     return false;
@@ -117,39 +138,23 @@ void read_header(RunConfigFile& file) {
   if (file.format_version > kRunFormatVersion)
     throw Error("format_version " + std::to_string(file.format_version) + ": written by a newer funphase (this one reads up to " +
                 std::to_string(kRunFormatVersion) + ")");
-  if (body.contains("parent")) read_parent(body.at("parent"), file.parent);
+  if (body.contains("parent")) {
+    read_parent(body.at("parent"), file.parent);
+    const std::optional<ParentUse> use = parent_use_of(file.kind);
+    if (!use) throw Error(std::string("parent: ") + run_kind_phrase(file.kind) + " has none");
+    if (*use != file.parent.use)
+      throw Error(std::string("parent.use: \"") + use_name(file.parent.use) + "\", but " + run_kind_phrase(file.kind) +
+                  "'s parent is its " + (*use == ParentUse::Encoder ? "encoder (\"encoder\")" : "starting point (\"initial-weights\")"));
+  }
   for (const char* key : kHeaderKeys) body.erase(key);
 }
 
-}  // namespace
-
-const char* run_kind_name(RunKind kind) { return info(kind).name; }
-
-std::string run_kind_phrase(RunKind kind) {
-  const KindInfo& k = info(kind);
-  return std::string(k.article) + " " + k.noun + " run";
-}
-
-bool RunFolder::has_checkpoint() const { return fs::is_regular_file(checkpoint_path()); }
-
-std::optional<RunKind> RunFolder::kind() const {
-  try {
-    if (!fs::is_regular_file(config_path())) return std::nullopt;
-    RunConfigFile file;
-    file.body = json::parse(read_file(config_path()));
-    if (!file.body.is_object()) return std::nullopt;
-    if (!file.body.contains("kind")) return read_legacy_header(file) ? std::optional(file.kind) : std::nullopt;
-    read_header(file);
-    return file.kind;
-  } catch (const std::exception&) {
-    return std::nullopt;
-  }
-}
-
-RunConfigFile RunFolder::read_config(RunKind expected) const {
-  if (!fs::is_directory(dir_)) throw InputError(dir_.string(), 0, "not a run folder (no such folder)");
-  const fs::path path = config_path();
-  if (!fs::exists(path)) throw InputError(dir_.string(), 0, "not a run folder (no config.json)");
+// config.json of `dir` parsed and its header read, whatever its kind. Throws
+// funphase::InputError naming the folder or the file.
+RunConfigFile parse_config(const fs::path& dir) {
+  if (!fs::is_directory(dir)) throw InputError(dir.string(), 0, "not a run folder (no such folder)");
+  const fs::path path = dir / run_files::kConfig;
+  if (!fs::exists(path)) throw InputError(dir.string(), 0, "not a run folder (no config.json)");
   RunConfigFile file;
   file.body = read_run_json(path);
   if (!file.body.is_object()) throw InputError(path.string(), 0, "expected a JSON object");
@@ -166,6 +171,32 @@ RunConfigFile RunFolder::read_config(RunKind expected) const {
   } catch (const json::exception& e) {
     throw InputError(path.string(), 0, std::string("malformed run header: ") + e.what());
   }
+  return file;
+}
+
+}  // namespace
+
+const char* run_kind_name(RunKind kind) { return info(kind).name; }
+
+std::string run_kind_phrase(RunKind kind) {
+  const KindInfo& k = info(kind);
+  return std::string(k.article) + " " + k.noun + " run";
+}
+
+bool RunFolder::has_checkpoint() const { return fs::is_regular_file(checkpoint_path()); }
+
+std::optional<RunKind> RunFolder::kind() const {
+  try {
+    if (!fs::is_regular_file(config_path())) return std::nullopt;
+    return parse_config(dir_).kind;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+RunConfigFile RunFolder::read_config(RunKind expected) const {
+  RunConfigFile file = parse_config(dir_);
+  const fs::path path = config_path();
   if (file.kind != expected) {
     throw InputError(path.string(), 0, run_kind_phrase(file.kind) + ", not " + run_kind_phrase(expected) +
                                            " (train one with " + info(expected).trainer + ")");
@@ -180,11 +211,16 @@ void RunFolder::write_config(const RunConfigFile& file) const {
   for (const char* key : kHeaderKeys) {
     if (file.body.contains(key)) throw Error(config_path().string() + ": the body holds the header key \"" + key + "\"");
   }
-  json j{{"kind", run_kind_name(file.kind)}, {"format_version", kRunFormatVersion}};
+  // The header first, so a reader of the file sees what it is at the top.
+  nlohmann::ordered_json j;
+  j["kind"] = run_kind_name(file.kind);
+  j["format_version"] = kRunFormatVersion;
   if (!file.parent.empty()) {
+    if (parent_use_of(file.kind) != file.parent.use)
+      throw Error(config_path().string() + ": a parent whose use does not fit " + run_kind_phrase(file.kind));
     j["parent"] = {{"run", file.parent.run}, {"fingerprint", file.parent.fingerprint}, {"use", use_name(file.parent.use)}};
   }
-  for (const auto& [key, value] : file.body.items()) j[key] = value;
+  for (const auto& [key, value] : file.body.items()) j[key] = nlohmann::ordered_json::parse(value.dump());
   fs::create_directories(dir_);
   write_text_atomically(config_path(), j.dump(2) + "\n");
 }
@@ -192,6 +228,9 @@ void RunFolder::write_config(const RunConfigFile& file) const {
 void RunFolder::write_metrics(const json& metrics) const { write_text_atomically(metrics_path(), metrics.dump(2) + "\n"); }
 
 void RunFolder::check_open(RunKind kind, bool resume) const {
+  // A config.json that is there but cannot be read says why (a newer
+  // format, a broken header) rather than passing for "no run".
+  if (fs::exists(config_path())) parse_config(dir_);
   const std::optional<RunKind> found = this->kind();
   if (!resume) {
     if (!has_checkpoint()) return;
@@ -229,7 +268,12 @@ std::string run_fingerprint(const fs::path& run_dir) {
 
 void check_parent_run(const fs::path& child_config, const fs::path& parent_run, const std::string& recorded) {
   if (recorded.empty()) return;  // written before fingerprints were recorded
-  const std::string now = run_fingerprint(parent_run);
+  std::string now;
+  try {
+    now = run_fingerprint(parent_run);
+  } catch (const Error& e) {
+    throw Error(child_config.string() + ": the run it was built on cannot be read (" + e.what() + ")");
+  }
   if (now != recorded)
     throw Error(child_config.string() + ": the autoencoder run " + parent_run.string() +
                 " has changed since this run was built on it (checkpoint fingerprint " + now + ", recorded " +

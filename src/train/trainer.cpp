@@ -427,7 +427,7 @@ TrainResult run_autoencoder_steps(const DriverOptions& driver, DriverHooks hooks
   extra["train_windows_per_second"] = result.windows_per_second;
   const auto by_source = test_by_source(dataset, opt.val_windows, evaluate);
   if (!by_source.empty()) extra["test_by_source"] = by_source;
-  write_text_atomically(dir / run_files::kMetrics, extra.dump(2) + "\n");
+  RunFolder(dir).write_metrics(extra);
   return result;
 }
 

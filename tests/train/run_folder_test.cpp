@@ -18,25 +18,27 @@ void write_json(const fs::path& path, const json& j) { write_text_atomically(pat
 TEST(RunFolder, WritesTheHeaderAndReadsItBack) {
   const auto dir = funphase::testing::temp_dir("run_folder_header");
   RunConfigFile file;
-  file.kind = RunKind::Diffusion;
-  file.parent = {"/runs/ae", "0123456789abcdef", ParentUse::InitialWeights};  // not checked: no encoder
-  file.body = json{{"diffusion", {{"steps", 3}}}, {"classes", json::array({"walk"})}};
+  file.kind = RunKind::Autoencoder;
+  file.parent = {"/runs/base", "0123456789abcdef", ParentUse::InitialWeights};  // fine-tuned: not checked
+  file.body = json{{"model", {{"channels", 3}}}, {"classes", json::array({"walk"})}};
   RunFolder(dir).write_config(file);
 
-  const json on_disk = json::parse(read_file(dir / "config.json"));
-  EXPECT_EQ(on_disk.at("kind"), "diffusion");
+  const std::string text = read_file(dir / "config.json");
+  EXPECT_EQ(text.rfind("{\n  \"kind\": \"autoencoder\",\n  \"format_version\": 1,\n  \"parent\"", 0), 0u) << text;
+  const json on_disk = json::parse(text);
+  EXPECT_EQ(on_disk.at("kind"), "autoencoder");
   EXPECT_EQ(on_disk.at("format_version"), kRunFormatVersion);
-  EXPECT_EQ(on_disk.at("parent"), (json{{"run", "/runs/ae"}, {"fingerprint", "0123456789abcdef"}, {"use", "initial-weights"}}));
+  EXPECT_EQ(on_disk.at("parent"), (json{{"run", "/runs/base"}, {"fingerprint", "0123456789abcdef"}, {"use", "initial-weights"}}));
   EXPECT_EQ(on_disk.at("classes"), json::array({"walk"}));
 
-  const RunConfigFile back = RunFolder(dir).read_config(RunKind::Diffusion);
-  EXPECT_EQ(back.kind, RunKind::Diffusion);
+  const RunConfigFile back = RunFolder(dir).read_config(RunKind::Autoencoder);
+  EXPECT_EQ(back.kind, RunKind::Autoencoder);
   EXPECT_EQ(back.format_version, 1);
-  EXPECT_EQ(back.parent.run, "/runs/ae");
+  EXPECT_EQ(back.parent.run, "/runs/base");
   EXPECT_EQ(back.parent.fingerprint, "0123456789abcdef");
   EXPECT_EQ(back.parent.use, ParentUse::InitialWeights);
   EXPECT_EQ(back.body, file.body);  // the header keys are not part of the body
-  EXPECT_EQ(RunFolder(dir).kind(), RunKind::Diffusion);
+  EXPECT_EQ(RunFolder(dir).kind(), RunKind::Autoencoder);
 
   RunConfigFile no_parent;
   no_parent.kind = RunKind::Autoencoder;
@@ -101,7 +103,21 @@ TEST(RunFolder, RefusesAnotherKindAndHeadersItCannotRead) {
   EXPECT_EQ(message({{"kind", "diffusion"}, {"format_version", 1}, {"parent", {{"run", "/a"}, {"use", "copy"}}}},
                     RunKind::Diffusion),
             config + ": parent.use: \"copy\" (expected \"encoder\" or \"initial-weights\")");
+  EXPECT_EQ(message({{"kind", "diffusion"}, {"format_version", 1}, {"parent", {{"run", "/a"}, {"use", "initial-weights"}}}},
+                    RunKind::Diffusion),
+            config + ": parent.use: \"initial-weights\", but a diffusion run's parent is its encoder (\"encoder\")");
+  EXPECT_EQ(message({{"kind", "deepphase"}, {"format_version", 1}, {"parent", {{"run", "/a"}, {"use", "encoder"}}}},
+                    RunKind::DeepPhase),
+            config + ": parent: a DeepPhase run has none");
+  EXPECT_EQ(message({{"format_version", 1}, {"model", 1}, {"train", 2}}, RunKind::Autoencoder),
+            config + ": kind: missing key (the file has \"format_version\")");
+  EXPECT_EQ(message({{"format", "funphase-diffusion-run"}, {"ae_run", 7}}, RunKind::Diffusion),
+            config + ": ae_run: expected a string, got 7");
+  EXPECT_EQ(message({{"model", 1}, {"train", 2}, {"init", "/runs/base"}}, RunKind::Autoencoder),
+            config + ": init: expected an object, got \"/runs/base\"");
   EXPECT_EQ(message({{"steps", 3}}, RunKind::Autoencoder), config + ": no \"kind\": not the config of a funphase run");
+  write_json(run.config_path(), {{"kind", "autoencoder"}, {"format_version", 2}});
+  EXPECT_FALSE(run.kind().has_value());
   write_text_atomically(run.config_path(), "{\"kind\": ");
   EXPECT_FALSE(run.kind().has_value());  // never throws
   EXPECT_NE(funphase::testing::error_message([&] { run.read_config(RunKind::Autoencoder); }).find("malformed JSON"),
@@ -116,6 +132,11 @@ TEST(RunFolder, RefusesAnotherKindAndHeadersItCannotRead) {
   RunConfigFile bad;
   bad.body = json{{"kind", "diffusion"}};
   EXPECT_NE(funphase::testing::error_message([&] { run.write_config(bad); }).find("holds the header key \"kind\""),
+            std::string::npos);
+  RunConfigFile misused;
+  misused.kind = RunKind::Diffusion;
+  misused.parent = {"/runs/ae", "", ParentUse::InitialWeights};
+  EXPECT_NE(funphase::testing::error_message([&] { run.write_config(misused); }).find("does not fit a diffusion run"),
             std::string::npos);
 }
 
@@ -134,10 +155,26 @@ TEST(RunFolder, AnEncoderParentIsCheckedOnEveryOpenAStartingPointIsNot) {
   EXPECT_EQ(message.rfind((child / "config.json").string() + ": the autoencoder run " + ae.string() + " has changed", 0), 0u)
       << message;
 
+  // A diffusion run written before the header, on the first weights: checked the same way.
+  write_text_atomically(child / "config.json",
+                        json{{"format", "funphase-diffusion-run"}, {"ae_run", ae.string()},
+                             {"ae_fingerprint", file.parent.fingerprint}, {"classes", json::array()}}
+                            .dump());
+  EXPECT_NE(funphase::testing::error_message([&] { RunFolder(child).read_config(RunKind::Diffusion); }).find("has changed"),
+            std::string::npos);
+
   file.kind = RunKind::Autoencoder;  // a fine-tuned run keeps a record of where it started, nothing more
   file.parent.use = ParentUse::InitialWeights;
   RunFolder(child).write_config(file);
   EXPECT_NO_THROW(RunFolder(child).read_config(RunKind::Autoencoder));
+
+  fs::remove(ae / "checkpoint.pt");  // the encoder deleted: the message names the run that needs it
+  file.kind = RunKind::Controller;
+  file.parent.use = ParentUse::Encoder;
+  RunFolder(child).write_config(file);
+  EXPECT_EQ(funphase::testing::error_message([&] { RunFolder(child).read_config(RunKind::Controller); })
+                .rfind((child / "config.json").string() + ": the run it was built on cannot be read (" + ae.string(), 0),
+            0u);
 }
 
 TEST(RunFolder, ATrainingCommandNeitherOverwritesNorResumesTheWrongRun) {
@@ -162,6 +199,13 @@ TEST(RunFolder, ATrainingCommandNeitherOverwritesNorResumesTheWrongRun) {
             dir.string() + ": already holds a diffusion run; choose another --out");
   EXPECT_EQ(funphase::testing::error_message([&] { run.check_open(RunKind::Controller, true); }),
             dir.string() + ": a diffusion run, not a controller run; --resume continues a run of its own kind");
+
+  // Written by a newer funphase: said so, resumed or not.
+  write_json(run.config_path(), {{"kind", "diffusion"}, {"format_version", 9}});
+  for (bool resume : {false, true}) {
+    EXPECT_EQ(funphase::testing::error_message([&] { run.check_open(RunKind::Diffusion, resume); }),
+              run.config_path().string() + ": format_version 9: written by a newer funphase (this one reads up to 1)");
+  }
 }
 
 TEST(RunFolder, NamesEveryKind) {

@@ -70,7 +70,8 @@ class Method {
 // Loads the run in `dir`: a DeepPhase run (train/deepphase_run.h) when its
 // config.json names kind "deepphase", else a FunPhase or Function AE run
 // (train/run.h). Throws funphase::Error "DIR: not a run folder ..." when
-// `dir` is neither.
+// `dir` holds no run, "DIR/config.json: a diffusion run, not an autoencoder
+// run ..." when it holds another kind.
 std::unique_ptr<Method> load_method(const std::filesystem::path& dir, torch::Device device);
 
 // Adapter for FunPhase and Function AE runs (train::encode_clip /

@@ -94,15 +94,18 @@ class RunFolder {
   // Reads config.json. Throws funphase::InputError naming the folder or the
   // file when either is missing, the JSON is malformed, the header is wrong
   // (unknown kind, a format version newer than kRunFormatVersion, a parent
-  // without a run), or the run is not of kind `expected` ("a DeepPhase run;
-  // this needs an autoencoder run"). For a parent of use Encoder the
-  // parent's fingerprint is checked as check_parent_run does.
+  // whose use is not the kind's), or the run is not of kind `expected`
+  // ("RUN/config.json: a DeepPhase run, not an autoencoder run (train one
+  // with funphase train)"). A parent of use Encoder has its fingerprint
+  // checked (check_parent_run; funphase::Error naming config.json).
   RunConfigFile read_config(RunKind expected) const;
 
   // Writes config.json atomically: the header of `file` (at
-  // kRunFormatVersion whatever file.format_version says), then its body's
-  // keys. Throws funphase::Error when the body is not an object or holds a
-  // header key. Creates the folder.
+  // kRunFormatVersion whatever file.format_version says) at the top, then its
+  // body's keys. Throws funphase::Error when the body is not an object or
+  // holds a header key, or when the parent's use is not the one its kind has
+  // (an autoencoder: InitialWeights; diffusion, controller: Encoder; a
+  // DeepPhase run has no parent). Creates the folder.
   void write_config(const RunConfigFile& file) const;
 
   // Writes metrics.json atomically (pretty-printed).
@@ -112,7 +115,9 @@ class RunFolder {
   // `resume`: refuses a folder that already holds a checkpoint ("already
   // holds a trained <kind> run; pass --resume to continue it, or choose
   // another --out"). With `resume`: the folder must hold a checkpoint and a
-  // config.json of kind `kind`. Throws funphase::Error naming the folder.
+  // config.json of kind `kind`. Either way a config.json that is there but
+  // cannot be read is refused as read_config would. Throws funphase::Error
+  // naming the folder or the file.
   void check_open(RunKind kind, bool resume) const;
 
  private:
@@ -126,7 +131,8 @@ std::string run_fingerprint(const std::filesystem::path& run_dir);
 
 // Throws funphase::Error naming `child_config`, `parent_run` and both
 // fingerprints when `recorded` is not empty and differs from the parent's
-// fingerprint now (the run was retrained or replaced under its child).
+// fingerprint now (the run was retrained or replaced under its child), and
+// naming `child_config` when the parent has no checkpoint any more.
 void check_parent_run(const std::filesystem::path& child_config, const std::filesystem::path& parent_run,
                       const std::string& recorded);
 
