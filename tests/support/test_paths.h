@@ -9,7 +9,10 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <mutex>
 #include <string>
+#include <system_error>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -27,12 +30,43 @@ inline std::filesystem::path shared_data() {
 #endif
 }
 
-// A fresh, empty temporary folder for one test.
+// The temporary folders a test process made, removed when it exits (a
+// function-local static of an inline function: one per process, whatever
+// the translation unit), so that repeated `make test` runs do not fill /tmp.
+// FUNPHASE_KEEP_TEST_DIRS=1 keeps them, to look at what a failing test wrote.
+class TempDirs {
+ public:
+  static TempDirs& instance() {
+    static TempDirs dirs;
+    return dirs;
+  }
+  void add(const std::filesystem::path& dir) {
+    std::lock_guard<std::mutex> lock(mutex_);  // tests of process groups make folders from threads
+    dirs_.push_back(dir);
+  }
+  ~TempDirs() {
+    const char* keep = std::getenv("FUNPHASE_KEEP_TEST_DIRS");
+    if (keep && std::string(keep) == "1") return;
+    for (const auto& dir : dirs_) {
+      std::error_code ignored;  // a folder a test removed itself, or one still in use
+      std::filesystem::remove_all(dir, ignored);
+    }
+  }
+
+ private:
+  TempDirs() = default;
+  std::mutex mutex_;
+  std::vector<std::filesystem::path> dirs_;
+};
+
+// A fresh, empty temporary folder for one test, removed when the test
+// process exits (TempDirs).
 inline std::filesystem::path temp_dir(const std::string& name) {
   auto dir = std::filesystem::temp_directory_path() /
              ("funphase_test_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
+  TempDirs::instance().add(dir);
   return dir;
 }
 
