@@ -77,6 +77,29 @@ std::vector<std::string> rank_environment(const std::vector<std::string>& base, 
   return env;
 }
 
+// Starts `nproc` copies of this binary with `argv`, each with its rank's
+// environment and the signal mask `attr` sets. When one cannot start, the
+// ranks already running are killed and reaped, and funphase::Error is thrown.
+std::vector<pid_t> spawn_ranks(int nproc, char** argv, const std::vector<std::string>& base, int port,
+                               const posix_spawnattr_t& attr) {
+  std::vector<pid_t> ranks;
+  for (int rank = 0; rank < nproc; ++rank) {
+    std::vector<std::string> env = rank_environment(base, rank, nproc, port);
+    std::vector<char*> envp;
+    for (auto& e : env) envp.push_back(e.data());
+    envp.push_back(nullptr);
+    pid_t pid = 0;
+    const int rc = ::posix_spawn(&pid, "/proc/self/exe", nullptr, &attr, argv, envp.data());
+    if (rc != 0) {
+      for (pid_t p : ranks) ::kill(p, SIGKILL);
+      for (pid_t p : ranks) ::waitpid(p, nullptr, 0);
+      throw Error("--nproc: cannot start rank " + std::to_string(rank) + ": " + std::strerror(rc));
+    }
+    ranks.push_back(pid);
+  }
+  return ranks;
+}
+
 // How long ranks asked to stop (SIGTERM) get before SIGKILL.
 constexpr int kGraceSeconds = 20;
 
@@ -108,20 +131,11 @@ int launch_local_group(int nproc, char** argv) {
     for (pid_t pid : ranks)
       if (pid > 0) ::kill(pid, sig);
   };
-  for (int rank = 0; rank < nproc; ++rank) {
-    std::vector<std::string> env = rank_environment(base, rank, nproc, port);
-    std::vector<char*> envp;
-    for (auto& e : env) envp.push_back(e.data());
-    envp.push_back(nullptr);
-    pid_t pid = 0;
-    const int rc = ::posix_spawn(&pid, "/proc/self/exe", nullptr, &attr, argv, envp.data());
-    if (rc != 0) {
-      signal_all(SIGKILL);
-      for (pid_t p : ranks) ::waitpid(p, nullptr, 0);
-      restore();
-      throw Error("--nproc: cannot start rank " + std::to_string(rank) + ": " + std::strerror(rc));
-    }
-    ranks.push_back(pid);
+  try {
+    ranks = spawn_ranks(nproc, argv, base, port, attr);
+  } catch (...) {
+    restore();
+    throw;
   }
 
   int result = 0;
