@@ -18,7 +18,9 @@ option(FUNPHASE_WERROR "Treat warnings as errors" ON)
 # (docs/building.md has the measured build times). Turn it off for
 # edit-compile loops on one file: -DFUNPHASE_UNITY_BUILD=OFF.
 option(FUNPHASE_UNITY_BUILD "Compile each target's sources in batches of FUNPHASE_UNITY_BATCH" ON)
-set(FUNPHASE_UNITY_BATCH 8 CACHE STRING "Source files per unity batch")
+# 0: each target's sources in one batch (measured 1.21x faster from scratch
+# than batches of 8, the largest translation unit 40 s; docs/building.md).
+set(FUNPHASE_UNITY_BATCH 0 CACHE STRING "Source files per unity batch (0: one batch per target)")
 
 # LibTorch: Debian's libtorch-dev 1.13 by default. Against a PyTorch 2.x
 # wheel: -DFUNPHASE_TORCH_WHEEL=<its torch package folder> (cmake/torch_wheel.cmake
