@@ -79,23 +79,27 @@ std::vector<std::string> rank_environment(const std::vector<std::string>& base, 
 
 // Starts `nproc` copies of this binary with `argv`, each with its rank's
 // environment and the signal mask `attr` sets. When one cannot start, the
-// ranks already running are killed and reaped, and funphase::Error is thrown.
+// ranks already running are killed and reaped, and funphase::Error is thrown
+// (any other exception is passed on after the same clean-up).
 std::vector<pid_t> spawn_ranks(int nproc, char** argv, const std::vector<std::string>& base, int port,
                                const posix_spawnattr_t& attr) {
   std::vector<pid_t> ranks;
-  for (int rank = 0; rank < nproc; ++rank) {
-    std::vector<std::string> env = rank_environment(base, rank, nproc, port);
-    std::vector<char*> envp;
-    for (auto& e : env) envp.push_back(e.data());
-    envp.push_back(nullptr);
-    pid_t pid = 0;
-    const int rc = ::posix_spawn(&pid, "/proc/self/exe", nullptr, &attr, argv, envp.data());
-    if (rc != 0) {
-      for (pid_t p : ranks) ::kill(p, SIGKILL);
-      for (pid_t p : ranks) ::waitpid(p, nullptr, 0);
-      throw Error("--nproc: cannot start rank " + std::to_string(rank) + ": " + std::strerror(rc));
+  ranks.reserve(static_cast<size_t>(nproc));  // push_back after a spawn cannot throw
+  try {
+    for (int rank = 0; rank < nproc; ++rank) {
+      std::vector<std::string> env = rank_environment(base, rank, nproc, port);
+      std::vector<char*> envp;
+      for (auto& e : env) envp.push_back(e.data());
+      envp.push_back(nullptr);
+      pid_t pid = 0;
+      const int rc = ::posix_spawn(&pid, "/proc/self/exe", nullptr, &attr, argv, envp.data());
+      if (rc != 0) throw Error("--nproc: cannot start rank " + std::to_string(rank) + ": " + std::strerror(rc));
+      ranks.push_back(pid);
     }
-    ranks.push_back(pid);
+  } catch (...) {  // no rank outlives a launcher that could not start them all
+    for (pid_t p : ranks) ::kill(p, SIGKILL);
+    for (pid_t p : ranks) ::waitpid(p, nullptr, 0);
+    throw;
   }
   return ranks;
 }

@@ -45,6 +45,7 @@ class TempDirs {
     dirs_.push_back(dir);
   }
   ~TempDirs() {
+    if (::getpid() != owner_) return;  // a forked child (a death test) leaves its parent's folders alone
     const char* keep = std::getenv("FUNPHASE_KEEP_TEST_DIRS");
     if (keep && std::string(keep) == "1") return;
     for (const auto& dir : dirs_) {
@@ -54,7 +55,8 @@ class TempDirs {
   }
 
  private:
-  TempDirs() = default;
+  TempDirs() : owner_(::getpid()) {}
+  pid_t owner_;
   std::mutex mutex_;
   std::vector<std::filesystem::path> dirs_;
 };
