@@ -230,19 +230,19 @@ void RunFolder::write_metrics(const json& metrics) const { write_text_atomically
 void RunFolder::check_open(RunKind kind, bool resume) const {
   // A config.json that is there but cannot be read says why (a newer
   // format, a broken header) rather than passing for "no run".
-  if (fs::exists(config_path())) parse_config(dir_);
-  const std::optional<RunKind> found = this->kind();
+  const bool configured = fs::exists(config_path());
+  const RunKind found = configured ? parse_config(dir_).kind : kind;
   if (!resume) {
     if (!has_checkpoint()) return;
-    if (found && *found != kind)
-      throw Error(dir_.string() + ": already holds " + run_kind_phrase(*found) + "; choose another --out");
+    if (configured && found != kind)
+      throw Error(dir_.string() + ": already holds " + run_kind_phrase(found) + "; choose another --out");
     throw Error(dir_.string() + ": already holds a trained " + info(kind).noun +
                 " run; pass --resume to continue it, or choose another --out");
   }
   if (!fs::is_directory(dir_)) throw Error(dir_.string() + ": not a run folder (no such folder), so nothing to --resume");
-  if (!found) throw Error(dir_.string() + ": not a run folder (no readable config.json), so nothing to --resume");
-  if (*found != kind)
-    throw Error(dir_.string() + ": " + run_kind_phrase(*found) + ", not " + run_kind_phrase(kind) + "; --resume continues a run of its own kind");
+  if (!configured) throw Error(dir_.string() + ": not a run folder (no readable config.json), so nothing to --resume");
+  if (found != kind)
+    throw Error(dir_.string() + ": " + run_kind_phrase(found) + ", not " + run_kind_phrase(kind) + "; --resume continues a run of its own kind");
   if (!has_checkpoint()) throw Error(dir_.string() + ": no checkpoint.pt yet, so nothing to --resume (train it afresh)");
 }
 
