@@ -59,6 +59,8 @@ void FunPhaseConfig::validate(const std::string& source) const {
             source, "heat_probes", "heat_times.size() * heat_probes must equal joint_code_dim");
   }
   require_value(window_seconds > 0 && std::isfinite(window_seconds), source, "window_seconds", "must be > 0");
+  require_value(!(latent_from_frames && latent_time_queries), source, "latent_from_frames",
+                "excludes latent_time_queries (both say where the latent curves come from)");
 }
 
 void to_json(nlohmann::json& json, const FunPhaseConfig& c) {
@@ -93,6 +95,7 @@ void to_json(nlohmann::json& json, const FunPhaseConfig& c) {
   // Written only when on, so the configs (and checkpoints) of runs made
   // before the option existed compare equal to what they read back as.
   if (c.latent_time_queries) json["latent_time_queries"] = true;
+  if (c.latent_from_frames) json["latent_from_frames"] = true;
 }
 
 void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
@@ -127,6 +130,7 @@ void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
   r.optional("root_trend", out.root_trend);
   r.optional("root_velocity_input", out.root_velocity_input);
   r.optional("latent_time_queries", out.latent_time_queries);
+  r.optional("latent_from_frames", out.latent_from_frames);
   r.finish();
   c = out;
 }

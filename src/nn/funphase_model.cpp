@@ -56,15 +56,28 @@ FunPhaseImpl::FunPhaseImpl(FunPhaseConfig config)
   const auto& c = config_;
   const int64_t time_dim = time_encoding_.dim();
   const int64_t tokens = c.joint_latents + c.root_latents;
-  joint_embed = register_module("joint_embed", torch::nn::Linear(6 + c.joint_code_dim + time_dim, c.joint_dim));
   const int64_t root_features = c.root_velocity_input ? 6 : 3;
-  root_embed = register_module("root_embed", torch::nn::Linear(root_features + time_dim, c.root_dim));
-  joint_encoder = register_module(
-      "joint_encoder", PerceiverEncoder(c.joint_dim, c.joint_latents, c.joint_encoder_blocks, c.encoder_depth,
-                                        c.heads, c.mlp_ratio));
-  root_encoder = register_module(
-      "root_encoder",
-      PerceiverEncoder(c.root_dim, c.root_latents, c.root_encoder_blocks, c.encoder_depth, c.heads, c.mlp_ratio));
+  if (c.latent_from_frames) {
+    // The reader's first head sees about one latent sample's spacing.
+    const double spacing = c.window_seconds / static_cast<double>(c.latent_length);
+    const auto hidden = [&](int64_t dim) { return static_cast<int64_t>(std::lround(dim * c.mlp_ratio)); };
+    joint_frame_embed = register_module("joint_frame_embed", torch::nn::Linear(6 + c.joint_code_dim, c.joint_dim));
+    joint_frame_mlp = register_module("joint_frame_mlp", Mlp(c.joint_dim, hidden(c.joint_dim), c.joint_dim));
+    root_frame_mlp = register_module("root_frame_mlp", Mlp(6, hidden(c.root_dim), c.root_dim));
+    joint_frame_reader = register_module("joint_frame_reader",
+                                         LocalTimeReader(c.joint_dim, c.heads, c.joint_latents, spacing));
+    root_frame_reader =
+        register_module("root_frame_reader", LocalTimeReader(c.root_dim, c.heads, c.root_latents, spacing));
+  } else {
+    joint_embed = register_module("joint_embed", torch::nn::Linear(6 + c.joint_code_dim + time_dim, c.joint_dim));
+    root_embed = register_module("root_embed", torch::nn::Linear(root_features + time_dim, c.root_dim));
+    joint_encoder = register_module(
+        "joint_encoder", PerceiverEncoder(c.joint_dim, c.joint_latents, c.joint_encoder_blocks, c.encoder_depth,
+                                          c.heads, c.mlp_ratio));
+    root_encoder = register_module(
+        "root_encoder",
+        PerceiverEncoder(c.root_dim, c.root_latents, c.root_encoder_blocks, c.encoder_depth, c.heads, c.mlp_ratio));
+  }
   if (c.latent_time_queries) {
     joint_time_query = register_module("joint_time_query", Mlp(time_dim, c.joint_dim, c.joint_dim));
     root_time_query = register_module("root_time_query", Mlp(time_dim, c.root_dim, c.root_dim));
@@ -72,7 +85,7 @@ FunPhaseImpl::FunPhaseImpl(FunPhaseConfig config)
         "joint_time_reader", PerceiverDecoder(c.joint_dim, 1, c.heads, c.mlp_ratio, c.joint_latents));
     root_time_reader = register_module(
         "root_time_reader", PerceiverDecoder(c.root_dim, 1, c.heads, c.mlp_ratio, c.root_latents));
-  } else {
+  } else if (!c.latent_from_frames) {
     joint_to_latent = register_module("joint_to_latent", torch::nn::Linear(c.joint_dim, c.latent_length));
     root_to_latent = register_module("root_to_latent", torch::nn::Linear(c.root_dim, c.latent_length));
   }
@@ -112,7 +125,7 @@ torch::Tensor latent_at_times(const torch::Tensor& decoder_latent, const torch::
 }
 
 torch::Tensor FunPhaseImpl::model_tensor(const torch::Tensor& t) const {
-  return t.is_floating_point() ? t.to(joint_embed->weight.scalar_type()) : t;
+  return t.is_floating_point() ? t.to(bottleneck->weight.scalar_type()) : t;
 }
 
 EncodeResult FunPhaseImpl::encode(const MotionInput& input) {
@@ -128,34 +141,16 @@ EncodeResult FunPhaseImpl::encode(const MotionInput& input) {
   TORCH_CHECK(input.joint_codes.dim() == 3 && input.joint_codes.size(0) == batch &&
                   input.joint_codes.size(1) == joints && input.joint_codes.size(2) == c.joint_code_dim,
               "FunPhase::encode: joint_codes [B,J,", c.joint_code_dim, "] expected, got ", input.joint_codes.sizes());
-  torch::Tensor rot6d = model_tensor(input.rot6d);
-  torch::Tensor time_code = time_encoding_(model_tensor(input.times));  // [B,T,2K]
-  torch::Tensor codes = model_tensor(input.joint_codes);
-
-  // Joint tokens, one per (frame, joint), flattened frame-major: index t*J + j.
-  // Embedded as Linear([6D, joint code, time code]); the code and time parts
-  // are multiplied once per joint and once per frame.
-  torch::Tensor joint_tokens =
-      linear_of_concat(joint_embed, {rot6d, codes.unsqueeze(1), time_code.unsqueeze(2)})
-          .reshape({batch, frames * joints, c.joint_dim});
-  std::optional<torch::Tensor> key_mask;
+  std::optional<torch::Tensor> joint_mask;
   if (input.joint_mask.defined()) {
     TORCH_CHECK(input.joint_mask.dim() == 2 && input.joint_mask.size(0) == batch && input.joint_mask.size(1) == joints,
                 "FunPhase::encode: joint_mask [B,J] expected, got ", input.joint_mask.sizes());
-    torch::Tensor mask = input.joint_mask.to(torch::kBool);
-    TORCH_CHECK(mask.any(1).all().item<bool>(), "FunPhase::encode: every window needs at least one real joint");
-    key_mask = mask.unsqueeze(1).expand({batch, frames, joints}).reshape({batch, frames * joints});
+    joint_mask = input.joint_mask.to(torch::kBool);
+    TORCH_CHECK(joint_mask->any(1).all().item<bool>(), "FunPhase::encode: every window needs at least one real joint");
   }
-  torch::Tensor joint_latents = joint_encoder(joint_tokens, key_mask);  // [B,Lj,dj]
-  torch::Tensor root = model_tensor(input.root);
-  if (c.root_velocity_input) root = torch::cat({root, root_velocity(root, model_tensor(input.times))}, -1);
-  torch::Tensor root_tokens = root_embed(torch::cat({root, time_code}, -1));
-  torch::Tensor root_latents = root_encoder(root_tokens);  // [B,Lr,dr]
-
   // Tokens become the convolution's channels, the latent axis its length.
-  const torch::Tensor axis_code = c.latent_time_queries ? latent_axis_code(batch) : torch::Tensor();
   torch::Tensor stacked =
-      torch::cat({joint_curves(joint_latents, axis_code), root_curves(root_latents, axis_code)}, 1);
+      c.latent_from_frames ? curves_from_frames(input, joint_mask) : curves_from_latents(input, joint_mask);
   EncodeResult result;
   result.latent = circular_conv(bottleneck, stacked);  // [B,C,N]
   if (c.use_phase) {
@@ -167,12 +162,59 @@ EncodeResult FunPhaseImpl::encode(const MotionInput& input) {
   return result;
 }
 
+torch::Tensor FunPhaseImpl::curves_from_latents(const MotionInput& input,
+                                                const std::optional<torch::Tensor>& joint_mask) {
+  const auto& c = config_;
+  const int64_t batch = input.rot6d.size(0), frames = input.rot6d.size(1), joints = input.rot6d.size(2);
+  torch::Tensor time_code = time_encoding_(model_tensor(input.times));  // [B,T,2K]
+  // Joint tokens, one per (frame, joint), flattened frame-major: index t*J + j.
+  // Embedded as Linear([6D, joint code, time code]); the code and time parts
+  // are multiplied once per joint and once per frame.
+  torch::Tensor joint_tokens =
+      linear_of_concat(joint_embed, {model_tensor(input.rot6d), model_tensor(input.joint_codes).unsqueeze(1),
+                                     time_code.unsqueeze(2)})
+          .reshape({batch, frames * joints, c.joint_dim});
+  std::optional<torch::Tensor> key_mask;
+  if (joint_mask) key_mask = joint_mask->unsqueeze(1).expand({batch, frames, joints}).reshape({batch, frames * joints});
+  torch::Tensor joint_latents = joint_encoder(joint_tokens, key_mask);  // [B,Lj,dj]
+  torch::Tensor root = model_tensor(input.root);
+  if (c.root_velocity_input) root = torch::cat({root, root_velocity(root, model_tensor(input.times))}, -1);
+  torch::Tensor root_latents = root_encoder(root_embed(torch::cat({root, time_code}, -1)));  // [B,Lr,dr]
+  const torch::Tensor axis_code = c.latent_time_queries ? latent_axis_code(batch) : torch::Tensor();
+  return torch::cat({joint_curves(joint_latents, axis_code), root_curves(root_latents, axis_code)}, 1);
+}
+
+torch::Tensor FunPhaseImpl::curves_from_frames(const MotionInput& input,
+                                               const std::optional<torch::Tensor>& joint_mask) {
+  torch::Tensor times = model_tensor(input.times);
+  // Each (frame, joint) token through Linear([6D, joint code]) and GELU,
+  // then averaged over the frame's real joints: a per-frame summary that any
+  // skeleton gives, with no absolute time in it.
+  torch::Tensor tokens = torch::gelu(linear_of_concat(
+      joint_frame_embed, {model_tensor(input.rot6d), model_tensor(input.joint_codes).unsqueeze(1)}));  // [B,T,J,dj]
+  torch::Tensor pooled;
+  if (joint_mask) {
+    torch::Tensor weight = joint_mask->to(tokens.dtype()).unsqueeze(1).unsqueeze(-1);  // [B,1,J,1]
+    pooled = (tokens * weight).sum(2) / weight.sum(2);
+  } else {
+    pooled = tokens.mean(2);
+  }
+  torch::Tensor root = model_tensor(input.root);
+  torch::Tensor root_frames = root_frame_mlp(torch::cat({root, root_velocity(root, times)}, -1));  // [B,T,dr]
+  const torch::Tensor samples = latent_axis_times();
+  torch::Tensor joint = joint_frame_reader(joint_frame_mlp(pooled), times, samples);  // [B,N,Lj]
+  torch::Tensor root_curves = root_frame_reader(root_frames, times, samples);      // [B,N,Lr]
+  return torch::cat({joint.transpose(1, 2), root_curves.transpose(1, 2)}, 1);
+}
+
+torch::Tensor FunPhaseImpl::latent_axis_times() const {
+  return torch::arange(config_.latent_length, bottleneck->weight.options()) *
+         (config_.window_seconds / static_cast<double>(config_.latent_length));
+}
+
 torch::Tensor FunPhaseImpl::latent_axis_code(int64_t batch) {
   const auto& c = config_;
-  const auto options = joint_embed->weight.options();
-  torch::Tensor times =
-      torch::arange(c.latent_length, options) * (c.window_seconds / static_cast<double>(c.latent_length));
-  return time_encoding_(times.unsqueeze(0)).expand({batch, c.latent_length, -1});  // [B,N,2K]
+  return time_encoding_(latent_axis_times().unsqueeze(0)).expand({batch, c.latent_length, -1});  // [B,N,2K]
 }
 
 torch::Tensor FunPhaseImpl::joint_curves(const torch::Tensor& joint_latents, const torch::Tensor& axis_code) {

@@ -66,11 +66,11 @@ void check_time_frequencies(const nn::FunPhaseConfig& model, const data::MotionD
   }
 }
 
-// latent_at_query_time and latent_time_queries place a window's times on
-// the latent axis as fractions of window_seconds: every training window must
-// last that long.
+// latent_at_query_time, latent_time_queries and latent_from_frames place a
+// window's times on the latent axis as fractions of window_seconds: every
+// training window must last that long.
 void check_window_seconds(const nn::FunPhaseConfig& model, const data::MotionDataset& dataset) {
-  if (!model.latent_at_query_time && !model.latent_time_queries) return;
+  if (!model.latent_at_query_time && !model.latent_time_queries && !model.latent_from_frames) return;
   const auto frames = static_cast<double>(dataset.options().window_frames);
   for (const auto& clip : dataset.clips()) {
     if (std::abs(frames / clip.fps - model.window_seconds) > 1e-6 * model.window_seconds) {

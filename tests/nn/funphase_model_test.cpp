@@ -2,8 +2,10 @@
 
 #include <cmath>
 #include <iostream>
+#include <string>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
 #include "funphase/core/error.h"
@@ -339,6 +341,96 @@ TEST(FunPhase, LatentTimeQueriesReplaceThePerTokenLinears) {
     ASSERT_TRUE(p.value().grad().defined()) << p.key();
     EXPECT_GT(p.value().grad().abs().sum().item<double>(), 0.0) << p.key();
   }
+}
+
+namespace {
+
+// Latent [B,C,N] of a window of 32 frames at 16 fps (2 s, the window) and of
+// the same motion two frames later (one latent sample, N = 16), both with
+// times from 0. Narrow reader widths (0.02 s, a third of a frame) so that a
+// sample reads the frame at its time; kernel-1 bottleneck, no phase layer.
+struct ShiftedLatents {
+  torch::Tensor first, later;
+};
+ShiftedLatents latents_two_frames_apart(FunPhaseConfig c) {
+  c.use_phase = false;
+  c.window_seconds = 2.0;
+  c.bottleneck_kernel = 1;
+  torch::manual_seed(11);
+  FunPhase model(c);
+  torch::NoGradGuard no_grad;
+  for (auto& p : model->named_parameters()) {
+    if (p.key().find("log_width") != std::string::npos) p.value().fill_(std::log(0.02));
+    if (p.key().find(".query") != std::string::npos) p.value().normal_();  // content attention on too
+  }
+  MotionInput clip = random_input(c, 1, 34, 5, 12);
+  auto window = [&](int64_t start) {
+    MotionInput w = clip;
+    w.rot6d = clip.rot6d.narrow(1, start, 32);
+    w.root = clip.root.narrow(1, start, 32);
+    w.times = (torch::arange(32, torch::kFloat32) / 16.0).unsqueeze(0);
+    return model->encode(w).latent;
+  };
+  return {window(0), window(2)};
+}
+
+}  // namespace
+
+TEST(FunPhase, LatentFromFramesMovesTheCurvesWithTheMotion) {
+  // Motion two frames later in the window is the same curves one latent
+  // sample later: latent_later[n] == latent_first[n+1] away from the ends
+  // (the first sample's left neighbour and the last frame's velocity differ).
+  FunPhaseConfig c = load_preset("tiny");
+  c.latent_from_frames = true;
+  auto [first, later] = latents_two_frames_apart(c);
+  auto inner_later = later.narrow(2, 1, 13), inner_first = first.narrow(2, 2, 13);
+  EXPECT_TRUE(torch::allclose(inner_later, inner_first, 1e-3, 1e-4))
+      << (inner_later - inner_first).abs().max().item<double>();
+  EXPECT_GT((first.narrow(2, 1, 13) - inner_first).abs().max().item<double>(), 1e-2) << "curves do not vary";
+  // The Perceiver encoders (the default) summarise the window as a set with
+  // absolute time codes: the same shift does not move their curves.
+  auto [p_first, p_later] = latents_two_frames_apart(load_preset("tiny"));
+  EXPECT_FALSE(torch::allclose(p_later.narrow(2, 1, 13), p_first.narrow(2, 2, 13), 1e-2, 1e-2));
+}
+
+TEST(FunPhase, LatentFromFramesReplacesThePerceiverEncoders) {
+  FunPhaseConfig c = load_preset("tiny");
+  c.latent_from_frames = true;
+  FunPhase model(c);
+  auto named = model->named_parameters();
+  for (const char* gone : {"joint_embed.weight", "root_embed.weight", "joint_to_latent.weight",
+                           "root_to_latent.weight"}) {
+    EXPECT_EQ(named.find(gone), nullptr) << gone;
+  }
+  for (const auto& p : named) EXPECT_EQ(p.key().rfind("joint_encoder", 0), std::string::npos) << p.key();
+  ASSERT_NE(named.find("joint_frame_reader.log_width"), nullptr);
+  // Every parameter learns, the joint mask is honoured (a masked joint's
+  // 6D does not reach the latent), and it round-trips through JSON.
+  MotionInput in = random_input(c, 2, 10, 5, 6);
+  in.joint_mask[1][4] = false;
+  EncodeResult enc = model->encode(in);
+  MotionInput other = in;
+  other.rot6d = in.rot6d.clone();
+  other.rot6d.select(2, 4).select(0, 1).add_(5.0);
+  EXPECT_TRUE(torch::allclose(model->encode(other).latent[1], enc.latent[1], 1e-5, 1e-6));
+  other.rot6d.select(2, 3).select(0, 1).add_(5.0);  // a real joint does
+  EXPECT_FALSE(torch::allclose(model->encode(other).latent[1], enc.latent[1], 1e-3, 1e-3));
+  {
+    torch::NoGradGuard no_grad;  // queries start at zero, where the keys get no gradient
+    for (auto& p : model->named_parameters()) {
+      if (p.key().find(".query") != std::string::npos) p.value().normal_();
+    }
+  }
+  DecodeOutput out = model->forward(in, query_of(in));
+  (out.rot6d.pow(2).mean() + out.root.pow(2).mean()).backward();
+  for (const auto& p : model->named_parameters()) {
+    ASSERT_TRUE(p.value().grad().defined()) << p.key();
+    EXPECT_GT(p.value().grad().abs().sum().item<double>(), 0.0) << p.key();
+  }
+  EXPECT_TRUE(nlohmann::json(c).get<FunPhaseConfig>().latent_from_frames);
+  EXPECT_FALSE(nlohmann::json(load_preset("tiny")).contains("latent_from_frames"));
+  c.latent_time_queries = true;
+  EXPECT_THROW(c.validate("test"), Error);
 }
 
 TEST(FunPhase, LatentTimeQueriesAskAtTheAxisTimes) {

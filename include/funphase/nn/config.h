@@ -70,6 +70,17 @@ struct FunPhaseConfig {
   // window and moving the window moves the curve (as DeepPhase's
   // convolutions over time do). Off by default: docs/fidelity.md.
   bool latent_time_queries = false;
+  // The curves come from the input frames instead of the Perceiver encoders:
+  // per frame, the joints' tokens (6D and joint code, no time code) through
+  // a Linear and GELU, averaged over the real joints, then an MLP; the root's
+  // position and velocity through an MLP; each path read at the latent axis's
+  // times n·window_seconds/N by a LocalTimeReader (local_time_reader.h),
+  // whose only position term is the time between sample and frame. Motion
+  // that moves in the window moves the curves with it (shift-equivariant,
+  // as DeepPhase's convolutions over time), which is what a phase needs to
+  // turn with the motion. Excludes latent_time_queries; off by default
+  // (docs/fidelity.md).
+  bool latent_from_frames = false;
 
   // Throws funphase::Error naming `source` and the offending key when a value
   // is out of range or the sizes are inconsistent.

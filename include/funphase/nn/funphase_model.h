@@ -5,6 +5,9 @@
 //   root tokens  (t):   Linear([root (, velocity), time enc]) -> d_r ─ PerceiverEncoder -> [B,Lr,dr] ─ Linear -> [B,Lr,N] ┤ cat
 //                       (latent_time_queries: instead of each Linear, N queries at times n/N of the window
 //                        read the latents: PerceiverDecoder(MLP(time enc)) -> [B,N,Lj] / [B,N,Lr], transposed)
+//                       (latent_from_frames: no Perceiver encoders; per frame, mean over joints of
+//                        GELU(Linear([6D, joint code])) then an MLP, and MLP([root, velocity]), each read at
+//                        n·window/N by a LocalTimeReader (relative-time attention) -> [B,N,Lj] / [B,N,Lr])
 //   Conv1d(Lj+Lr -> C, kernel K, circular) over the latent axis -> latent [B,C,N]
 //   phase layer: latent -> (s,a,f,b) [B,C] each -> a·sin(2π(f·τ − s)) + b [B,C,N]    (FunPhase only)
 //   Conv1d(C -> Lj+Lr, kernel K, circular) -> split -> Linear -> [B,Lj,dj], [B,Lr,dr]
@@ -28,6 +31,7 @@
 #include <torch/nn/pimpl.h>
 
 #include "funphase/nn/config.h"
+#include "funphase/nn/local_time_reader.h"
 #include "funphase/nn/perceiver.h"
 #include "funphase/nn/phase_layer.h"
 #include "funphase/nn/time_encoding.h"
@@ -124,6 +128,15 @@ class FunPhaseImpl : public torch::nn::Module {
   torch::Tensor joint_curves(const torch::Tensor& joint_latents, const torch::Tensor& axis_code);
   torch::Tensor root_curves(const torch::Tensor& root_latents, const torch::Tensor& axis_code);
   torch::Tensor latent_axis_code(int64_t batch);  // [B,N,2K] time code of n·window_seconds/N
+  torch::Tensor latent_axis_times() const;        // [N] n·window_seconds/N, seconds
+  // [B,Lj+Lr,N] curves for the bottleneck: from the Perceiver latents, or
+  // (latent_from_frames) from the frames themselves.
+  torch::Tensor curves_from_latents(const MotionInput& input, const std::optional<torch::Tensor>& joint_mask);
+  torch::Tensor curves_from_frames(const MotionInput& input, const std::optional<torch::Tensor>& joint_mask);
+  // config.latent_from_frames only: per-frame features and their readers.
+  torch::nn::Linear joint_frame_embed{nullptr};
+  Mlp joint_frame_mlp{nullptr}, root_frame_mlp{nullptr};
+  LocalTimeReader joint_frame_reader{nullptr}, root_frame_reader{nullptr};
 };
 TORCH_MODULE(FunPhase);
 
