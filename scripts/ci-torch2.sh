@@ -6,30 +6,61 @@
 # failure fails.
 # Then each tree reads the other's weights (scripts/cross-version-check.sh).
 #   scripts/ci-torch2.sh [BUILD [BUILD_1_13]]      (TORCH_SPEC overrides the pin)
+#   scripts/ci-torch2.sh --prepare [BUILD]
+# --prepare only makes the venv and installs the wheel (or leaves a
+# BUILD/torch2-skip file saying why it cannot); .ci/run starts it in the
+# background under `nice` while the 1.13 tree builds, since pip is mostly
+# download and unpacking. The full call then finds the wheel in place, or the
+# skip file, and goes on from there.
 set -euo pipefail
+prepare_only=0
+if [ "${1:-}" = "--prepare" ]; then
+  prepare_only=1
+  shift
+fi
 build=${1:-build-torch2}
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 spec=${TORCH_SPEC:-torch==2.15.0}
 python=${PYTHON:-python3}
 need_gb=12
-mkdir -p "$build"
-free_gb=$(df -Pk "$build" | awk 'NR == 2 { print int($4 / 1048576) }')
-if [ "$free_gb" -lt "$need_gb" ]; then
-  echo "ci-torch2: skipped: ${free_gb} GB free beside $build, the wheel and its tree need about ${need_gb} GB"
+skip_file="$build/torch2-skip"
+
+skip() {  # records why the 2.x tree cannot run, for the full call to report
+  echo "ci-torch2: skipped: $1" | tee "$skip_file"
   exit 0
-fi
-if [ ! -x "$build/venv/bin/python" ] && ! "$python" -m venv "$build/venv"; then
-  echo "ci-torch2: skipped: $python cannot make a virtual environment (python3-venv)"
-  rm -rf "$build/venv"
-  exit 0
-fi
-if ! "$build/venv/bin/python" -c "import torch" >/dev/null 2>&1; then
-  echo "ci-torch2: pip install $spec"
-  if ! "$build/venv/bin/pip" install -q "$spec" numpy; then
-    echo "ci-torch2: skipped: pip could not install $spec (no route to PyPI?)"
-    exit 0
+}
+
+prepare() {
+  mkdir -p "$build"
+  rm -f "$skip_file"
+  local free_gb
+  free_gb=$(df -Pk "$build" | awk 'NR == 2 { print int($4 / 1048576) }')
+  if [ "$free_gb" -lt "$need_gb" ]; then
+    skip "${free_gb} GB free beside $build, the wheel and its tree need about ${need_gb} GB"
   fi
+  if [ ! -x "$build/venv/bin/python" ] && ! "$python" -m venv "$build/venv"; then
+    rm -rf "$build/venv"
+    skip "$python cannot make a virtual environment (python3-venv)"
+  fi
+  if ! "$build/venv/bin/python" -c "import torch" >/dev/null 2>&1; then
+    echo "ci-torch2: pip install $spec"
+    if ! "$build/venv/bin/pip" install -q "$spec" numpy; then
+      skip "pip could not install $spec (no route to PyPI?)"
+    fi
+  fi
+}
+
+if [ "$prepare_only" -eq 1 ]; then
+  start=$(date +%s)
+  prepare
+  echo "ci-torch2: the venv with $spec was ready in $(( $(date +%s) - start )) s"
+  exit 0
 fi
+if [ -f "$skip_file" ]; then  # a --prepare call found it cannot run here
+  cat "$skip_file"
+  exit 0
+fi
+prepare
 start=$(date +%s)
 TORCH_SPEC="$spec" "$here/scripts/test-torch2.sh" "$build"
 echo "ci-torch2: LibTorch 2.x tree built and tested in $(( $(date +%s) - start )) s"
