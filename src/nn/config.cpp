@@ -61,6 +61,10 @@ void FunPhaseConfig::validate(const std::string& source) const {
   require_value(window_seconds > 0 && std::isfinite(window_seconds), source, "window_seconds", "must be > 0");
   require_value(!(latent_from_frames && latent_time_queries), source, "latent_from_frames",
                 "excludes latent_time_queries (both say where the latent curves come from)");
+  require_value(!equivariant_decoder || latent_at_query_time, source, "equivariant_decoder",
+                "needs latent_at_query_time (its queries read the latent at their time)");
+  require_value(!(equivariant_decoder && root_trend), source, "equivariant_decoder",
+                "excludes root_trend (a line in absolute time)");
 }
 
 void to_json(nlohmann::json& json, const FunPhaseConfig& c) {
@@ -96,6 +100,7 @@ void to_json(nlohmann::json& json, const FunPhaseConfig& c) {
   // before the option existed compare equal to what they read back as.
   if (c.latent_time_queries) json["latent_time_queries"] = true;
   if (c.latent_from_frames) json["latent_from_frames"] = true;
+  if (c.equivariant_decoder) json["equivariant_decoder"] = true;
 }
 
 void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
@@ -131,6 +136,7 @@ void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
   r.optional("root_velocity_input", out.root_velocity_input);
   r.optional("latent_time_queries", out.latent_time_queries);
   r.optional("latent_from_frames", out.latent_from_frames);
+  r.optional("equivariant_decoder", out.equivariant_decoder);
   r.finish();
   c = out;
 }

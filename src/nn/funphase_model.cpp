@@ -94,12 +94,15 @@ FunPhaseImpl::FunPhaseImpl(FunPhaseConfig config)
   unbottleneck = register_module(
       "unbottleneck", torch::nn::Conv1d(torch::nn::Conv1dOptions(c.channels, tokens, c.bottleneck_kernel)));
   if (c.use_phase) phase_ = register_module("phase", PhaseLayer(c.channels, c.latent_length));
-  latent_to_joint = register_module("latent_to_joint", torch::nn::Linear(c.latent_length, c.joint_dim));
-  latent_to_root = register_module("latent_to_root", torch::nn::Linear(c.latent_length, c.root_dim));
-  const int64_t at_time = c.latent_at_query_time ? c.channels : 0;
-  joint_query =
-      register_module("joint_query", Mlp(c.joint_code_dim + time_dim + at_time, c.joint_dim, c.joint_dim));
-  root_query = register_module("root_query", Mlp(time_dim + at_time, c.root_dim, c.root_dim));
+  // Decoder tokens: one per curve (a Linear over its N samples), or with
+  // equivariant_decoder one per sample (a Linear over its curves' values).
+  latent_to_joint = register_module(
+      "latent_to_joint", torch::nn::Linear(c.equivariant_decoder ? c.joint_latents : c.latent_length, c.joint_dim));
+  latent_to_root = register_module(
+      "latent_to_root", torch::nn::Linear(c.equivariant_decoder ? c.root_latents : c.latent_length, c.root_dim));
+  const int64_t query_time = (c.equivariant_decoder ? 0 : time_dim) + (c.latent_at_query_time ? c.channels : 0);
+  joint_query = register_module("joint_query", Mlp(c.joint_code_dim + query_time, c.joint_dim, c.joint_dim));
+  root_query = register_module("root_query", Mlp(query_time, c.root_dim, c.root_dim));
   joint_decoder = register_module("joint_decoder",
                                   PerceiverDecoder(c.joint_dim, c.joint_decoder_blocks, c.heads, c.mlp_ratio, 6));
   root_decoder = register_module("root_decoder",
@@ -243,8 +246,12 @@ DecoderState FunPhaseImpl::prepare_decode(const torch::Tensor& decoder_latent) {
   state.decoder_latent = model_tensor(decoder_latent);
   torch::Tensor tokens = circular_conv(unbottleneck, state.decoder_latent);  // [B,Lj+Lr,N]
   auto parts = tokens.split_with_sizes({c.joint_latents, c.root_latents}, 1);
-  torch::Tensor root_latents = latent_to_root(parts[1]);  // [B,Lr,dr]
-  state.joint = joint_decoder->prepare(latent_to_joint(parts[0]));  // from [B,Lj,dj]
+  if (c.equivariant_decoder) {  // tokens per sample: [B,N,Lj] / [B,N,Lr]
+    parts[0] = parts[0].transpose(1, 2);
+    parts[1] = parts[1].transpose(1, 2);
+  }
+  torch::Tensor root_latents = latent_to_root(parts[1]);  // [B,Lr,dr] ([B,N,dr])
+  state.joint = joint_decoder->prepare(latent_to_joint(parts[0]));  // from [B,Lj,dj] ([B,N,dj])
   state.root = root_decoder->prepare(root_latents);
   if (c.root_trend) state.root_velocity = root_trend(root_latents.mean(1));  // [B,3]
   return state;
@@ -269,9 +276,14 @@ DecodeOutput FunPhaseImpl::decode(const DecoderState& state, const DecodeQuery& 
   const int64_t q_count = query.times.size(1), jq = query.joint_codes.size(1);
 
   torch::Tensor times = model_tensor(query.times);
-  torch::Tensor time_code = time_encoding_(times);  // [B,Q,2K]
+  // What a query knows of its time: the Fourier code [B,Q,2K] and/or the
+  // latent read there [B,Q,C] (equivariant_decoder: that reading alone).
+  torch::Tensor time_code;
   if (c.latent_at_query_time) {
-    time_code = torch::cat({time_code, latent_at_times(state.decoder_latent, times, c.window_seconds)}, -1);
+    torch::Tensor at_time = latent_at_times(state.decoder_latent, times, c.window_seconds);
+    time_code = c.equivariant_decoder ? at_time : torch::cat({time_encoding_(times), at_time}, -1);
+  } else {
+    time_code = time_encoding_(times);
   }
   // Query (t', j') = MLP([joint code, time code]): the first layer's code
   // part once per joint, its time part once per time.

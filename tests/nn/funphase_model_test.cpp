@@ -433,6 +433,37 @@ TEST(FunPhase, LatentFromFramesReplacesThePerceiverEncoders) {
   EXPECT_THROW(c.validate("test"), Error);
 }
 
+TEST(FunPhase, EquivariantDecoderMovesItsPosesWithTheLatent) {
+  // Rolling the latent by one sample and asking one spacing later gives the
+  // same poses, at any query times; the default decoder (curve tokens, a
+  // time code in every query) does not.
+  FunPhaseConfig c = load_preset("tiny");
+  c.window_seconds = 2.0;
+  c.latent_at_query_time = true;
+  for (bool equivariant : {true, false}) {
+    c.equivariant_decoder = equivariant;
+    torch::manual_seed(21);
+    FunPhase model(c);
+    torch::NoGradGuard no_grad;
+    torch::Tensor latent = torch::randn({2, c.channels, c.latent_length});
+    torch::Tensor times = torch::rand({2, 7}) * c.window_seconds;
+    torch::Tensor codes = chain_codes(5, c.joint_code_dim).unsqueeze(0).expand({2, -1, -1});
+    const double spacing = c.window_seconds / static_cast<double>(c.latent_length);
+    DecodeOutput base = model->decode(latent, {times, codes});
+    DecodeOutput moved = model->decode(latent.roll(1, 2), {times + spacing, codes});
+    const bool same = torch::allclose(base.rot6d, moved.rot6d, 1e-4, 1e-5) &&
+                      torch::allclose(base.root, moved.root, 1e-4, 1e-5);
+    EXPECT_EQ(same, equivariant) << (base.rot6d - moved.rot6d).abs().max().item<double>();
+  }
+  c.equivariant_decoder = true;
+  c.latent_at_query_time = false;
+  EXPECT_THROW(c.validate("test"), Error);
+  c.latent_at_query_time = true;
+  c.root_trend = true;
+  EXPECT_THROW(c.validate("test"), Error);
+  EXPECT_TRUE(nlohmann::json(FunPhaseConfig(c)).contains("equivariant_decoder"));
+}
+
 TEST(FunPhase, LatentTimeQueriesAskAtTheAxisTimes) {
   // Sample n of every curve is read by a query at n·window_seconds/N. With a
   // single time frequency f the axis code is sin/cos of 2π f n w/N: for

@@ -81,6 +81,16 @@ struct FunPhaseConfig {
   // turn with the motion. Excludes latent_time_queries; off by default
   // (docs/fidelity.md).
   bool latent_from_frames = false;
+  // The decoder is equivariant to moving the latent along its axis: its
+  // context is the N samples of the unbottlenecked latent as a set (per
+  // sample, Linear(Lj -> dj) and Linear(Lr -> dr), no position code) instead
+  // of one token per curve, and its queries carry no time code, only the
+  // latent read at their time (needs latent_at_query_time). Then
+  // decode(latent rolled by one sample, t + window_seconds/N) equals
+  // decode(latent, t): static curves give the same pose at every time, so a
+  // window's timing must be carried by curves that move, as in DeepPhase's
+  // convolutional decoder. Excludes root_trend (a line in absolute time).
+  bool equivariant_decoder = false;
 
   // Throws funphase::Error naming `source` and the offending key when a value
   // is out of range or the sizes are inconsistent.

@@ -11,7 +11,9 @@
 //   Conv1d(Lj+Lr -> C, kernel K, circular) over the latent axis -> latent [B,C,N]
 //   phase layer: latent -> (s,a,f,b) [B,C] each -> a·sin(2π(f·τ − s)) + b [B,C,N]    (FunPhase only)
 //   Conv1d(C -> Lj+Lr, kernel K, circular) -> split -> Linear -> [B,Lj,dj], [B,Lr,dr]
+//                          (equivariant_decoder: one token per latent sample instead, Linear(Lj -> dj) / Linear(Lr -> dr))
 //   joint queries (t',j'): MLP([joint code, time enc (, latent at t')]) -> PerceiverDecoder -> 6D
+//                          (equivariant_decoder: no time enc, only the latent at t')
 //   root queries (t'):     MLP(time enc (, latent at t'))               -> PerceiverDecoder -> 3
 //                          (root_trend: + (t'/window − 0.5) · Linear(mean of root latents) -> 3)
 // Shapes and conventions in docs/model.md; phase conventions in phase_layer.h.
