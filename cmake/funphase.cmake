@@ -53,11 +53,14 @@ function(funphase_add_module name)
   endif()
 endfunction()
 
-# funphase_add_test(NAME SOURCES ... DEPENDS ... [LABELS ...] [NO_TORCH]): one
-# GoogleTest binary per module, registered as one ctest entry. NO_TORCH: for
-# the torch-free modules; the binary starts without loading libtorch.
+# funphase_add_test(NAME SOURCES ... DEPENDS ... [LABELS ...] [COST SECONDS] [NO_TORCH]):
+# one GoogleTest binary per module, registered as one ctest entry. NO_TORCH:
+# for the torch-free modules; the binary starts without loading libtorch.
+# COST: its expected seconds, so that a fresh build folder (no timings from
+# an earlier ctest yet, as in CI) starts the longest tests first instead of
+# leaving one to run alone at the end.
 function(funphase_add_test name)
-  cmake_parse_arguments(ARG "NO_TORCH" "TIMEOUT" "SOURCES;DEPENDS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "NO_TORCH" "TIMEOUT;COST" "SOURCES;DEPENDS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPENDS} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
@@ -87,6 +90,9 @@ function(funphase_add_test name)
   # OpenMP). One thread each, as the funphase CLI's own default.
   set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
                        ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;MKL_NUM_THREADS=1")
+  if(ARG_COST)
+    set_tests_properties(${name} PROPERTIES COST ${ARG_COST})
+  endif()
 endfunction()
 
 # Real motion capture lives beside the checkout and is never committed.

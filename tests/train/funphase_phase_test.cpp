@@ -1,0 +1,122 @@
+// The phase known answer on the synthetic gaits for FunPhase itself (issue
+// 12, docs/fidelity.md): a tiny model whose latent curves come from the
+// frames (latent_from_frames: shift-equivariant), trained with the phase
+// consistency term, encodes a steady walk, jog and sneak it never saw with
+// a strongest channel whose phase turns at the gait's frequency (its steps,
+// twice the stride, or the stride itself) on a nearly circular path, and
+// whose FFT-layer frequency says the same. With the Perceiver encoders (the
+// default) no channel turns above 0.003 Hz with or without the term
+// (measured, the docs' tables), so this is the recipe under test.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "funphase/data/loaders.h"
+#include "funphase/data/sources.h"
+#include "funphase/data/synthetic.h"
+#include "funphase/nn/config.h"
+#include "funphase/train/clip_codec.h"
+#include "funphase/train/run.h"
+#include "funphase/train/trainer.h"
+#include "support/test_support.h"
+
+using namespace funphase;
+
+namespace {
+
+// How fast channel c's phase turns (Hz, absolute, a least-squares slope of
+// the unwrapped shift), how round its path is (std / mean of the
+// amplitude) and its mean amplitude, over the middle half of the frames
+// (edge windows repeat edge frames).
+struct Turning {
+  double hz = 0.0, radius_cv = 0.0, amplitude = 0.0, fft_frequency = 0.0;
+};
+
+Turning turning(const train::PhaseTrack& track, int64_t c) {
+  auto shift = track.shift.select(1, c).to(torch::kFloat64);
+  const int64_t T = shift.size(0), lo = T / 4, hi = T - T / 4;
+  std::vector<double> phase{shift[lo].item<double>()};
+  for (int64_t t = lo + 1; t < hi; ++t) {
+    double d = shift[t].item<double>() - shift[t - 1].item<double>();
+    phase.push_back(phase.back() + d - std::round(d));  // every step the nearest turn
+  }
+  const auto n = static_cast<double>(phase.size());
+  double mt = 0, mp = 0;
+  for (size_t i = 0; i < phase.size(); ++i) {
+    mt += static_cast<double>(i) / track.fps / n;
+    mp += phase[i] / n;
+  }
+  double sxy = 0, sxx = 0;
+  for (size_t i = 0; i < phase.size(); ++i) {
+    const double x = static_cast<double>(i) / track.fps - mt;
+    sxy += x * (phase[i] - mp);
+    sxx += x * x;
+  }
+  auto a = track.amplitude.select(1, c).slice(0, lo, hi).to(torch::kFloat64);
+  auto f = track.frequency.select(1, c).slice(0, lo, hi).to(torch::kFloat64);
+  return {std::abs(sxy / sxx), (a.std(/*unbiased=*/false) / a.mean()).item<double>(), a.mean().item<double>(),
+          f.mean().item<double>()};
+}
+
+TEST(FunPhaseKnownAnswer, StrongestChannelTurnsWithTheGait) {
+  train::RunConfig config;
+  config.model = nn::load_preset("tiny");
+  config.model.window_seconds = 2.0;  // a 0.6 Hz sneak needs more than one second to show a cycle
+  config.model.latent_from_frames = true;
+  config.model.latent_at_query_time = true;
+  config.sources = data::resolve_sources(data::sources_from_arguments({"synthetic"}, "auto", ""));
+  config.dataset.fps = 30;
+  config.dataset.window_frames = 60;
+  config.dataset.stride = 1;
+  config.train.steps = 1200;  // 600 were too few for the jog (measured: its strongest channel stood still)
+  config.train.batch_size = 16;
+  config.train.lr = 3e-3;
+  config.train.warmup_steps = 50;
+  config.train.val_every = 0;
+  config.train.checkpoint_every = 1200;
+  config.train.input_time_fraction_min = 1.0;
+  config.train.speed_augment = 0.3;
+  config.train.weights.phase = 1.0;
+  config.train.seed = 0;
+  data::MotionDataset dataset(data::load_clips("synthetic"), config.dataset);
+  const auto dir = funphase::testing::temp_dir("funphase_known_answer");
+  train::train_autoencoder(config, dataset, dir, torch::kCPU, false);
+  auto trained = train::load_trained_model(dir, torch::kCPU);
+
+  for (const auto& style : data::default_gait_styles()) {
+    if (style.name != "walk" && style.name != "jog" && style.name != "sneak") continue;
+    SCOPED_TRACE(style.name);
+    // A clip of a seed no training clip has, as `funphase synth --seed 7` makes it.
+    auto clip = data::synthesize_gait(style, 8.0, 30.0, 7);
+    const double stride_hz = std::stod(clip.labels.at("stride_hz"));
+    auto track = train::phase_track(trained, clip);
+    int64_t strongest = 0;
+    std::vector<Turning> channels;
+    for (int64_t c = 0; c < track.shift.size(1); ++c) {
+      channels.push_back(turning(track, c));
+      if (channels[c].amplitude > channels[strongest].amplitude) strongest = c;
+    }
+    const Turning& top = channels[strongest];
+    // It follows the steps, twice the stride frequency (the left and right
+    // legs' half-stride offset; measured 1.999-2.001x on all three at this
+    // recipe), or the stride itself, within 5 %, on a nearly circular path.
+    const double ratio = top.hz / stride_hz;
+    EXPECT_TRUE(std::abs(ratio / 2.0 - 1.0) < 0.05 || std::abs(ratio - 1.0) < 0.05)
+        << "strongest channel " << strongest << " turns at " << top.hz << " Hz, stride " << stride_hz << " Hz";
+    EXPECT_LT(top.radius_cv, 0.1) << "channel " << strongest;
+    // The FFT layer's frequency (cycles per latent period, phase_layer.h; in
+    // Hz over the 2-s window) names the same rhythm. It is a power-weighted
+    // mean over bins, which leakage from a window's partial cycles pulls
+    // towards the low bins: measured 2-13 % under the turning rate at this
+    // recipe, 0-4 % after 2,400 steps. So 20 % here, far from the next
+    // rhythm (the stride, half of it).
+    const double fft_hz = top.fft_frequency * 2 * M_PI / config.model.window_seconds;
+    EXPECT_NEAR(fft_hz / top.hz, 1.0, 0.2) << "FFT layer " << fft_hz << " Hz, turning " << top.hz << " Hz";
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
