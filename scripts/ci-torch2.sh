@@ -62,7 +62,10 @@ if [ -f "$skip_file" ]; then  # a --prepare call found it cannot run here
 fi
 prepare
 start=$(date +%s)
-TORCH_SPEC="$spec" "$here/scripts/test-torch2.sh" "$build"
+# Without the tests labelled slow (the phase known answers, which train
+# models for minutes, and the kill-and-resume fault tests): the 1.13 tree
+# has just run them on the same code, and `make test-torch2` still does.
+TORCH_SPEC="$spec" CTEST_FLAGS="-LE slow" "$here/scripts/test-torch2.sh" "$build"
 echo "ci-torch2: LibTorch 2.x tree built and tested in $(( $(date +%s) - start )) s"
 # Weights across the two trees, both ways (the 1.13 tree: $2, default build).
 status=0
