@@ -31,5 +31,5 @@ command -v ninja >/dev/null 2>&1 || generator="Unix Makefiles"
 [ -f "$build/CMakeCache.txt" ] || cmake -S "$here" -B "$build" -G "$generator" -DCMAKE_BUILD_TYPE=Release \
   -DFUNPHASE_TORCH_WHEEL="$wheel" -DFUNPHASE_PEER_PYTHON="$build/venv/bin/python" ${CMAKE_FLAGS:-}
 cmake --build "$build" -j"${JOBS:-$(nproc)}"
-# CTEST_FLAGS: more ctest arguments (CI passes "-LE slow", docs/building.md).
+# CTEST_FLAGS: more ctest arguments (CI passes "-LE known-answer", docs/building.md).
 cd "$build" && ctest --output-on-failure -j"${JOBS:-$(nproc)}" ${CTEST_FLAGS:-}

@@ -192,8 +192,11 @@ class FunPhase(nn.Module):
         c = self.config = dict(config)
         self.time_encoding = FourierTimeEncoding(c["time_frequencies"], c["time_min_freq"], c["time_max_freq"])
         td = self.time_encoding.dim()
-        if c.get("latent_time_queries"):
-            raise ValueError("the peer does not implement latent_time_queries (encoder curves read at the axis times)")
+        for key, what in (("latent_time_queries", "encoder curves read at the axis times"),
+                          ("latent_from_frames", "curves read from the frames by relative-time attention"),
+                          ("equivariant_decoder", "a decoder over the latent's samples without time codes")):
+            if c.get(key):
+                raise ValueError(f"the peer does not implement {key} ({what})")
         tokens = c["joint_latents"] + c["root_latents"]
         ratio, heads, depth = c["mlp_ratio"], c["heads"], c.get("encoder_depth", 1)
         self.joint_embed = nn.Linear(6 + c["joint_code_dim"] + td, c["joint_dim"])

@@ -32,7 +32,9 @@ torch::Tensor LocalTimeReaderImpl::forward(const torch::Tensor& frames, const to
   // only the time term tells samples apart.
   auto content = (k * query).sum(-1).transpose(1, 2) / std::sqrt(static_cast<double>(width));  // [B,H,T]
   auto gap = times.unsqueeze(1) - sample_times.to(times.dtype()).view({1, -1, 1});           // [B,N,T]
-  auto inverse_var = (-2 * log_width).exp().view({1, heads_, 1, 1});                          // 1/σ²
+  // σ kept within [1 ms, 100 s]: far outside what a window needs, and
+  // 1/σ² stays finite (a frame exactly at a sample time would give 0·inf).
+  auto inverse_var = (-2 * log_width.clamp(std::log(1e-3), std::log(100.0))).exp().view({1, heads_, 1, 1});
   auto logits = content.unsqueeze(2) - 0.5 * gap.pow(2).unsqueeze(1) * inverse_var;           // [B,H,N,T]
   auto weights = torch::softmax(logits, -1);
   auto read = torch::einsum("bhnt,bthw->bnhw", {weights, v}).reshape({batch, sample_times.size(0), dim});

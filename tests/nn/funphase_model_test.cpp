@@ -402,7 +402,10 @@ TEST(FunPhase, LatentFromFramesReplacesThePerceiverEncoders) {
                            "root_to_latent.weight"}) {
     EXPECT_EQ(named.find(gone), nullptr) << gone;
   }
-  for (const auto& p : named) EXPECT_EQ(p.key().rfind("joint_encoder", 0), std::string::npos) << p.key();
+  for (const auto& p : named) {
+    EXPECT_EQ(p.key().rfind("joint_encoder", 0), std::string::npos) << p.key();
+    EXPECT_EQ(p.key().rfind("root_encoder", 0), std::string::npos) << p.key();
+  }
   ASSERT_NE(named.find("joint_frame_reader.log_width"), nullptr);
   // Every parameter learns, the joint mask is honoured (a masked joint's
   // 6D does not reach the latent), and it round-trips through JSON.
@@ -461,7 +464,8 @@ TEST(FunPhase, EquivariantDecoderMovesItsPosesWithTheLatent) {
   c.latent_at_query_time = true;
   c.root_trend = true;
   EXPECT_THROW(c.validate("test"), Error);
-  EXPECT_TRUE(nlohmann::json(FunPhaseConfig(c)).contains("equivariant_decoder"));
+  EXPECT_TRUE(nlohmann::json(FunPhaseConfig(c)).get<FunPhaseConfig>().equivariant_decoder);
+  EXPECT_FALSE(nlohmann::json(load_preset("tiny")).contains("equivariant_decoder"));  // written only when on
 }
 
 TEST(FunPhase, LatentTimeQueriesAskAtTheAxisTimes) {

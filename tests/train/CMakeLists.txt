@@ -8,11 +8,11 @@ funphase_add_test(deepphase_train_test
 funphase_add_test(deepphase_phase_test
   SOURCES deepphase_phase_test.cpp
   DEPENDS funphase_train
-  LABELS slow
+  LABELS slow known-answer
   COST 30)
 # FunPhase's own: a tiny equivariant model for 1,200 steps (about 150 s on one core).
 funphase_add_test(funphase_phase_test
   SOURCES funphase_phase_test.cpp
   DEPENDS funphase_train
-  LABELS slow
+  LABELS slow known-answer
   COST 150)

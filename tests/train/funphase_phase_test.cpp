@@ -109,10 +109,10 @@ TEST(FunPhaseKnownAnswer, StrongestChannelTurnsWithTheGait) {
     EXPECT_LT(top.radius_cv, 0.1) << "channel " << strongest;
     // The FFT layer's frequency (cycles per latent period, phase_layer.h; in
     // Hz over the 2-s window) names the same rhythm. It is a power-weighted
-    // mean over bins, which leakage from a window's partial cycles pulls
-    // towards the low bins: measured 2-13 % under the turning rate at this
-    // recipe, 0-4 % after 2,400 steps. So 20 % here, far from the next
-    // rhythm (the stride, half of it).
+    // mean over bins, which leakage from a window's partial cycles pulls off
+    // the turning rate: measured +2.4 / -12.7 / +4.2 % (walk, jog, sneak)
+    // at this recipe, -2 to +3 % after 2,400 steps. So 20 % here, far from
+    // the next rhythm (the stride, half of it).
     const double fft_hz = top.fft_frequency * 2 * M_PI / config.model.window_seconds;
     EXPECT_NEAR(fft_hz / top.hz, 1.0, 0.2) << "FFT layer " << fft_hz << " Hz, turning " << top.hz << " Hz";
   }

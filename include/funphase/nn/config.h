@@ -73,7 +73,8 @@ struct FunPhaseConfig {
   // The curves come from the input frames instead of the Perceiver encoders:
   // per frame, the joints' tokens (6D and joint code, no time code) through
   // a Linear and GELU, averaged over the real joints, then an MLP; the root's
-  // position and velocity through an MLP; each path read at the latent axis's
+  // position and velocity (always, whatever root_velocity_input says) through
+  // an MLP; each path read at the latent axis's
   // times n·window_seconds/N by a LocalTimeReader (local_time_reader.h),
   // whose only position term is the time between sample and frame. Motion
   // that moves in the window moves the curves with it (shift-equivariant,

@@ -9,7 +9,8 @@
 // Per head h (d/H wide): logit(n,t) = q_h·k_t/√(d/H) − (t − τ_n)² / (2σ_h²),
 // softmax over the frames, the heads' weighted values concatenated and
 // projected to `out`. q_h starts at zero (each head a Gaussian smoothing at
-// first) and σ_h = first_width·2^h is learned through its logarithm.
+// first) and σ_h = first_width·2^h is learned through its logarithm
+// (used clamped to [1 ms, 100 s]).
 // Because nothing but the time differences places a frame, moving every
 // frame's time (and each sample time) by Δ leaves the output unchanged;
 // with the sample times fixed, motion that moves by Δ gives curves moved
