@@ -25,7 +25,7 @@ python=${FUNPHASE_PEER_PYTHON:-/usr/bin/python3}
 echo "== python peer ($python)"
 jemalloc=/usr/lib/x86_64-linux-gnu/libjemalloc.so.2
 preload=()
-[ -f "$jemalloc" ] && preload=(env LD_PRELOAD="$jemalloc" MALLOC_CONF=dirty_decay_ms:-1,muzzy_decay_ms:-1)
+[ -f "$jemalloc" ] && preload=(env LD_PRELOAD="$jemalloc" MALLOC_CONF=dirty_decay_ms:60000,muzzy_decay_ms:0)
 status=0
 "${preload[@]}" "$python" "$here/bench/python_peer/bench_peer.py" "$build/bench-results/python_peer.json" || status=$?
 if [ "$status" -eq 0 ]; then
