@@ -6,24 +6,12 @@
 # failure fails.
 # Then each tree reads the other's weights (scripts/cross-version-check.sh).
 #   scripts/ci-torch2.sh [BUILD [BUILD_1_13]]      (TORCH_SPEC overrides the pin)
-#   scripts/ci-torch2.sh --prepare [BUILD]
-# --prepare only makes the venv and installs the wheel; .ci/run starts it in
-# the background under `nice` while the 1.13 tree builds, since pip is mostly
-# download and unpacking. The full call prepares again, which costs nothing
-# once the wheel is in place and retries what a background call could not do.
 set -euo pipefail
-prepare_only=0
-if [ "${1:-}" = "--prepare" ]; then
-  prepare_only=1
-  shift
-fi
 build=${1:-build-torch2}
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 spec=${TORCH_SPEC:-torch==2.15.0}
 python=${PYTHON:-python3}
-# Disk for the wheel (~5 GB) and its build tree, and, when the wheel is
-# installed before the 1.13 tree is built (--prepare), for that tree too.
-need_gb=$(( prepare_only ? 16 : 12 ))
+need_gb=12  # the wheel (~5 GB) and its build tree
 # Written once pip has finished: an install cut short (CI stopped while pip
 # ran) can still import torch without its headers or CMake files.
 installed="$build/venv/.funphase-wheel-installed"
@@ -39,7 +27,7 @@ prepare() {
   local free_gb
   free_gb=$(df -Pk "$build" | awk 'NR == 2 { print int($4 / 1048576) }')
   if [ "$free_gb" -lt "$need_gb" ]; then
-    skip "${free_gb} GB free beside $build, the wheel and the trees need about ${need_gb} GB"
+    skip "${free_gb} GB free beside $build, the wheel and its tree need about ${need_gb} GB"
   fi
   if [ ! -x "$build/venv/bin/python" ] && ! "$python" -m venv "$build/venv"; then
     rm -rf "$build/venv"
@@ -52,12 +40,6 @@ prepare() {
   touch "$installed"
 }
 
-if [ "$prepare_only" -eq 1 ]; then
-  start=$(date +%s)
-  prepare
-  echo "ci-torch2: the venv with $spec was ready in $(( $(date +%s) - start )) s"
-  exit 0
-fi
 prepare
 start=$(date +%s)
 # Without the phase known answers (label known-answer), which train models
