@@ -13,46 +13,12 @@
 #include "funphase/data/sources.h"
 #include "funphase/data/synthetic.h"
 #include "funphase/train/deepphase_run.h"
+#include "support/phase_turning.h"
 #include "support/test_support.h"
 
 using namespace funphase;
 
 namespace {
-
-// How fast a channel's phase turns along a clip, Hz (absolute), and how
-// round its manifold path is (std / mean of the amplitude), over the middle
-// half of the frames (edge windows repeat edge frames).
-struct Turning {
-  double hz = 0.0;
-  double radius_cv = 0.0;
-};
-
-Turning turning(const train::DeepPhaseFrames& frames, int64_t channel, double fps) {
-  auto shift = frames.shift.select(1, channel).to(torch::kFloat64);
-  auto amp = frames.amplitude.select(1, channel).to(torch::kFloat64);
-  const int64_t T = shift.size(0), lo = T / 4, hi = T - T / 4;
-  // Unwrap the shift (cycles): every step taken as the nearest turn.
-  std::vector<double> phase{shift[lo].item<double>()};
-  for (int64_t t = lo + 1; t < hi; ++t) {
-    double d = shift[t].item<double>() - shift[t - 1].item<double>();
-    d -= std::round(d);
-    phase.push_back(phase.back() + d);
-  }
-  double mt = 0, mp = 0;
-  const auto n = static_cast<double>(phase.size());
-  for (size_t i = 0; i < phase.size(); ++i) {
-    mt += static_cast<double>(i) / fps / n;
-    mp += phase[i] / n;
-  }
-  double sxy = 0, sxx = 0;
-  for (size_t i = 0; i < phase.size(); ++i) {
-    const double x = static_cast<double>(i) / fps - mt;
-    sxy += x * (phase[i] - mp);
-    sxx += x * x;
-  }
-  auto a = amp.slice(0, lo, hi);
-  return {std::abs(sxy / sxx), (a.std(/*unbiased=*/false) / a.mean()).item<double>()};
-}
 
 TEST(DeepPhaseKnownAnswer, CircularPaddingTurnsAtTheStrideFrequency) {
   train::DeepPhaseRunConfig config;
@@ -82,7 +48,7 @@ TEST(DeepPhaseKnownAnswer, CircularPaddingTurnsAtTheStrideFrequency) {
   auto frames = train::deepphase_encode_frames(trained, clip);
   int64_t at_stride = 0, at_steps = 0;
   for (int64_t c = 0; c < frames.shift.size(1); ++c) {
-    const auto turn = turning(frames, c, trained.fps());
+    const auto turn = funphase::testing::phase_turning(frames.shift.select(1, c), frames.amplitude.select(1, c), trained.fps());
     if (std::abs(turn.hz / stride_hz - 1.0) < 0.05 && turn.radius_cv < 0.1) ++at_stride;
     if (std::abs(turn.hz / (2 * stride_hz) - 1.0) < 0.05) ++at_steps;
   }

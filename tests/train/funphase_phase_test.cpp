@@ -22,44 +22,25 @@
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/run.h"
 #include "funphase/train/trainer.h"
+#include "support/phase_turning.h"
 #include "support/test_support.h"
 
 using namespace funphase;
 
 namespace {
 
-// How fast channel c's phase turns (Hz, absolute, a least-squares slope of
-// the unwrapped shift), how round its path is (std / mean of the
-// amplitude) and its mean amplitude, over the middle half of the frames
-// (edge windows repeat edge frames).
+// The turning of channel c (support/phase_turning.h), its mean amplitude
+// and mean FFT-layer frequency over the same middle half of the frames.
 struct Turning {
   double hz = 0.0, radius_cv = 0.0, amplitude = 0.0, fft_frequency = 0.0;
 };
 
 Turning turning(const train::PhaseTrack& track, int64_t c) {
-  auto shift = track.shift.select(1, c).to(torch::kFloat64);
-  const int64_t T = shift.size(0), lo = T / 4, hi = T - T / 4;
-  std::vector<double> phase{shift[lo].item<double>()};
-  for (int64_t t = lo + 1; t < hi; ++t) {
-    double d = shift[t].item<double>() - shift[t - 1].item<double>();
-    phase.push_back(phase.back() + d - std::round(d));  // every step the nearest turn
-  }
-  const auto n = static_cast<double>(phase.size());
-  double mt = 0, mp = 0;
-  for (size_t i = 0; i < phase.size(); ++i) {
-    mt += static_cast<double>(i) / track.fps / n;
-    mp += phase[i] / n;
-  }
-  double sxy = 0, sxx = 0;
-  for (size_t i = 0; i < phase.size(); ++i) {
-    const double x = static_cast<double>(i) / track.fps - mt;
-    sxy += x * (phase[i] - mp);
-    sxx += x * x;
-  }
+  const auto turn = funphase::testing::phase_turning(track.shift.select(1, c), track.amplitude.select(1, c), track.fps);
+  const int64_t T = track.shift.size(0), lo = T / 4, hi = T - T / 4;
   auto a = track.amplitude.select(1, c).slice(0, lo, hi).to(torch::kFloat64);
   auto f = track.frequency.select(1, c).slice(0, lo, hi).to(torch::kFloat64);
-  return {std::abs(sxy / sxx), (a.std(/*unbiased=*/false) / a.mean()).item<double>(), a.mean().item<double>(),
-          f.mean().item<double>()};
+  return {turn.hz, turn.radius_cv, a.mean().item<double>(), f.mean().item<double>()};
 }
 
 TEST(FunPhaseKnownAnswer, StrongestChannelTurnsWithTheGait) {
