@@ -53,6 +53,14 @@ function(funphase_add_module name)
   endif()
 endfunction()
 
+# funphase_test_optimization(TARGET): FUNPHASE_TEST_OPTIMIZATION for a test
+# binary or test helper, after (so in place of) the build type's -O3.
+function(funphase_test_optimization target)
+  if(FUNPHASE_TEST_OPTIMIZATION AND CMAKE_BUILD_TYPE STREQUAL "Release")
+    target_compile_options(${target} PRIVATE ${FUNPHASE_TEST_OPTIMIZATION})
+  endif()
+endfunction()
+
 # funphase_add_test(NAME SOURCES ... DEPENDS ... [LABELS ...] [COST SECONDS] [NO_TORCH]):
 # one GoogleTest binary per module, registered as one ctest entry. NO_TORCH:
 # for the torch-free modules; the binary starts without loading libtorch.
@@ -69,6 +77,7 @@ function(funphase_add_test name)
   else()
     funphase_target_settings(${name})
   endif()
+  funphase_test_optimization(${name})
   target_compile_definitions(${name} PRIVATE
     FUNPHASE_SHARED_DATA="${FUNPHASE_SHARED_DATA}"
     FUNPHASE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

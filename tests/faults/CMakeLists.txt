@@ -8,6 +8,7 @@ add_executable(checkpoint_digest checkpoint_digest.cpp)
 target_link_libraries(checkpoint_digest PRIVATE ${TORCH_LIBRARIES})
 target_include_directories(checkpoint_digest PRIVATE ${PROJECT_SOURCE_DIR}/include)
 funphase_target_settings(checkpoint_digest)
+funphase_test_optimization(checkpoint_digest)
 set(DIGEST $<TARGET_FILE:checkpoint_digest>)
 
 add_test(NAME faults_kill_resume_train

@@ -8,6 +8,7 @@
 add_executable(peer_fixture peer_fixture.cpp)
 target_link_libraries(peer_fixture PRIVATE funphase_train)
 funphase_target_settings(peer_fixture)
+funphase_test_optimization(peer_fixture)
 
 set(PEER_OUT ${CMAKE_CURRENT_BINARY_DIR}/peer_out)
 file(MAKE_DIRECTORY ${PEER_OUT})
