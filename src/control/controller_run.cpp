@@ -100,7 +100,7 @@ void save_start_states(const fs::path& path, const std::map<std::string, StartSt
 void save_controller_run_info(const fs::path& dir, const ControllerRunInfo& info) {
   train::RunConfigFile file;
   file.kind = train::RunKind::Controller;
-  file.parent = {info.ae_run, info.ae_fingerprint, train::ParentUse::Encoder};
+  file.parent = {info.ae_run, info.ae_fingerprint};
   file.body = json{{"controller", info.config},
                    {"layout", info.layout},
                    {"phase", phase_source_name(info.phase)},

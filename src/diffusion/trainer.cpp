@@ -26,7 +26,7 @@ using nlohmann::json;
 void save_diffusion_run_config(const fs::path& dir, const DiffusionRunConfig& c) {
   train::RunConfigFile file;
   file.kind = train::RunKind::Diffusion;
-  file.parent = {c.ae_run, c.ae_fingerprint, train::ParentUse::Encoder};
+  file.parent = {c.ae_run, c.ae_fingerprint};
   file.body = json{{"diffusion", c.diffusion}, {"data_sources", data::sources_to_json(c.sources)}, {"classes", c.classes}};
   train::RunFolder(dir).write_config(file);
 }

@@ -148,7 +148,7 @@ void save_run_config(const fs::path& dir, const RunConfig& c) {
   file.body = json{{"model", model},
                    {"train", train},
                    {"data", data::run_data_json(c.sources, data::dataset_options_to_json(c.dataset))}};
-  file.parent = {c.init_run, c.init_fingerprint, ParentUse::InitialWeights};
+  file.parent = {c.init_run, c.init_fingerprint};
   RunFolder(dir).write_config(file);
 }
 

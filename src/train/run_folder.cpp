@@ -46,19 +46,6 @@ const char* use_name(ParentUse use) { return use == ParentUse::Encoder ? "encode
 // The header keys of format version 1; a body may not hold them.
 constexpr std::array<const char*, 3> kHeaderKeys{{"kind", "format_version", "parent"}};
 
-// The parent's use each kind has: an autoencoder starts from another's
-// weights (--init), a diffusion or controller run reads its parent's encoder,
-// a DeepPhase run has none (nullopt).
-std::optional<ParentUse> parent_use_of(RunKind kind) {
-  switch (kind) {
-    case RunKind::Autoencoder: return ParentUse::InitialWeights;
-    case RunKind::Diffusion:
-    case RunKind::Controller: return ParentUse::Encoder;
-    case RunKind::DeepPhase: break;
-  }
-  return std::nullopt;
-}
-
 // Removes `key` from `body` and returns its string ("" when absent); throws
 // naming the key when it holds anything but a string.
 std::string take_string(json& body, const char* key) {
@@ -88,7 +75,6 @@ bool read_legacy_header(RunConfigFile& file) {
     body.erase("format");
     file.parent.run = take_string(body, "ae_run");
     file.parent.fingerprint = take_string(body, "ae_fingerprint");
-    file.parent.use = ParentUse::Encoder;
   } else if (body.contains("model") && body.contains("train")) {
     file.kind = RunKind::Autoencoder;
     if (auto it = body.find("init"); it != body.end()) {
@@ -97,7 +83,6 @@ bool read_legacy_header(RunConfigFile& file) {
       body.erase(it);
       file.parent.run = take_string(init, "run");
       file.parent.fingerprint = take_string(init, "fingerprint");
-      file.parent.use = ParentUse::InitialWeights;
     }
   } else {
     return false;
@@ -105,21 +90,18 @@ bool read_legacy_header(RunConfigFile& file) {
   return true;
 }
 
-void read_parent(const json& j, ParentRun& parent) {
+// Reads the header's parent into `parent`; returns the use it names.
+ParentUse read_parent(const json& j, ParentRun& parent) {
   JsonObjectReader r(j, "parent");
   r.required("run", parent.run);
   r.optional("fingerprint", parent.fingerprint);
   std::string use;
   r.required("use", use);
   r.finish();
-  if (use == "encoder") {
-    parent.use = ParentUse::Encoder;
-  } else if (use == "initial-weights") {
-    parent.use = ParentUse::InitialWeights;
-  } else {
-    throw Error("parent.use: \"" + use + "\" (expected \"encoder\" or \"initial-weights\")");
-  }
   if (parent.run.empty()) throw Error("parent.run: empty");
+  if (use == "encoder") return ParentUse::Encoder;
+  if (use == "initial-weights") return ParentUse::InitialWeights;
+  throw Error("parent.use: \"" + use + "\" (expected \"encoder\" or \"initial-weights\")");
 }
 
 // Format version 1 and later: the header keys, moved out of `file.body`.
@@ -139,11 +121,11 @@ void read_header(RunConfigFile& file) {
     throw Error("format_version " + std::to_string(file.format_version) + ": written by a newer funphase (this one reads up to " +
                 std::to_string(kRunFormatVersion) + ")");
   if (body.contains("parent")) {
-    read_parent(body.at("parent"), file.parent);
+    const ParentUse named = read_parent(body.at("parent"), file.parent);
     const std::optional<ParentUse> use = parent_use_of(file.kind);
     if (!use) throw Error(std::string("parent: ") + run_kind_phrase(file.kind) + " has none");
-    if (*use != file.parent.use)
-      throw Error(std::string("parent.use: \"") + use_name(file.parent.use) + "\", but " + run_kind_phrase(file.kind) +
+    if (*use != named)
+      throw Error(std::string("parent.use: \"") + use_name(named) + "\", but " + run_kind_phrase(file.kind) +
                   "'s parent is its " + (*use == ParentUse::Encoder ? "encoder (\"encoder\")" : "starting point (\"initial-weights\")"));
   }
   for (const char* key : kHeaderKeys) body.erase(key);
@@ -178,6 +160,16 @@ RunConfigFile parse_config(const fs::path& dir) {
 
 const char* run_kind_name(RunKind kind) { return info(kind).name; }
 
+std::optional<ParentUse> parent_use_of(RunKind kind) {
+  switch (kind) {
+    case RunKind::Autoencoder: return ParentUse::InitialWeights;
+    case RunKind::Diffusion:
+    case RunKind::Controller: return ParentUse::Encoder;
+    case RunKind::DeepPhase: break;
+  }
+  return std::nullopt;
+}
+
 std::string run_kind_phrase(RunKind kind) {
   const KindInfo& k = info(kind);
   return std::string(k.article) + " " + k.noun + " run";
@@ -201,7 +193,7 @@ RunConfigFile RunFolder::read_config(RunKind expected) const {
     throw InputError(path.string(), 0, run_kind_phrase(file.kind) + ", not " + run_kind_phrase(expected) +
                                            " (train one with " + info(expected).trainer + ")");
   }
-  if (file.parent.use == ParentUse::Encoder && !file.parent.empty())
+  if (parent_use_of(file.kind) == ParentUse::Encoder && !file.parent.empty())
     check_parent_run(path, file.parent.run, file.parent.fingerprint);
   return file;
 }
@@ -216,9 +208,9 @@ void RunFolder::write_config(const RunConfigFile& file) const {
   j["kind"] = run_kind_name(file.kind);
   j["format_version"] = kRunFormatVersion;
   if (!file.parent.empty()) {
-    if (parent_use_of(file.kind) != file.parent.use)
-      throw Error(config_path().string() + ": a parent whose use does not fit " + run_kind_phrase(file.kind));
-    j["parent"] = {{"run", file.parent.run}, {"fingerprint", file.parent.fingerprint}, {"use", use_name(file.parent.use)}};
+    const std::optional<ParentUse> use = parent_use_of(file.kind);
+    if (!use) throw Error(config_path().string() + ": " + run_kind_phrase(file.kind) + " has no parent");
+    j["parent"] = {{"run", file.parent.run}, {"fingerprint", file.parent.fingerprint}, {"use", use_name(*use)}};
   }
   for (const auto& [key, value] : file.body.items()) j[key] = nlohmann::ordered_json::parse(value.dump());
   fs::create_directories(dir_);

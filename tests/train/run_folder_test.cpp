@@ -19,7 +19,7 @@ TEST(RunFolder, WritesTheHeaderAndReadsItBack) {
   const auto dir = funphase::testing::temp_dir("run_folder_header");
   RunConfigFile file;
   file.kind = RunKind::Autoencoder;
-  file.parent = {"/runs/base", "0123456789abcdef", ParentUse::InitialWeights};  // fine-tuned: not checked
+  file.parent = {"/runs/base", "0123456789abcdef"};  // fine-tuned: not checked
   file.body = json{{"model", {{"channels", 3}}}, {"classes", json::array({"walk"})}};
   RunFolder(dir).write_config(file);
 
@@ -36,7 +36,7 @@ TEST(RunFolder, WritesTheHeaderAndReadsItBack) {
   EXPECT_EQ(back.format_version, 1);
   EXPECT_EQ(back.parent.run, "/runs/base");
   EXPECT_EQ(back.parent.fingerprint, "0123456789abcdef");
-  EXPECT_EQ(back.parent.use, ParentUse::InitialWeights);
+  EXPECT_EQ(parent_use_of(back.kind), ParentUse::InitialWeights);
   EXPECT_EQ(back.body, file.body);  // the header keys are not part of the body
   EXPECT_EQ(RunFolder(dir).kind(), RunKind::Autoencoder);
 
@@ -62,10 +62,10 @@ TEST(RunFolder, ReadsTheFoldersWrittenBeforeTheHeader) {
       {{{"model", {{"channels", 8}}}, {"train", json::object()}, {"data", json::object()}},
        RunKind::Autoencoder, {}, {{"model", {{"channels", 8}}}, {"train", json::object()}, {"data", json::object()}}},
       {{{"model", 1}, {"train", 2}, {"init", {{"run", "/runs/base"}, {"fingerprint", "aa"}}}},
-       RunKind::Autoencoder, {"/runs/base", "aa", ParentUse::InitialWeights}, {{"model", 1}, {"train", 2}}},
+       RunKind::Autoencoder, {"/runs/base", "aa"}, {{"model", 1}, {"train", 2}}},
       {{{"model_kind", "deepphase"}, {"model", 1}, {"train", 2}}, RunKind::DeepPhase, {}, {{"model", 1}, {"train", 2}}},
       {{{"format", "funphase-diffusion-run"}, {"ae_run", "/runs/ae"}, {"ae_fingerprint", ""}, {"classes", 3}},
-       RunKind::Diffusion, {"/runs/ae", "", ParentUse::Encoder}, {{"classes", 3}}},
+       RunKind::Diffusion, {"/runs/ae", ""}, {{"classes", 3}}},
       {{{"format", "funphase-controller-run"}, {"ae_run", ""}, {"ae_fingerprint", ""}, {"fps", 30}},
        RunKind::Controller, {}, {{"fps", 30}}},
   };
@@ -76,9 +76,6 @@ TEST(RunFolder, ReadsTheFoldersWrittenBeforeTheHeader) {
     EXPECT_EQ(file.format_version, 0) << c.config.dump();
     EXPECT_EQ(file.parent.run, c.parent.run) << c.config.dump();
     EXPECT_EQ(file.parent.fingerprint, c.parent.fingerprint) << c.config.dump();
-    if (!c.parent.empty()) {
-      EXPECT_EQ(file.parent.use, c.parent.use) << c.config.dump();
-    }
     EXPECT_EQ(file.body, c.body) << c.config.dump();
   }
 }
@@ -133,11 +130,23 @@ TEST(RunFolder, RefusesAnotherKindAndHeadersItCannotRead) {
   bad.body = json{{"kind", "diffusion"}};
   EXPECT_NE(funphase::testing::error_message([&] { run.write_config(bad); }).find("holds the header key \"kind\""),
             std::string::npos);
-  RunConfigFile misused;
-  misused.kind = RunKind::Diffusion;
-  misused.parent = {"/runs/ae", "", ParentUse::InitialWeights};
-  EXPECT_NE(funphase::testing::error_message([&] { run.write_config(misused); }).find("does not fit a diffusion run"),
-            std::string::npos);
+  RunConfigFile orphan_kind;
+  orphan_kind.kind = RunKind::DeepPhase;
+  orphan_kind.parent = {"/runs/ae", ""};
+  EXPECT_EQ(funphase::testing::error_message([&] { run.write_config(orphan_kind); }),
+            config + ": a DeepPhase run has no parent");
+  // Every other kind writes the use it has, and reads it back.
+  for (RunKind kind : {RunKind::Autoencoder, RunKind::Diffusion, RunKind::Controller}) {
+    RunConfigFile child;
+    child.kind = kind;
+    child.parent = {"/runs/parent", ""};
+    child.body = kind == RunKind::Autoencoder ? json{{"model", 1}, {"train", 2}} : json::object();
+    run.write_config(child);
+    const std::string use = kind == RunKind::Autoencoder ? "initial-weights" : "encoder";
+    EXPECT_EQ(json::parse(read_file(run.config_path())).at("parent").at("use"), use) << run_kind_name(kind);
+    EXPECT_EQ(parent_use_of(kind), kind == RunKind::Autoencoder ? ParentUse::InitialWeights : ParentUse::Encoder);
+  }
+  EXPECT_EQ(parent_use_of(RunKind::DeepPhase), std::nullopt);
 }
 
 TEST(RunFolder, AnEncoderParentIsCheckedOnEveryOpenAStartingPointIsNot) {
@@ -146,7 +155,7 @@ TEST(RunFolder, AnEncoderParentIsCheckedOnEveryOpenAStartingPointIsNot) {
   write_text_atomically(ae / "checkpoint.pt", "weights, version 1");
   RunConfigFile file;
   file.kind = RunKind::Controller;
-  file.parent = {ae.string(), run_fingerprint(ae), ParentUse::Encoder};
+  file.parent = {ae.string(), run_fingerprint(ae)};
   RunFolder(child).write_config(file);
   EXPECT_NO_THROW(RunFolder(child).read_config(RunKind::Controller));
 
@@ -164,13 +173,11 @@ TEST(RunFolder, AnEncoderParentIsCheckedOnEveryOpenAStartingPointIsNot) {
             std::string::npos);
 
   file.kind = RunKind::Autoencoder;  // a fine-tuned run keeps a record of where it started, nothing more
-  file.parent.use = ParentUse::InitialWeights;
   RunFolder(child).write_config(file);
   EXPECT_NO_THROW(RunFolder(child).read_config(RunKind::Autoencoder));
 
   fs::remove(ae / "checkpoint.pt");  // the encoder deleted: the message names the run that needs it
   file.kind = RunKind::Controller;
-  file.parent.use = ParentUse::Encoder;
   RunFolder(child).write_config(file);
   EXPECT_EQ(funphase::testing::error_message([&] { RunFolder(child).read_config(RunKind::Controller); })
                 .rfind((child / "config.json").string() + ": the run it was built on cannot be read (" + ae.string(), 0),

@@ -60,10 +60,16 @@ enum class ParentUse {
   Encoder,
 };
 
+// The use a kind's parent has, which config.json records as "use": an
+// autoencoder's is its starting point (--init), a diffusion or controller
+// run's is its encoder; a DeepPhase run has none (nullopt).
+std::optional<ParentUse> parent_use_of(RunKind kind);
+
+// The parent of a run; what it is used for follows from the child's kind
+// (parent_use_of).
 struct ParentRun {
   std::string run;          // the parent's folder, absolute, as given when the child was created
   std::string fingerprint;  // run_fingerprint(run) at creation ("" in runs written before fingerprints)
-  ParentUse use = ParentUse::Encoder;
   bool empty() const { return run.empty(); }
 };
 
@@ -102,10 +108,9 @@ class RunFolder {
 
   // Writes config.json atomically: the header of `file` (at
   // kRunFormatVersion whatever file.format_version says) at the top, then its
-  // body's keys. Throws funphase::Error when the body is not an object or
-  // holds a header key, or when the parent's use is not the one its kind has
-  // (an autoencoder: InitialWeights; diffusion, controller: Encoder; a
-  // DeepPhase run has no parent). Creates the folder.
+  // body's keys, the parent with the use its kind gives it. Throws
+  // funphase::Error when the body is not an object or holds a header key, or
+  // when a kind without parents (DeepPhase) is given one. Creates the folder.
   void write_config(const RunConfigFile& file) const;
 
   // Writes metrics.json atomically (pretty-printed).
