@@ -22,11 +22,11 @@ option(FUNPHASE_UNITY_BUILD "Compile each target's sources in batches of FUNPHAS
 # than batches of 8, the largest translation unit 40 s; docs/building.md).
 set(FUNPHASE_UNITY_BATCH 0 CACHE STRING "Source files per unity batch (0: one batch per target)")
 # Test binaries are compiled at -O1 in a Release build: their code calls the
-# libraries (which keep -O3) and is run once per `make test`, while -O3 cost
-# them about 40 % more compile time (docs/building.md). Empty: the build
-# type's own flags. Only an optimizing build type takes it, since the test
-# targets share the precompiled header, which must see the same
-# optimization macros (-O0 defines __NO_INLINE__).
+# libraries (which keep -O3) and is run once per `make test`, and at -O1 the
+# test targets build 1.28x faster (docs/building.md). Empty: the build
+# type's own flags. Only the Release configuration takes it, and only -O1,
+# -O2 or -O3, since the test targets share the precompiled header, which
+# must see the same optimization macros (cmake/funphase.cmake).
 set(FUNPHASE_TEST_OPTIMIZATION "-O1" CACHE STRING "Optimization flag for the test binaries in a Release build (empty: the build type's)")
 
 # LibTorch: Debian's libtorch-dev 1.13 by default. Against a PyTorch 2.x

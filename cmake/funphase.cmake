@@ -54,10 +54,18 @@ function(funphase_add_module name)
 endfunction()
 
 # funphase_test_optimization(TARGET): FUNPHASE_TEST_OPTIMIZATION for a test
-# binary or test helper, after (so in place of) the build type's -O3.
+# binary or test helper, after (so in place of) the build type's -O3. Only
+# in the Release configuration (a generator expression, so multi-config
+# generators get it there alone), and only when the Release flags optimize
+# at -O1..-O3: -O0 and -Os define macros (__NO_INLINE__, __OPTIMIZE_SIZE__)
+# that would make the shared precompiled header invalid.
+if(FUNPHASE_TEST_OPTIMIZATION AND NOT FUNPHASE_TEST_OPTIMIZATION MATCHES "^-O[123]$")
+  message(FATAL_ERROR "FUNPHASE_TEST_OPTIMIZATION=${FUNPHASE_TEST_OPTIMIZATION}: expected -O1, -O2, -O3 or empty "
+                      "(the test binaries share the precompiled header, whose optimization macros must match)")
+endif()
 function(funphase_test_optimization target)
-  if(FUNPHASE_TEST_OPTIMIZATION AND CMAKE_BUILD_TYPE STREQUAL "Release")
-    target_compile_options(${target} PRIVATE ${FUNPHASE_TEST_OPTIMIZATION})
+  if(FUNPHASE_TEST_OPTIMIZATION AND CMAKE_CXX_FLAGS_RELEASE MATCHES "-O[123]")
+    target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:${FUNPHASE_TEST_OPTIMIZATION}>)
   endif()
 endfunction()
 

@@ -9,7 +9,6 @@
 #include <torch/torch.h>
 
 #include "funphase/core/error.h"
-#include "funphase/nn/graph_encoding.h"
 #include "support/funphase_inputs.h"
 #include "support/test_support.h"
 
