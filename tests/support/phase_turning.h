@@ -19,11 +19,17 @@ struct Turning {
   double radius_cv = 0.0;
 };
 
+// The middle half of a per-frame series [T, ...] as float64: the frames every
+// measure here is taken over.
+inline torch::Tensor middle_half(const torch::Tensor& per_frame) {
+  const int64_t T = per_frame.size(0);
+  return per_frame.slice(0, T / 4, T - T / 4).to(torch::kFloat64);
+}
+
 inline Turning phase_turning(const torch::Tensor& shift_cycles, const torch::Tensor& amplitude, double fps) {
-  auto shift = shift_cycles.to(torch::kFloat64);
-  const int64_t T = shift.size(0), lo = T / 4, hi = T - T / 4;
-  std::vector<double> phase{shift[lo].item<double>()};
-  for (int64_t t = lo + 1; t < hi; ++t) {
+  auto shift = middle_half(shift_cycles);
+  std::vector<double> phase{shift[0].item<double>()};
+  for (int64_t t = 1; t < shift.size(0); ++t) {
     double d = shift[t].item<double>() - shift[t - 1].item<double>();
     phase.push_back(phase.back() + d - std::round(d));
   }
@@ -39,7 +45,7 @@ inline Turning phase_turning(const torch::Tensor& shift_cycles, const torch::Ten
     sxy += x * (phase[i] - mp);
     sxx += x * x;
   }
-  auto a = amplitude.slice(0, lo, hi).to(torch::kFloat64);
+  auto a = middle_half(amplitude);
   return {std::abs(sxy / sxx), (a.std(/*unbiased=*/false) / a.mean()).item<double>()};
 }
 

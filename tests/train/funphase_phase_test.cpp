@@ -37,10 +37,9 @@ struct Turning {
 
 Turning turning(const train::PhaseTrack& track, int64_t c) {
   const auto turn = funphase::testing::phase_turning(track.shift.select(1, c), track.amplitude.select(1, c), track.fps);
-  const int64_t T = track.shift.size(0), lo = T / 4, hi = T - T / 4;
-  auto a = track.amplitude.select(1, c).slice(0, lo, hi).to(torch::kFloat64);
-  auto f = track.frequency.select(1, c).slice(0, lo, hi).to(torch::kFloat64);
-  return {turn.hz, turn.radius_cv, a.mean().item<double>(), f.mean().item<double>()};
+  using funphase::testing::middle_half;
+  return {turn.hz, turn.radius_cv, middle_half(track.amplitude.select(1, c)).mean().item<double>(),
+          middle_half(track.frequency.select(1, c)).mean().item<double>()};
 }
 
 TEST(FunPhaseKnownAnswer, StrongestChannelTurnsWithTheGait) {

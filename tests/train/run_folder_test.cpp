@@ -135,7 +135,7 @@ TEST(RunFolder, RefusesAnotherKindAndHeadersItCannotRead) {
   orphan_kind.parent = {"/runs/ae", ""};
   EXPECT_EQ(funphase::testing::error_message([&] { run.write_config(orphan_kind); }),
             config + ": a DeepPhase run has no parent");
-  // Every other kind writes the use it has, and reads it back.
+  // Every other kind writes the use it has.
   for (RunKind kind : {RunKind::Autoencoder, RunKind::Diffusion, RunKind::Controller}) {
     RunConfigFile child;
     child.kind = kind;
