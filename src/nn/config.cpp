@@ -61,6 +61,8 @@ void FunPhaseConfig::validate(const std::string& source) const {
   require_value(window_seconds > 0 && std::isfinite(window_seconds), source, "window_seconds", "must be > 0");
   require_value(!(latent_from_frames && latent_time_queries), source, "latent_from_frames",
                 "excludes latent_time_queries (both say where the latent curves come from)");
+  require_value(!frame_interpolation || latent_from_frames, source, "frame_interpolation",
+                "needs latent_from_frames (it resamples the frames that reader reads)");
   require_value(!equivariant_decoder || latent_at_query_time, source, "equivariant_decoder",
                 "needs latent_at_query_time (its queries read the latent at their time)");
   require_value(!(equivariant_decoder && root_trend), source, "equivariant_decoder",
@@ -100,6 +102,7 @@ void to_json(nlohmann::json& json, const FunPhaseConfig& c) {
   // before the option existed compare equal to what they read back as.
   if (c.latent_time_queries) json["latent_time_queries"] = true;
   if (c.latent_from_frames) json["latent_from_frames"] = true;
+  if (c.frame_interpolation) json["frame_interpolation"] = true;
   if (c.equivariant_decoder) json["equivariant_decoder"] = true;
 }
 
@@ -136,6 +139,7 @@ void from_json(const nlohmann::json& json, FunPhaseConfig& c) {
   r.optional("root_velocity_input", out.root_velocity_input);
   r.optional("latent_time_queries", out.latent_time_queries);
   r.optional("latent_from_frames", out.latent_from_frames);
+  r.optional("frame_interpolation", out.frame_interpolation);
   r.optional("equivariant_decoder", out.equivariant_decoder);
   r.finish();
   c = out;

@@ -1,5 +1,7 @@
 #include "funphase/nn/funphase_model.h"
 
+#include "funphase/nn/frame_interpolation.h"
+
 #include <torch/torch.h>
 
 namespace funphase::nn {
@@ -190,11 +192,22 @@ torch::Tensor FunPhaseImpl::curves_from_latents(const MotionInput& input,
 torch::Tensor FunPhaseImpl::curves_from_frames(const MotionInput& input,
                                                const std::optional<torch::Tensor>& joint_mask) {
   torch::Tensor times = model_tensor(input.times);
+  torch::Tensor rot6d = model_tensor(input.rot6d);
+  torch::Tensor root = model_tensor(input.root);
+  const torch::Tensor samples = latent_axis_times();
+  if (config_.frame_interpolation) {
+    // The frames first resampled to the latent axis's times, so that sparse
+    // keyframes reach every sample as a motion between them (as SLERP
+    // in-betweening reads them), not as the nearest keyframe's pose.
+    rot6d = interpolate_frames(rot6d, times, samples);                          // [B,N,J,6]
+    root = interpolate_frames(root, times, samples);                            // [B,N,3]
+    times = samples.to(times.dtype()).unsqueeze(0).expand({rot6d.size(0), samples.size(0)});  // [B,N]
+  }
   // Each (frame, joint) token through Linear([6D, joint code]) and GELU,
   // then averaged over the frame's real joints: a per-frame summary that any
   // skeleton gives, with no absolute time in it.
-  torch::Tensor tokens = torch::gelu(linear_of_concat(
-      joint_frame_embed, {model_tensor(input.rot6d), model_tensor(input.joint_codes).unsqueeze(1)}));  // [B,T,J,dj]
+  torch::Tensor tokens = torch::gelu(
+      linear_of_concat(joint_frame_embed, {rot6d, model_tensor(input.joint_codes).unsqueeze(1)}));  // [B,T,J,dj]
   torch::Tensor pooled;
   if (joint_mask) {
     torch::Tensor weight = joint_mask->to(tokens.dtype()).unsqueeze(1).unsqueeze(-1);  // [B,1,J,1]
@@ -202,9 +215,7 @@ torch::Tensor FunPhaseImpl::curves_from_frames(const MotionInput& input,
   } else {
     pooled = tokens.mean(2);
   }
-  torch::Tensor root = model_tensor(input.root);
   torch::Tensor root_frames = root_frame_mlp(torch::cat({root, root_velocity(root, times)}, -1));  // [B,T,dr]
-  const torch::Tensor samples = latent_axis_times();
   torch::Tensor joint = joint_frame_reader(joint_frame_mlp(pooled), times, samples);  // [B,N,Lj]
   torch::Tensor root_curves = root_frame_reader(root_frames, times, samples);      // [B,N,Lr]
   return torch::cat({joint.transpose(1, 2), root_curves.transpose(1, 2)}, 1);

@@ -176,6 +176,40 @@ TEST(FunPhase, LatentFromFramesReplacesThePerceiverEncoders) {
   EXPECT_THROW(c.validate("test"), Error);
 }
 
+TEST(FunPhase, FrameInterpolationEncodesALinearMotionAlikeFromItsEndFramesOrAllOfThem) {
+  // Rotations and root linear in time: the window's two end frames,
+  // interpolated, are every frame, so the latent is the same (up to float
+  // rounding). Without frame_interpolation the reader holds each end
+  // frame's pose over its half of the window instead.
+  FunPhaseConfig c = load_preset("tiny");
+  c.latent_from_frames = true;
+  c.frame_interpolation = true;
+  const int64_t frames = std::lround(c.window_seconds * 60.0);
+  MotionInput whole = random_input(c, 2, frames, 5, 8);
+  torch::Tensor t = whole.times.unsqueeze(-1);  // [B,T,1]
+  whole.rot6d = torch::randn({2, 1, 5, 6}) + torch::randn({2, 1, 5, 6}) * t.unsqueeze(-1);
+  whole.root = torch::randn({2, 1, 3}) + torch::randn({2, 1, 3}) * t;
+  MotionInput ends = whole;
+  torch::Tensor pick = torch::tensor({int64_t{0}, frames - 1});
+  ends.rot6d = whole.rot6d.index_select(1, pick);
+  ends.root = whole.root.index_select(1, pick);
+  ends.times = whole.times.index_select(1, pick);
+  torch::NoGradGuard no_grad;
+  FunPhase model(c);
+  torch::Tensor from_whole = model->encode(whole).latent, from_ends = model->encode(ends).latent;
+  EXPECT_TRUE(torch::allclose(from_ends, from_whole, 1e-4, 1e-5))
+      << (from_ends - from_whole).abs().max().item<double>();
+  c.frame_interpolation = false;
+  FunPhase nearest(c);
+  EXPECT_FALSE(torch::allclose(nearest->encode(ends).latent, nearest->encode(whole).latent, 1e-2, 1e-2));
+  // Written only when on, and only with latent_from_frames.
+  c.frame_interpolation = true;
+  EXPECT_TRUE(nlohmann::json(c).get<FunPhaseConfig>().frame_interpolation);
+  EXPECT_FALSE(nlohmann::json(load_preset("tiny")).contains("frame_interpolation"));
+  c.latent_from_frames = false;
+  EXPECT_THROW(c.validate("test"), Error);
+}
+
 TEST(FunPhase, EquivariantDecoderMovesItsPosesWithTheLatent) {
   // Rolling the latent by one sample and asking one spacing later gives the
   // same poses, at any query times; the default decoder (curve tokens, a

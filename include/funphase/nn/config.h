@@ -82,6 +82,12 @@ struct FunPhaseConfig {
   // turn with the motion. Excludes latent_time_queries; off by default
   // (docs/fidelity.md).
   bool latent_from_frames = false;
+  // latent_from_frames only: the input frames are first resampled to the
+  // latent axis's times by linear interpolation between the nearest frames
+  // (frame_interpolation.h), so a sparse subset (keyframes) reaches every
+  // latent sample as motion between them instead of as its nearest frame.
+  // Off by default (docs/fidelity.md).
+  bool frame_interpolation = false;
   // The decoder is equivariant to moving the latent along its axis: its
   // context is the N samples of the unbottlenecked latent as a set (per
   // sample, Linear(Lj -> dj) and Linear(Lr -> dr), no position code) instead

@@ -7,7 +7,8 @@
 //                        read the latents: PerceiverDecoder(MLP(time enc)) -> [B,N,Lj] / [B,N,Lr], transposed)
 //                       (latent_from_frames: no Perceiver encoders; per frame, mean over joints of
 //                        GELU(Linear([6D, joint code])) then an MLP, and MLP([root, velocity]), each read at
-//                        n·window/N by a LocalTimeReader (relative-time attention) -> [B,N,Lj] / [B,N,Lr])
+//                        n·window/N by a LocalTimeReader (relative-time attention) -> [B,N,Lj] / [B,N,Lr];
+//                        frame_interpolation: the frames first linearly resampled to those times)
 //   Conv1d(Lj+Lr -> C, kernel K, circular) over the latent axis -> latent [B,C,N]
 //   phase layer: latent -> (s,a,f,b) [B,C] each -> a·sin(2π(f·τ − s)) + b [B,C,N]    (FunPhase only)
 //   Conv1d(C -> Lj+Lr, kernel K, circular) -> split -> Linear -> [B,Lj,dj], [B,Lr,dr]
