@@ -174,7 +174,14 @@ data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion
     if (j < 0 || j >= J) throw Error("joint index " + std::to_string(j) + " outside the skeleton");
   }
   const double duration = (code.frames - 1) / code.fps;
-  const int64_t out_frames = static_cast<int64_t>(std::floor(duration * fps + 1e-6)) + 1;
+  // Checked in double before the conversion: a tiny code rate or a huge
+  // output rate must be an error, not an allocation or an overflow.
+  const double out_span = std::floor(duration * fps + 1e-6);
+  if (!(out_span < static_cast<double>(data::kMaxResampledFrames))) {
+    throw Error("decoding " + std::to_string(code.frames) + " frames at " + std::to_string(code.fps) + " fps to " +
+                std::to_string(fps) + " fps gives over " + std::to_string(data::kMaxResampledFrames) + " frames");
+  }
+  const int64_t out_frames = static_cast<int64_t>(out_span) + 1;
   const double span = (code.window_frames - 1) / code.fps;
   const double edge = 1.0 / code.fps;  // keeps window edges at a small, non-zero weight
 
@@ -303,8 +310,15 @@ ClipCode clip_code_from_json(const json& j, const std::string& source) {
     code.frames = j.at("frames").get<int64_t>();
     code.window_frames = j.at("window_frames").get<int64_t>();
     code.skeleton = j.at("skeleton").get<int64_t>();
-    if (!(code.fps > 0) || code.frames < 1 || code.window_frames < 1 || code.window_frames > code.frames) {
-      throw InputError(source, 0, "fps, frames or window_frames out of range");
+    // The same bounds a BVH file gets (a frame time of at most 10 s, at most
+    // kMaxResampledFrames frames): a phases file from elsewhere must not ask
+    // decode for more frames than a resample may make.
+    if (!(code.fps >= 0.1) || !std::isfinite(code.fps) || code.frames < 1 ||
+        code.frames > data::kMaxResampledFrames || code.window_frames < 1 || code.window_frames > code.frames) {
+      throw InputError(source, 0, "fps (" + std::to_string(code.fps) + "), frames (" + std::to_string(code.frames) +
+                                      ") or window_frames (" + std::to_string(code.window_frames) +
+                                      ") out of range: fps >= 0.1, 1 <= window_frames <= frames <= " +
+                                      std::to_string(data::kMaxResampledFrames));
     }
     int64_t index = 0;
     size_t channels = 0;
@@ -314,6 +328,12 @@ ClipCode clip_code_from_json(const json& j, const std::string& source) {
       wc.yaw = w.at("yaw").get<double>();
       wc.origin_x = w.at("origin_x").get<double>();
       wc.origin_z = w.at("origin_z").get<double>();
+      if (wc.start_frame < 0 || wc.start_frame >= code.frames || !std::isfinite(wc.yaw) ||
+          !std::isfinite(wc.origin_x) || !std::isfinite(wc.origin_z)) {
+        throw InputError(source, 0, "window " + std::to_string(index) + ": start_frame outside [0, frames) or a " +
+                                        "non-finite yaw or origin");
+      }
+      if (index >= code.frames) throw InputError(source, 0, "more windows than frames");
       auto vec = [&](const char* key) {
         auto v = w.at(key).get<std::vector<double>>();
         if (channels == 0) channels = v.size();

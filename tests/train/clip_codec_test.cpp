@@ -3,6 +3,11 @@
 // enforcement.
 #include "funphase/train/clip_codec.h"
 
+#include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
+
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -90,6 +95,18 @@ TEST_F(TrainedTinyModel, PhasesJsonRoundTripDecodesIdentically) {
   auto b = decode_clip(trained, back, clip.skeleton, 30.0);
   EXPECT_TRUE(torch::allclose(a.rotations, b.rotations, 1e-4, 1e-4));
   EXPECT_TRUE(torch::allclose(a.root_positions, b.root_positions, 1e-3, 1e-3));
+  // Bounds on what a phases file may ask for (each alone on a good file):
+  // decode would otherwise allocate frames / fps · out_fps frames.
+  for (const auto& [key, value] : std::vector<std::pair<std::string, nlohmann::json>>{
+           {"frames", int64_t{1} << 40}, {"fps", 1e-300}, {"fps", std::nan("")}, {"window_frames", 0}}) {
+    auto bad = json;
+    bad[key] = value;
+    EXPECT_THROW(clip_code_from_json(bad, "phases.json"), InputError) << key << " = " << value;
+  }
+  auto late = json;
+  late["windows"][0]["start_frame"] = json["frames"];
+  EXPECT_THROW(clip_code_from_json(late, "phases.json"), InputError);
+  EXPECT_THROW(decode_clip(trained, back, clip.skeleton, 1e12), Error);
   json["windows"][0]["shift"] = nlohmann::json::array({1.0});
   EXPECT_THROW(clip_code_from_json(json, "phases.json"), InputError);
 }
