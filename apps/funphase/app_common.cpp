@@ -45,6 +45,17 @@ train::Reporting command_reporting(const std::string& command) {
   return r;
 }
 
+int64_t extended_steps(const std::string& command, int64_t asked, int64_t saved) {
+  if (asked != saved && primary_process()) {
+    std::fprintf(stderr,
+                 "funphase %s: --steps %lld on resume: the run now ends at step %lld instead of %lld; the "
+                 "learning-rate schedule follows the new total from the checkpoint on (recorded in config.json)\n",
+                 command.c_str(), static_cast<long long>(asked), static_cast<long long>(asked),
+                 static_cast<long long>(saved));
+  }
+  return asked;
+}
+
 data::Clip read_clip(const std::filesystem::path& file) {
   if (!std::filesystem::is_regular_file(file)) throw Error(file.string() + ": no such file");
   auto clips = data::load_clips(file, {});

@@ -44,6 +44,12 @@ c10::Device training_device(const std::string& spec);
 // driver draws them. On a rank other than the primary, only warnings.
 train::Reporting command_reporting(const std::string& command);
 
+// --steps N on --resume: returns N, and when it differs from the run's
+// recorded `saved` total says so on stderr (the trainer records the new total
+// in config.json, and the learning-rate schedule follows it from the
+// checkpoint on, so the rates differ from the original run's).
+int64_t extended_steps(const std::string& command, int64_t asked, int64_t saved);
+
 // The training flags train-diffusion and train-controller share (--steps,
 // --batch-size, --lr, --seed, --checkpoint-every), copied from `args` into
 // a preset's training options only where the user gave them on `sub`.

@@ -124,16 +124,9 @@ void refuse_existing(const TrainArgs& a, train::RunKind kind) {
   if (a.data.empty()) throw Error("--data is required (a folder of BVH files, 'synthetic', or a manifest .json)");
 }
 
-// --steps on --resume: the new total is recorded in config.json by the
-// trainer; the cosine schedule is stretched to it, so say so.
+// --steps on --resume: the trainer records the new total in config.json.
 void extend_steps(const TrainArgs& a, train::TrainOptions& saved) {
-  if (a.train.steps == saved.steps) return;
-  if (primary_process()) std::fprintf(stderr,
-               "funphase train: --steps %lld on resume: the schedule now ends at step %lld instead of %lld, so the "
-               "learning rates from the checkpoint on differ from the original run's (recorded in config.json)\n",
-               static_cast<long long>(a.train.steps), static_cast<long long>(a.train.steps),
-               static_cast<long long>(saved.steps));
-  saved.steps = a.train.steps;
+  saved.steps = extended_steps("train", a.train.steps, saved.steps);
 }
 
 // The DeepPhase PAE baseline (train/deepphase_run.h).

@@ -140,7 +140,9 @@ int run(const TrainControllerArgs& a, const CLI::App& sub) {
   train::RunFolder(a.out).check_open(train::RunKind::Controller, a.resume);
   if (a.resume) {
     info = control::load_controller_run_info(a.out);
-    if (sub.count("--steps")) info.config.train.steps = a.steps;
+    if (sub.count("--steps")) {  // a resumed run may be extended
+      info.config.train.steps = extended_steps("train-controller", a.steps, info.config.train.steps);
+    }
   } else {
     info = new_run_info(a, sub);
   }

@@ -31,7 +31,9 @@ int run(const TrainDiffusionArgs& a, const CLI::App& sub) {
       if (sub.count(fixed)) throw Error(std::string(fixed) + " is fixed when the run was created; --resume continues it as configured");
     }
     config = diffusion::load_diffusion_run_config(a.out);
-    if (sub.count("--steps")) config.diffusion.train.steps = a.steps;  // a resumed run may be extended
+    if (sub.count("--steps")) {  // a resumed run may be extended
+      config.diffusion.train.steps = extended_steps("train-diffusion", a.steps, config.diffusion.train.steps);
+    }
   } else {
     if (a.ae.empty()) throw Error("--ae is required (the autoencoder run to diffuse in)");
     config.diffusion = diffusion::load_diffusion_preset(a.config);

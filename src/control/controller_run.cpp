@@ -285,10 +285,9 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   driver.model_config = cfg.net;
   const int64_t first_step = train::open_run_state(driver, *net, optimizer, torch::kCPU, resume);
   const bool writer = train::writes_run_files(driver);
-  if (!resume && writer) {
-    save_controller_run_info(dir, info);
-    save_start_states(dir / kStartsFile, data.starts);
-  }
+  // On resume too: a resumed run records an extended step count.
+  if (writer) save_controller_run_info(dir, info);
+  if (!resume && writer) save_start_states(dir / kStartsFile, data.starts);
 
   ControllerTrainResult result;
   result.parameters = net->parameter_count();

@@ -307,10 +307,9 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
   driver.model_config = mc;
   const int64_t first_step = train::open_run_state(driver, *state, optimizer, device, resume);
   const bool writer = train::writes_run_files(driver);
-  if (!resume && writer) {
-    save_diffusion_run_config(dir, config);
-    save_latent_stats(dir, stats);
-  }
+  // On resume too: a resumed run records an extended step count.
+  if (writer) save_diffusion_run_config(dir, config);
+  if (!resume && writer) save_latent_stats(dir, stats);
   DiffusionTrainResult result;
   result.parameters = state->model->parameter_count();
   if (writer) reporting.say(format_text(

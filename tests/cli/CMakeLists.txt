@@ -24,6 +24,15 @@ function(cli_test name rc regex)
   endif()
 endfunction()
 
+# json_check(NAME FILE KEYS EXPECT REQUIRES fixtures...): one value of a JSON
+# file written by an earlier test (KEYS "a|b|c", tests/apps/json_value_check.cmake).
+function(json_check name file keys expect)
+  cmake_parse_arguments(ARG "" "" "REQUIRES" ${ARGN})
+  add_test(NAME cli_${name} COMMAND ${CMAKE_COMMAND} "-DFILE=${file}" "-DKEYS=${keys}" "-DEXPECT=${expect}"
+    -P ${PROJECT_SOURCE_DIR}/tests/apps/json_value_check.cmake)
+  set_tests_properties(cli_${name} PROPERTIES LABELS cli FIXTURES_REQUIRED "${ARG_REQUIRES}")
+endfunction()
+
 add_test(NAME cli_prepare COMMAND ${CMAKE_COMMAND} -E rm -rf ${OUT})
 set_tests_properties(cli_prepare PROPERTIES FIXTURES_SETUP cli_clean LABELS cli)
 
@@ -38,8 +47,11 @@ cli_test(train_refuses_to_overwrite 1 "already holds a trained autoencoder run" 
 cli_test(train_unknown_preset 1 "huge" COMMAND train --config huge --data synthetic --out ${OUT}/never)
 # The diffusion and controller runs are built on the run as resumed here: they
 # record its checkpoint's fingerprint and refuse it once it changes.
-cli_test(train_resume 0 "trained 5 steps" SETUP cli_run_resumed REQUIRES "cli_run;cli_refused"
+# stdout (the result) comes before stderr (the notice) in what cli_test matches.
+cli_test(train_resume 0 "trained 5 steps.*--steps 25 on resume: the run now ends at step 25 instead of 20"
+  SETUP cli_run_resumed REQUIRES "cli_run;cli_refused"
   COMMAND train --out ${OUT}/run --resume --steps 25)
+json_check(train_resume_records_steps ${OUT}/run/config.json "train|steps" 25 REQUIRES cli_run_resumed)
 # Data-parallel training on this machine: two ranks over c10d Gloo
 # (runtime/process_group.h), resumed, then read by a single process; a
 # command that does not train refuses --nproc.

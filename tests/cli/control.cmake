@@ -5,8 +5,11 @@ cli_test(train_controller 0 "trained 30 controller steps \\([0-9]+ parameters, f
   SETUP cli_controller REQUIRES cli_run_resumed
   COMMAND train-controller --ae ${OUT}/run --data synthetic --out ${OUT}/controller --config tiny --steps 30
           --checkpoint-every 10)
-cli_test(train_controller_resume 0 "trained 10 controller steps" SETUP cli_controller_resumed REQUIRES cli_controller
+cli_test(train_controller_resume 0 "trained 10 controller steps.*now ends at step 40 instead of 30"
+  SETUP cli_controller_resumed REQUIRES cli_controller
   COMMAND train-controller --out ${OUT}/controller --resume --steps 40)
+json_check(train_controller_resume_records_steps ${OUT}/controller/config.json "controller|train|steps" 40
+  REQUIRES cli_controller_resumed)
 if(FUNPHASE_PROCESS_GROUPS)  # two ranks (c10d Gloo), then driven by one process
   cli_test(train_controller_nproc 0 "trained 10 controller steps" SETUP cli_controller_dp REQUIRES cli_run_resumed
     COMMAND --nproc 2 train-controller --ae ${OUT}/run --data synthetic --out ${OUT}/controller_dp --config tiny

@@ -6,8 +6,11 @@ cli_test(train_diffusion 0 "trained 20 diffusion steps" SETUP cli_diff REQUIRES 
 cli_test(train_diffusion_refuses_to_overwrite 1 "already holds a trained diffusion run" SETUP cli_diff_refused
   REQUIRES cli_diff
   COMMAND train-diffusion --ae ${OUT}/run --out ${OUT}/diff --config tiny)
-cli_test(train_diffusion_resume 0 "trained 5 diffusion steps" SETUP cli_diff_resumed REQUIRES "cli_diff;cli_diff_refused"
+cli_test(train_diffusion_resume 0 "trained 5 diffusion steps.*now ends at step 25 instead of 20" SETUP cli_diff_resumed
+  REQUIRES "cli_diff;cli_diff_refused"
   COMMAND train-diffusion --out ${OUT}/diff --resume --steps 25)
+json_check(train_diffusion_resume_records_steps ${OUT}/diff/config.json "diffusion|train|steps" 25
+  REQUIRES cli_diff_resumed)
 cli_test(train_diffusion_resume_with_new_settings 1 "--condition is fixed when the run was created" REQUIRES cli_diff
   COMMAND train-diffusion --out ${OUT}/diff --resume --condition skeleton)
 cli_test(train_diffusion_unknown_preset 1 "diffusion preset 'huge' not found" REQUIRES cli_run_resumed
