@@ -15,6 +15,7 @@
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
 #include "funphase/core/text.h"
+#include "funphase/data/loaders.h"
 
 namespace fs = std::filesystem;
 
@@ -56,12 +57,13 @@ std::vector<FileStamp> input_files(const fs::path& path) {
     }
   };
   if (fs::is_directory(root)) {
-    for (fs::recursive_directory_iterator it(root, fs::directory_options::follow_directory_symlink), end; it != end;
-         ++it) {
-      if (!it->is_regular_file()) continue;
-      std::string ext = ascii_lower(it->path().extension().string());
-      if (ext == ".bvh" || ext == ".json" || ext == ".txt") files.insert(it->path());
-    }
+    // The same walk as the loader's (a symlink loop or a linked copy is
+    // walked once), so the cache stamps exactly what a load reads.
+    const auto inputs = list_files_once(root, [](const fs::path& p) {
+      const std::string ext = ascii_lower(p.extension().string());
+      return ext == ".bvh" || ext == ".json" || ext == ".txt";
+    });
+    files.insert(inputs.begin(), inputs.end());
     add_markers(root);
   } else {
     files.insert(root);

@@ -175,39 +175,40 @@ DatasetFormat detect_format(const fs::path& bvh_file) {
   return DatasetFormat::Generic;
 }
 
-std::vector<fs::path> list_bvh_files(const fs::path& path) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) throw Error(path.string() + ": no such file or folder");
-  auto is_bvh = [](const fs::path& p) { return ascii_lower(p.extension().string()) == ".bvh"; };
+std::vector<fs::path> list_files_once(const fs::path& folder, const std::function<bool(const fs::path&)>& keep) {
   std::vector<fs::path> files;
-  if (fs::is_directory(path)) {
-    // Symlinked folders are followed (datasets are often linked in), but each
-    // real folder once: a link back up (a loop) or a second link to the same
-    // folder would otherwise fail the load or count its clips twice.
-    std::set<fs::path> seen_dirs{fs::canonical(path)};
-    try {
-      for (fs::recursive_directory_iterator it(path, fs::directory_options::follow_directory_symlink), end; it != end;
-           ++it) {
-        if (it->is_directory() && !seen_dirs.insert(fs::canonical(it->path())).second) {
-          it.disable_recursion_pending();
-          continue;
-        }
-        if (it->is_regular_file() && is_bvh(it->path())) files.push_back(it->path());
+  // Symlinked folders are followed (datasets are often linked in), but each
+  // real folder once: a link back up (a loop) or a second link to the same
+  // folder would otherwise fail the walk or list its files twice.
+  try {
+    std::set<fs::path> seen_dirs{fs::canonical(folder)};
+    for (fs::recursive_directory_iterator it(folder, fs::directory_options::follow_directory_symlink), end; it != end;
+         ++it) {
+      if (it->is_directory() && !seen_dirs.insert(fs::canonical(it->path())).second) {
+        it.disable_recursion_pending();
+        continue;
       }
-    } catch (const fs::filesystem_error& e) {
-      throw Error(path.string() + ": cannot list the folder: " + e.what());
+      if (it->is_regular_file() && keep(it->path())) files.push_back(it->path());
     }
     std::sort(files.begin(), files.end(), [&](const fs::path& a, const fs::path& b) {
-      return a.lexically_relative(path).generic_string() < b.lexically_relative(path).generic_string();
+      return a.lexically_relative(folder).generic_string() < b.lexically_relative(folder).generic_string();
     });
-    // A file reached twice (a symlinked copy) is one clip: the first path wins.
+    // A file reached twice (a symlinked copy) is one file: the first path wins.
     std::set<fs::path> seen_files;
     files.erase(std::remove_if(files.begin(), files.end(),
                                [&](const fs::path& f) { return !seen_files.insert(fs::canonical(f)).second; }),
                 files.end());
-  } else {
-    files.push_back(path);
+  } catch (const fs::filesystem_error& e) {
+    throw Error(folder.string() + ": cannot list the folder: " + e.what());
   }
+  return files;
+}
+
+std::vector<fs::path> list_bvh_files(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw Error(path.string() + ": no such file or folder");
+  if (!fs::is_directory(path)) return {path};
+  auto files = list_files_once(path, [](const fs::path& p) { return ascii_lower(p.extension().string()) == ".bvh"; });
   if (files.empty()) throw Error(path.string() + ": no .bvh files in this folder");
   return files;
 }

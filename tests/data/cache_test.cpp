@@ -91,6 +91,20 @@ TEST(ClipCache, SecondLoadComesFromTheCacheAndEqualsAFreshParse) {
   EXPECT_NE(data::cache_file_for(f.data, generic, f.cache), first.cache_file);
 }
 
+TEST(ClipCache, ASymlinkLoopOrALinkedCopyInTheFolderIsStampedOnce) {
+  // The cache stamps the folder with the loader's own walk: a link back up
+  // and a linked copy of a file neither fail the load nor add a clip.
+  Fixture f;
+  fs::create_directory_symlink(f.data, f.data / "bvh" / "loop");
+  fs::create_symlink(f.data / "bvh" / "D1_010_KAN01_002.bvh", f.data / "copy.bvh");
+  auto first = f.load();
+  EXPECT_FALSE(first.from_cache);
+  EXPECT_EQ(first.clips.size(), 3u);
+  auto second = f.load();
+  EXPECT_TRUE(second.from_cache);
+  expect_same_clips(second.clips, data::load_clips(f.data));
+}
+
 TEST(ClipCache, TouchedModifiedAddedOrRemovedFilesRebuild) {
   Fixture f;
   f.load();

@@ -19,6 +19,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -46,8 +47,17 @@ struct LoadOptions {
 // style_names.txt is, MannDog when pan_split_train.txt is, else Generic.
 DatasetFormat detect_format(const std::filesystem::path& bvh_file);
 
+// Every regular file below `folder` (recursively) whose path `keep` accepts,
+// sorted by path relative to the folder. Symlinked folders are followed, but
+// each real folder once (a link back up, a loop, or a second link to the
+// same folder is not walked again), and a file reached twice (a symlinked
+// copy) is listed once, at its first path. Throws funphase::Error naming
+// the folder when it cannot be listed.
+std::vector<std::filesystem::path> list_files_once(const std::filesystem::path& folder,
+                                                   const std::function<bool(const std::filesystem::path&)>& keep);
+
 // The BVH files (extension .bvh, any case) of `path`: the file itself, or
-// every one below the folder (recursively), sorted by relative path.
+// every one below the folder (list_files_once).
 // Throws funphase::Error when the path does not exist or holds no BVH file.
 std::vector<std::filesystem::path> list_bvh_files(const std::filesystem::path& path);
 
