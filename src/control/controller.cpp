@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include "funphase/core/json_reader.h"
 #include "funphase/core/error.h"
 
 namespace funphase::control {
@@ -31,17 +32,16 @@ void to_json(json& j, const ControllerNetConfig& c) {
 }
 
 void from_json(const json& j, ControllerNetConfig& c) {
-  for (const auto& [key, value] : j.items()) {
-    if (key == "experts") c.experts = value.get<int64_t>();
-    else if (key == "hidden") c.hidden = value.get<int64_t>();
-    else if (key == "layers") c.layers = value.get<int64_t>();
-    else if (key == "gating_hidden") c.gating_hidden = value.get<int64_t>();
-    else if (key == "dropout") c.dropout = value.get<double>();
-    else if (key == "input_dim") c.input_dim = value.get<int64_t>();
-    else if (key == "gating_dim") c.gating_dim = value.get<int64_t>();
-    else if (key == "output_dim") c.output_dim = value.get<int64_t>();
-    else throw Error("net: unknown key '" + key + "'");
-  }
+  JsonObjectReader r(j, "net");
+  r.optional("experts", c.experts);
+  r.optional("hidden", c.hidden);
+  r.optional("layers", c.layers);
+  r.optional("gating_hidden", c.gating_hidden);
+  r.optional("dropout", c.dropout);
+  r.optional("input_dim", c.input_dim);
+  r.optional("gating_dim", c.gating_dim);
+  r.optional("output_dim", c.output_dim);
+  r.finish();
 }
 
 MixtureLinearImpl::MixtureLinearImpl(int64_t experts, int64_t in, int64_t out) {

@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "funphase/core/json_reader.h"
 #include "funphase/control/controller_run.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
@@ -23,21 +24,20 @@ void to_json(json& j, const ControllerTrainOptions& o) {
 }
 
 void from_json(const json& j, ControllerTrainOptions& o) {
-  for (const auto& [key, v] : j.items()) {
-    if (key == "steps") o.steps = v.get<int64_t>();
-    else if (key == "batch_size") o.batch_size = v.get<int64_t>();
-    else if (key == "lr") o.lr = v.get<double>();
-    else if (key == "min_lr") o.min_lr = v.get<double>();
-    else if (key == "warmup_steps") o.warmup_steps = v.get<int64_t>();
-    else if (key == "weight_decay") o.weight_decay = v.get<double>();
-    else if (key == "grad_clip") o.grad_clip = v.get<double>();
-    else if (key == "val_every") o.val_every = v.get<int64_t>();
-    else if (key == "val_frames") o.val_frames = v.get<int64_t>();
-    else if (key == "checkpoint_every") o.checkpoint_every = v.get<int64_t>();
-    else if (key == "log_every") o.log_every = v.get<int64_t>();
-    else if (key == "seed") o.seed = v.get<uint64_t>();
-    else throw Error("train: unknown key '" + key + "'");
-  }
+  JsonObjectReader r(j, "train");
+  r.optional("steps", o.steps);
+  r.optional("batch_size", o.batch_size);
+  r.optional("lr", o.lr);
+  r.optional("min_lr", o.min_lr);
+  r.optional("warmup_steps", o.warmup_steps);
+  r.optional("weight_decay", o.weight_decay);
+  r.optional("grad_clip", o.grad_clip);
+  r.optional("val_every", o.val_every);
+  r.optional("val_frames", o.val_frames);
+  r.optional("checkpoint_every", o.checkpoint_every);
+  r.optional("log_every", o.log_every);
+  r.optional("seed", o.seed);
+  r.finish();
 }
 
 void to_json(json& j, const ControllerConfig& c) {
@@ -45,13 +45,12 @@ void to_json(json& j, const ControllerConfig& c) {
 }
 
 void from_json(const json& j, ControllerConfig& c) {
-  for (const auto& [key, v] : j.items()) {
-    if (key == "preset") c.preset = v.get<std::string>();
-    else if (key == "net") c.net = v.get<ControllerNetConfig>();
-    else if (key == "features") c.features = v.get<FeatureConfig>();
-    else if (key == "train") c.train = v.get<ControllerTrainOptions>();
-    else throw Error("unknown key '" + key + "'");
-  }
+  JsonObjectReader r(j, "controller");
+  r.optional("preset", c.preset);
+  r.optional("net", c.net);
+  r.optional("features", c.features);
+  r.optional("train", c.train);
+  r.finish();
 }
 
 ControllerConfig load_controller_preset(const std::string& name) {

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include "funphase/core/json_reader.h"
 #include "funphase/core/error.h"
 #include "funphase/data/canonical.h"
 #include "funphase/motion/kinematics.h"
@@ -26,13 +27,12 @@ void to_json(json& j, const FeatureConfig& c) {
 }
 
 void from_json(const json& j, FeatureConfig& c) {
-  for (const auto& [key, value] : j.items()) {
-    if (key == "past_samples") c.past_samples = value.get<int64_t>();
-    else if (key == "future_samples") c.future_samples = value.get<int64_t>();
-    else if (key == "sample_seconds") c.sample_seconds = value.get<double>();
-    else if (key == "use_style") c.use_style = value.get<bool>();
-    else throw Error("features: unknown key '" + key + "'");
-  }
+  JsonObjectReader r(j, "features");
+  r.optional("past_samples", c.past_samples);
+  r.optional("future_samples", c.future_samples);
+  r.optional("sample_seconds", c.sample_seconds);
+  r.optional("use_style", c.use_style);
+  r.finish();
 }
 
 void to_json(json& j, const FeatureLayout& l) {
@@ -41,12 +41,14 @@ void to_json(json& j, const FeatureLayout& l) {
 }
 
 void from_json(const json& j, FeatureLayout& l) {
-  l.joints = j.at("joints").get<int64_t>();
-  l.past = j.at("past").get<int64_t>();
-  l.future = j.at("future").get<int64_t>();
-  l.step_frames = j.at("step_frames").get<int64_t>();
-  l.styles = j.at("styles").get<int64_t>();
-  l.phase_dim = j.at("phase_dim").get<int64_t>();
+  JsonObjectReader r(j, "layout");
+  r.required("joints", l.joints);
+  r.required("past", l.past);
+  r.required("future", l.future);
+  r.required("step_frames", l.step_frames);
+  r.required("styles", l.styles);
+  r.required("phase_dim", l.phase_dim);
+  r.finish();
 }
 
 int64_t trajectory_step_frames(const FeatureConfig& config, double fps) {

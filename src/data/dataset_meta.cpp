@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "funphase/core/json_reader.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
 #include "funphase/data/dataset.h"
@@ -52,13 +53,15 @@ json dataset_options_to_json(const DatasetOptions& o) {
 
 DatasetOptions dataset_options_from_json(const json& j) {
   DatasetOptions o;
-  o.fps = j.value("fps", o.fps);
-  o.window_frames = j.value("window_frames", o.window_frames);
-  o.stride = j.value("stride", o.stride);
-  o.val_fraction = j.value("val_fraction", o.val_fraction);
-  o.test_fraction = j.value("test_fraction", o.test_fraction);
-  o.seed = j.value("seed", o.seed);
-  o.split_in_time = j.value("split_in_time", o.split_in_time);
+  JsonObjectReader r(j, "options");
+  r.optional("fps", o.fps);
+  r.optional("window_frames", o.window_frames);
+  r.optional("stride", o.stride);
+  r.optional("val_fraction", o.val_fraction);
+  r.optional("test_fraction", o.test_fraction);
+  r.optional("seed", o.seed);
+  r.optional("split_in_time", o.split_in_time);
+  r.finish();
   return o;
 }
 
@@ -179,6 +182,10 @@ DatasetMeta load_dataset_meta(const fs::path& dir) {
     }
   } catch (const json::exception& e) {
     throw InputError(file, 0, std::string("malformed dataset metadata: ") + e.what());
+  } catch (const InputError&) {
+    throw;
+  } catch (const Error& e) {  // the strict options reader names the key; this names the file
+    throw InputError(file, 0, e.what());
   }
   try {
     validate_dataset_options(meta.options);

@@ -16,11 +16,13 @@ cli_test(eval_gen_missing_classifier 1 "no_classifier: not a style classifier fo
   COMMAND eval-gen --data synthetic --classifier ${OUT}/no_classifier --diffusion ${OUT}/diff --out ${OUT}/never)
 cli_test(eval_gen_count_too_small 1 "--count must be at least 2" REQUIRES "cli_classifier;cli_diff"
   COMMAND eval-gen --data synthetic --classifier ${OUT}/classifier --diffusion ${OUT}/diff --count 1 --out ${OUT}/never)
-# Table 6: a second tiny diffusion run that differs only in the phase transform.
+# Table 6: a second tiny diffusion run that differs only in the phase
+# transform: 25 steps, as many as the diff run once resumed (its config.json
+# records the extended total, so a 20-step run would differ in steps too).
 cli_test(train_diffusion_no_phase_transform 0 "diffusion run folder" SETUP cli_diff_nopt REQUIRES cli_run_resumed
-  COMMAND train-diffusion --ae ${OUT}/run --data synthetic --out ${OUT}/diff_nopt --config tiny --steps 20
+  COMMAND train-diffusion --ae ${OUT}/run --data synthetic --out ${OUT}/diff_nopt --config tiny --steps 25
           --checkpoint-every 10 --no-phase-transform)
 # The global --threads holds (eval-gen's own --threads 0 once reset it to one per core).
-cli_test(eval_gen_phase_ablation 0 "1 threads\\..*\\| No \\| `[^`]*diff_nopt` \\|" REQUIRES "cli_classifier;cli_diff;cli_diff_nopt"
+cli_test(eval_gen_phase_ablation 0 "1 threads\\..*\\| No \\| `[^`]*diff_nopt` \\|" REQUIRES "cli_classifier;cli_diff_resumed;cli_diff_nopt"
   COMMAND --threads 1 eval-gen --data synthetic --classifier ${OUT}/classifier --diffusion ${OUT}/diff ${OUT}/diff_nopt
           --count 2 --repeats 1 --steps 2 --out ${OUT}/eval_gen_ablation)

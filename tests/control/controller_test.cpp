@@ -1,8 +1,12 @@
 // The mixture-of-experts network: known answers for the blending.
+#include <string>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
 #include "funphase/control/controller.h"
+#include "funphase/control/controller_run.h"
 #include "funphase/core/error.h"
 #include "support/test_support.h"
 
@@ -144,3 +148,29 @@ TEST(ControllerNet, RejectsBadSizes) {
 }
 
 }  // namespace
+
+TEST(ControllerConfigJson, ReadsStrictlyNamingTheKey) {
+  // The controller's config (preset files and run folders) goes through the
+  // strict reader: a typo or a fraction where an integer belongs is an error
+  // naming the key, not a silent default or a truncation.
+  const ControllerConfig preset = load_controller_preset("tiny");
+  nlohmann::json j = preset;
+  const ControllerConfig back = j.get<ControllerConfig>();
+  EXPECT_EQ(nlohmann::json(back), j);
+  auto message = [&](const char* section, const char* key, const nlohmann::json& value) {
+    nlohmann::json bad = j;
+    bad[section][key] = value;
+    try {
+      (void)bad.get<ControllerConfig>();
+    } catch (const funphase::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message("net", "hidden", 8.9), "net.hidden: expected an integer, got 8.9");
+  EXPECT_EQ(message("train", "stepz", 10), "train.stepz: unknown key");
+  EXPECT_EQ(message("features", "use_style", 1), "features.use_style: expected true or false, got 1");
+  nlohmann::json top = j;
+  top["nett"] = nlohmann::json::object();
+  EXPECT_THROW((void)top.get<ControllerConfig>(), funphase::Error);
+}

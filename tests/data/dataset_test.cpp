@@ -297,6 +297,14 @@ TEST(DatasetMeta, SavesAndLoadsExactly) {
   EXPECT_EQ(again.seed, 17u);
   j.erase("split_in_time");
   EXPECT_FALSE(data::dataset_options_from_json(j).split_in_time);
+  // Read strictly: a fraction where an integer belongs and an unknown key
+  // are errors naming the key, not a truncation and a silent default.
+  auto bad = j;
+  bad["stride"] = 8.9;
+  EXPECT_THROW(data::dataset_options_from_json(bad), Error);
+  bad = j;
+  bad["strid"] = 8;
+  EXPECT_THROW(data::dataset_options_from_json(bad), Error);
   EXPECT_EQ(back.stats.root_mean, ds.stats().root_mean);
   EXPECT_EQ(back.stats.root_std, ds.stats().root_std);
   ASSERT_EQ(back.stats.topologies.size(), 1u);
@@ -319,6 +327,15 @@ TEST(DatasetMeta, MalformedFileNamesIt) {
     FAIL() << "expected an error";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("dataset_meta.json"), std::string::npos);
+  }
+  write_text_atomically(dir / "dataset_meta.json",
+                        "{\"format\": \"funphase-dataset-meta\", \"version\": 1, \"options\": {\"stride\": 8.9}}");
+  try {
+    data::load_dataset_meta(dir);
+    FAIL() << "expected an error";
+  } catch (const InputError& e) {  // the file and the key
+    EXPECT_NE(std::string(e.what()).find("dataset_meta.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("options.stride: expected an integer"), std::string::npos) << e.what();
   }
   write_text_atomically(dir / "dataset_meta.json", "{not json");
   EXPECT_THROW(data::load_dataset_meta(dir), InputError);

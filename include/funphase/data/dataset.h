@@ -43,7 +43,9 @@ void validate_dataset_options(const DatasetOptions& options);
 
 // The options as run folders record them ({"fps", "window_frames", "stride",
 // "val_fraction", "test_fraction", "seed", "split_in_time"}) and back;
-// missing keys keep their defaults (runs written before a key existed).
+// missing keys keep their defaults (runs written before a key existed);
+// an unknown key or a value of the wrong type (8.9 for an integer) is an
+// Error naming it ("options.stride: expected an integer, got 8.9").
 nlohmann::json dataset_options_to_json(const DatasetOptions& options);
 DatasetOptions dataset_options_from_json(const nlohmann::json& j);
 
