@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include "funphase/core/json_reader.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
 #include "funphase/core/text.h"
@@ -118,18 +119,24 @@ ControllerRunInfo load_controller_run_info(const fs::path& dir) {
   const train::RunConfigFile file = train::RunFolder(dir).read_config(train::RunKind::Controller);
   ControllerRunInfo info;
   try {
-    const json& j = file.body;
-    info.config = j.at("controller").get<ControllerConfig>();
-    info.layout = j.at("layout").get<FeatureLayout>();
-    info.phase = parse_phase_source(j.at("phase").get<std::string>());
+    JsonObjectReader r(file.body, "config");
+    std::string phase;
+    json skeleton;
+    r.required("controller", info.config);
+    r.required("layout", info.layout);
+    r.required("phase", phase);
+    info.phase = parse_phase_source(phase);
     info.ae_run = file.parent.run;
     info.ae_fingerprint = file.parent.fingerprint;
-    info.data_path = j.value("data_path", "");
-    info.data_format = j.value("data_format", "auto");
-    info.label_pattern = j.value("label_pattern", "");
-    info.fps = j.at("fps").get<double>();
-    info.styles = j.at("styles").get<std::vector<std::string>>();
-    info.skeleton = skeleton_from_json(j.at("skeleton"));
+    info.data_format = "auto";
+    r.optional("data_path", info.data_path);
+    r.optional("data_format", info.data_format);
+    r.optional("label_pattern", info.label_pattern);
+    r.required("fps", info.fps);
+    r.required("styles", info.styles);
+    r.required("skeleton", skeleton);
+    info.skeleton = skeleton_from_json(skeleton);
+    r.finish();
   } catch (const json::exception& e) {
     throw InputError(path.string(), 0, std::string("malformed controller run config: ") + e.what());
   } catch (const InputError&) {

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include "funphase/core/json_reader.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
 #include "funphase/core/text.h"
@@ -37,21 +38,26 @@ DiffusionRunConfig load_diffusion_run_config(const fs::path& dir) {
   const json& j = file.body;
   DiffusionRunConfig c;
   try {
-    c.diffusion = j.at("diffusion").get<DiffusionConfig>();
+    JsonObjectReader r(j, "config");
+    r.required("diffusion", c.diffusion);
+    r.required("classes", c.classes);
     c.ae_run = file.parent.run;
     c.ae_fingerprint = file.parent.fingerprint;
     if (c.ae_run.empty()) throw Error("no autoencoder run (the config's parent)");
     if (j.contains("data_sources")) {
-      c.sources = data::sources_from_json(j.at("data_sources"), "data_sources");
+      json sources;
+      r.required("data_sources", sources);
+      c.sources = data::sources_from_json(sources, "data_sources");
     } else {  // written before several sources: one, named as load_sources would
       data::DataSource one;
-      one.path = j.value("data_path", "");
-      one.format = j.value("data_format", "auto");
-      one.label_pattern = j.value("label_pattern", "");
+      one.format = "auto";
+      r.optional("data_path", one.path);
+      r.optional("data_format", one.format);
+      r.optional("label_pattern", one.label_pattern);
       one.name = data::default_source_name(one.path);
       if (!one.path.empty()) c.sources.push_back(one);
     }
-    c.classes = j.at("classes").get<std::vector<std::string>>();
+    r.finish();
   } catch (const json::exception& e) {
     throw InputError(path.string(), 0, std::string("malformed diffusion run config: ") + e.what());
   } catch (const InputError&) {

@@ -134,6 +134,7 @@ TEST(ControllerTraining, ResumeIsExact) {
   auto r = train_controller(resumed, clips, split, true);
   EXPECT_EQ(r.first_step, 10);
   EXPECT_EQ(r.steps_done, 10);
+  EXPECT_EQ(load_controller_run_info(split).config.train.steps, 20);  // the resume recorded its new total
   auto a = load_trained_controller(whole), b = load_trained_controller(split);
   auto pa = a.net->parameters(), pb = b.net->parameters();
   ASSERT_EQ(pa.size(), pb.size());

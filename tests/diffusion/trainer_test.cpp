@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
 #include "funphase/data/synthetic.h"
 #include "funphase/diffusion/generate.h"
@@ -171,6 +172,17 @@ TEST_F(DiffusionRunTest, ResumesExactly) {
   ASSERT_EQ(a.size(), b.size());
   ASSERT_FALSE(a.empty());
   for (size_t i = 0; i < a.size(); ++i) EXPECT_TRUE(torch::equal(a[i], b[i])) << i;
+  // The resume recorded its new total; the body is read strictly.
+  EXPECT_EQ(load_diffusion_run_config(dir).diffusion.train.steps, 6);
+  auto edited = nlohmann::json::parse(read_file(dir / "config.json"));
+  edited["clases"] = edited["classes"];
+  write_text_atomically(dir / "config.json", edited.dump());
+  try {
+    load_diffusion_run_config(dir);
+    ADD_FAILURE() << "an unknown key was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("config.clases: unknown key"), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(DiffusionRunTest, GeneratesLongMotionWindowByWindow) {
