@@ -70,7 +70,7 @@ io::Bvh cut_bvh(const io::Bvh& bvh, int64_t first, int64_t last, const std::stri
 }
 
 io::Bvh resample_bvh(const io::Bvh& bvh, double fps, const std::string& source) {
-  const ResampleGrid grid = resample_grid(bvh.num_frames, bvh_fps(bvh), fps, source);
+  const ResampleGrid grid = resample_grid(bvh.num_frames, static_cast<int64_t>(bvh.joints.size()), bvh_fps(bvh), fps, source);
   const int64_t count = grid.size(), channels = bvh.num_channels();
   io::Bvh out = bvh;
   out.frame_time = 1.0 / fps;

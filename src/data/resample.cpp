@@ -1,5 +1,6 @@
 #include "funphase/data/resample.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -10,8 +11,8 @@
 
 namespace funphase::data {
 
-ResampleGrid resample_grid(int64_t frames, double from_fps, double to_fps, const std::string& what,
-                           int64_t max_frames) {
+ResampleGrid resample_grid(int64_t frames, int64_t joints, double from_fps, double to_fps, const std::string& what,
+                           int64_t max_frames, int64_t max_joint_frames) {
   if (!(to_fps > 0) || !std::isfinite(to_fps))
     throw Error(what + ": target fps must be positive and finite, got " + std::to_string(to_fps));
   if (!(from_fps > 0) || !std::isfinite(from_fps))
@@ -25,6 +26,12 @@ ResampleGrid resample_grid(int64_t frames, double from_fps, double to_fps, const
     throw Error(what + ": resampling " + std::to_string(frames) + " frames from " + std::to_string(from_fps) +
                 " to " + std::to_string(to_fps) + " fps gives " + std::to_string(span + 1) +
                 " frames, over the limit of " + std::to_string(max_frames));
+  const double joint_count = static_cast<double>(std::max<int64_t>(joints, 1));
+  if (!((span + 1) * joint_count <= static_cast<double>(max_joint_frames)))
+    throw Error(what + ": resampling " + std::to_string(frames) + " frames of " + std::to_string(joints) +
+                " joints from " + std::to_string(from_fps) + " to " + std::to_string(to_fps) + " fps gives " +
+                std::to_string(static_cast<int64_t>(span) + 1) + " frames x " + std::to_string(joints) +
+                " joints, over the limit of " + std::to_string(max_joint_frames) + " joint-frames");
   const int64_t count = static_cast<int64_t>(span) + 1;
 
   // Source frame index and blend weight of every result frame, computed in
@@ -47,7 +54,7 @@ ResampleGrid resample_grid(int64_t frames, double from_fps, double to_fps, const
 
 Clip resample(const Clip& clip, double fps) {
   validate_clip(clip);
-  const ResampleGrid grid = resample_grid(clip.num_frames(), clip.fps, fps, "clip '" + clip.name + "'");
+  const ResampleGrid grid = resample_grid(clip.num_frames(), clip.num_joints(), clip.fps, fps, "clip '" + clip.name + "'");
   const int64_t count = grid.size();
   const auto& lower = grid.lower;
   const auto& upper = grid.upper;

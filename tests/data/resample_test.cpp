@@ -1,5 +1,7 @@
 #include "funphase/data/resample.h"
 
+#include <string>
+
 #include <gtest/gtest.h>
 
 #include "data/data_test_util.h"
@@ -25,6 +27,19 @@ TEST(Resample, RejectsBadFps) {
   EXPECT_THROW(data::resample(clip, 0.0), Error);
   EXPECT_THROW(data::resample(clip, -30.0), Error);
   EXPECT_THROW(data::resample(clip, std::nan("")), Error);
+}
+
+TEST(Resample, TheResultIsBoundedInFramesTimesJointsBeforeAllocating) {
+  // 2 frames at 30 fps to 3,000,000 fps: 100,001 frames, fine for one joint;
+  // for 1,000 joints 100 M joint-frames, over the 20 M that a BVH file may hold.
+  EXPECT_EQ(data::resample_grid(2, 1, 30.0, 3e6, "x.bvh").size(), 100001);
+  try {
+    data::resample_grid(2, 1000, 30.0, 3e6, "x.bvh");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("x.bvh: resampling 2 frames of 1000 joints"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("over the limit of 20000000 joint-frames"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Resample, SameFpsIsIdentity) {

@@ -12,6 +12,10 @@ namespace funphase::data {
 // Longest result a resampling may produce (frames): 10 hours at 240 fps. A
 // corrupt Frame Time or target rate would otherwise ask for terabytes.
 inline constexpr int64_t kMaxResampledFrames = 8'640'000;
+// Longest result in frames × joints: the BVH reader's default cap on what a
+// file may hold (io::BvhLimits::max_joint_frames), so resampling cannot turn
+// a file that passed it into one that would not have.
+inline constexpr int64_t kMaxResampledJointFrames = 20'000'000;
 
 // Where each frame of a resampled sequence falls in the original: result frame
 // k lies between original frames lower[k] and upper[k] (= lower[k] + 1, or the
@@ -19,14 +23,16 @@ inline constexpr int64_t kMaxResampledFrames = 8'640'000;
 // an original frame (within 1e-9 frames). `frames` >= 1 at `from_fps` become
 // floor((frames - 1) * to_fps / from_fps) + 1 frames at `to_fps`. Throws
 // funphase::Error naming `what` for a rate that is not positive and finite, or a
-// result longer than `max_frames`, before allocating anything.
+// result longer than `max_frames` or, for a skeleton of `joints` joints (>= 1),
+// than `max_joint_frames` frames × joints, before allocating anything.
 struct ResampleGrid {
   std::vector<int64_t> lower, upper;
   std::vector<double> weight;
   int64_t size() const { return static_cast<int64_t>(weight.size()); }
 };
-ResampleGrid resample_grid(int64_t frames, double from_fps, double to_fps, const std::string& what,
-                           int64_t max_frames = kMaxResampledFrames);
+ResampleGrid resample_grid(int64_t frames, int64_t joints, double from_fps, double to_fps, const std::string& what,
+                           int64_t max_frames = kMaxResampledFrames,
+                           int64_t max_joint_frames = kMaxResampledJointFrames);
 
 // The clip sampled at `fps` (> 0, finite) over the same time span: frame k of
 // the result is at time k / fps, for every k with k / fps <= (T - 1) / clip.fps
@@ -35,7 +41,8 @@ ResampleGrid resample_grid(int64_t frames, double from_fps, double to_fps, const
 // that falls on an original frame time (within 1e-9 frames) copies that frame
 // exactly, so resampling to the clip's own fps returns it unchanged and
 // 30 -> 60 -> 30 returns the original. Throws funphase::Error for a bad fps or
-// a result over kMaxResampledFrames.
+// a result over kMaxResampledFrames frames or kMaxResampledJointFrames
+// frames × joints.
 Clip resample(const Clip& clip, double fps);
 
 // Frames [first, last) of the clip (last exclusive), 0 <= first < last <= T.
