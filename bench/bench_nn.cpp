@@ -202,6 +202,21 @@ void BM_TorchMultiheadAttention(benchmark::State& state) {
 }  // namespace
 
 // Arguments: torch intra-op threads[, variant].
+// The Laplacian joint code of a star (one hub, J - 1 leaves): its eigenvalue 1
+// has multiplicity J - 2, the worst case of the canonical basis's
+// Gram-Schmidt over an eigenspace (issue 14: a star of thousands of joints
+// once took minutes).
+void BM_LaplacianEncodingStar(benchmark::State& state) {
+  funphase::configure_threads(1);
+  const int64_t joints = state.range(0);
+  torch::Tensor adjacency = torch::zeros({joints, joints}, torch::kFloat64);
+  adjacency.select(0, 0).fill_(1.0);
+  adjacency.select(1, 0).fill_(1.0);
+  adjacency[0][0] = 0.0;
+  for (auto _ : state) benchmark::DoNotOptimize(laplacian_encoding(adjacency, 16));
+}
+
+BENCHMARK(BM_LaplacianEncodingStar)->Arg(64)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_TrainStepFullLoss)->Args({0, 1})->Args({0, 2})->MinTime(3.0)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_TrainStepFullLoss)->Args({1, 2})->Iterations(3)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SmallTrainStep)->Args({2, 1})->Args({2, 0})->Args({1, 1})->Unit(benchmark::kMillisecond)->UseRealTime();

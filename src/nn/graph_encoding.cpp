@@ -70,21 +70,28 @@ torch::Tensor canonical_eigenbasis(const torch::Tensor& values, const torch::Ten
       // The projector onto the eigenspace is independent of the basis LAPACK chose.
       torch::Tensor basis = v.slice(1, start, end);
       torch::Tensor projector = basis.matmul(basis.t());
-      std::vector<torch::Tensor> chosen;
-      for (int64_t probe = 0; probe < n && static_cast<int64_t>(chosen.size()) < multiplicity; ++probe) {
+      // Gram-Schmidt of the projector's columns, in joint order, against the
+      // directions chosen so far: two passes of projections through one
+      // matrix product each (classical Gram-Schmidt twice is as stable as
+      // the modified form), so a star's eigenspace of a thousand directions
+      // costs a few thousand tensor operations, not millions.
+      torch::Tensor chosen = torch::zeros({n, multiplicity}, v.options());
+      int64_t found = 0;
+      for (int64_t probe = 0; probe < n && found < multiplicity; ++probe) {
         torch::Tensor candidate = projector.select(1, probe).clone();
         const double before = candidate.norm().item<double>();
         if (before < kNewDirectionTolerance) continue;
-        for (int pass = 0; pass < 2; ++pass) {  // re-orthogonalise once for stability
-          for (const auto& q : chosen) candidate -= q.dot(candidate) * q;
+        if (found > 0) {
+          torch::Tensor q = chosen.slice(1, 0, found);
+          for (int pass = 0; pass < 2; ++pass) candidate -= q.matmul(q.t().matmul(candidate));
         }
         const double after = candidate.norm().item<double>();
         if (after < kNewDirectionTolerance) continue;
-        chosen.push_back(candidate / after);
+        chosen.select(1, found++).copy_(candidate / after);
       }
-      TORCH_CHECK(static_cast<int64_t>(chosen.size()) == multiplicity,
-                  "canonical_eigenbasis: could not span an eigenspace of dimension ", multiplicity);
-      for (int64_t k = 0; k < multiplicity; ++k) v.select(1, start + k).copy_(chosen[k]);
+      TORCH_CHECK(found == multiplicity, "canonical_eigenbasis: could not span an eigenspace of dimension ",
+                  multiplicity);
+      v.slice(1, start, end).copy_(chosen);
     }
     start = end;
   }

@@ -99,6 +99,32 @@ TEST(LaplacianEncoding, StarGraphCanonicalEigenspace) {
   EXPECT_TRUE(torch::allclose(code, expected, 0, 1e-12)) << code;
 }
 
+TEST(LaplacianEncoding, ALargeStarsEigenspaceIsCanonicalAndOrthonormal) {
+  // 400 leaves: eigenvalue 1 with multiplicity 399. Its first canonical
+  // direction is e_1 projected onto the eigenspace (zero on the hub, leaves
+  // summing to zero): (e_1 - mean over leaves) normalised. The basis must not
+  // depend on how LAPACK rotated the eigenspace.
+  const int64_t leaves = 400, n = leaves + 1;
+  std::vector<std::pair<int, int>> edges;
+  for (int j = 1; j < static_cast<int>(n); ++j) edges.push_back({0, j});
+  torch::Tensor laplacian = normalized_laplacian(from_edges(n, edges));
+  auto [values, vectors] = torch::linalg_eigh(laplacian);
+  torch::Tensor basis = canonical_eigenbasis(values, vectors);
+  torch::Tensor first = torch::full({n}, -1.0 / leaves, torch::kFloat64);
+  first[0] = 0.0;
+  first[1] += 1.0;
+  first /= first.norm();
+  EXPECT_TRUE(torch::allclose(basis.select(1, 1), first, 0, 1e-10));
+  EXPECT_TRUE(torch::allclose(basis.t().matmul(basis), torch::eye(n, torch::kFloat64), 0, 1e-10));
+  EXPECT_TRUE(torch::allclose(laplacian.matmul(basis), basis * values.unsqueeze(0), 0, 1e-10));
+  // A random rotation within the eigenspace (columns 1..399) changes nothing.
+  torch::manual_seed(4);
+  torch::Tensor rotation = std::get<0>(torch::linalg_qr(torch::randn({leaves - 1, leaves - 1}, torch::kFloat64)));
+  torch::Tensor rotated = vectors.clone();
+  rotated.slice(1, 1, leaves).copy_(vectors.slice(1, 1, leaves).matmul(rotation));
+  EXPECT_TRUE(torch::allclose(canonical_eigenbasis(values, rotated), basis, 0, 1e-9));
+}
+
 TEST(LaplacianEncoding, CanonicalBasisIgnoresEigenspaceRotation) {
   // A symmetric "quadruped": spine 0-1-2, legs 3,4 on 0 and 5,6 on 2, tail 7 on 0.
   torch::Tensor a = from_parents({-1, 0, 1, 0, 0, 2, 2, 0});
