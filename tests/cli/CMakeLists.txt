@@ -120,7 +120,6 @@ cli_test(eval_inbetween_bad_split 1 "expected train, val or test" REQUIRES cli_r
 # Further command tests live one feature a file (tests/cli/<feature>.cmake),
 # using cli_test() and the fixtures above (cli_run: a tiny trained run at
 # ${OUT}/run; cli_input: ${OUT}/jog.bvh).
-file(GLOB FUNPHASE_CLI_PARTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
-foreach(part ${FUNPHASE_CLI_PARTS})
-  include(${part})
+foreach(part command_line control deepphase diffusion eval eval_gen multi_skeleton viz)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake)
 endforeach()

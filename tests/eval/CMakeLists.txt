@@ -1,13 +1,8 @@
-# eval_test: every *_test.cpp here; the ones named *_slow_test.cpp form
-# eval_slow_test, labelled slow.
-file(GLOB FUNPHASE_EVAL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-file(GLOB FUNPHASE_EVAL_SLOW_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_slow_test.cpp)
-if(FUNPHASE_EVAL_SLOW_TESTS)
-  list(REMOVE_ITEM FUNPHASE_EVAL_TESTS ${FUNPHASE_EVAL_SLOW_TESTS})
-endif()
-if(FUNPHASE_EVAL_TESTS AND TARGET funphase_eval)
-  funphase_add_test(eval_test SOURCES ${FUNPHASE_EVAL_TESTS} DEPENDS funphase_eval)
-endif()
-if(FUNPHASE_EVAL_SLOW_TESTS AND TARGET funphase_eval)
-  funphase_add_test(eval_slow_test SOURCES ${FUNPHASE_EVAL_SLOW_TESTS} DEPENDS funphase_eval LABELS slow)
+# eval_test: the eval module's tests (metrics, tables, PCA floor, style
+# classifier, generation, super-resolution and zoo metrics).
+if(TARGET funphase_eval)
+  funphase_add_test(eval_test
+    SOURCES evaluation_test.cpp generation_metrics_test.cpp metrics_test.cpp pca_method_test.cpp
+            style_classifier_test.cpp superres_test.cpp zoo_metrics_test.cpp
+    DEPENDS funphase_eval)
 endif()
