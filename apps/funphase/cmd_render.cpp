@@ -6,6 +6,7 @@
 #include "app_common.h"
 #include "command.h"
 #include "funphase/core/error.h"
+#include "funphase/core/progress.h"
 #include "funphase/viz/plots.h"
 #include "funphase/viz/stick_video.h"
 
@@ -45,8 +46,11 @@ std::function<int()> setup(CLI::App& sub) {
     options.fps = a->fps;
     options.panel_width = size.width;
     options.height = size.height;
-    viz::write_stick_video(motions, a->out, options);
     const int64_t frames = viz::video_frame_count(motions, options);
+    Progress bar("render", 0, frames);
+    options.progress = [&bar](int64_t done, int64_t) { bar.update(done - 1, ""); };
+    viz::write_stick_video(motions, a->out, options);
+    bar.finish();
     // H.264 4:2:0 needs even sizes: write_stick_video rounds MP4 panels up.
     const bool mp4 = std::filesystem::path(a->out).extension() != ".gif";
     const int w = (size.width + (mp4 ? size.width % 2 : 0)) * static_cast<int>(motions.size());

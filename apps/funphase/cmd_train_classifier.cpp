@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "app_common.h"
 #include "command.h"
 #include "funphase/core/error.h"
 #include "funphase/runtime/runtime.h"
@@ -33,6 +34,7 @@ int run(TrainClassifierArgs a) {
   std::printf("funphase train-classifier: %zu clips from %s%s\n", loaded.clips.size(), a.data.c_str(),
                loaded.from_cache ? " (cache)" : "");
   a.options.data_path = a.data;
+  a.options.reporting = command_reporting("train-classifier");
   auto result = eval::train_style_classifier(loaded.clips, a.options, a.out);
   const auto& c = result.classifier;
   std::printf("trained %lld epochs on %lld windows of %lld clips (%zu classes, %lld frames at %g fps) in %.0f s\n",

@@ -240,7 +240,7 @@ double fit_classifier(StyleClassifier& model, torch::optim::Optimizer& optimizer
   driver.val_every = steps_per_epoch;   // the epoch-end hook
   driver.seed = o.seed;
   driver.log = out / kLogFile;
-  driver.reporting.quiet = !o.progress;
+  driver.reporting = o.reporting;
   train::open_run_state(driver, *model, optimizer, torch::kCPU, false);
 
   auto generator = at::detail::createCPUGenerator(o.seed);

@@ -12,7 +12,6 @@
 #include <torch/torch.h>
 
 #include "funphase/core/error.h"
-#include "funphase/core/progress.h"
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
 #include "funphase/viz/process.h"
@@ -364,16 +363,14 @@ void write_stick_video(const std::vector<StickMotion>& motions, const fs::path& 
       argv.push_back(a);
   }
   argv.push_back(tmp.string());
-  Progress progress("render", 0, frames);
   try {
     run_program(argv, out.string(), "ffmpeg", [&](const std::function<bool(const void*, size_t)>& write) {
       for (int64_t f = 0; f < frames; ++f) {
         auto pixels = renderer.draw(f);
         if (!write(pixels.data(), pixels.size())) break;  // ffmpeg died: its stderr says why
-        progress.update(f, "");
+        if (options.progress) options.progress(f + 1, frames);
       }
     });
-    progress.finish();
     if (!fs::exists(tmp) || fs::file_size(tmp) == 0) throw Error(out.string() + ": ffmpeg wrote nothing");
     fs::rename(tmp, out);
   } catch (...) {

@@ -151,7 +151,7 @@ TEST(StyleTraining, SeparatesSyntheticGaitsAndReloads) {
   o.batch_size = 32;
   o.heldout_fraction = 0.2;
   o.split_seed = 2;
-  o.progress = false;
+  o.reporting.quiet = true;
   auto dir = funphase::testing::temp_dir("style_training");
   auto result = train_style_classifier(clips, o, dir);
   const auto& c = result.classifier;
@@ -193,7 +193,7 @@ TEST(StyleTraining, ErrorsNameTheProblem) {
   so.fps = 30.0;
   auto clips = data::synthetic_dataset(so);
   StyleTrainOptions o;
-  o.progress = false;
+  o.reporting.quiet = true;
   o.label_kind = "mood";
   auto dir = funphase::testing::temp_dir("style_training_errors");
   try {

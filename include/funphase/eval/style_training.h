@@ -25,6 +25,7 @@
 
 #include "funphase/data/clip.h"
 #include "funphase/eval/style_classifier.h"
+#include "funphase/train/step_driver.h"
 
 namespace funphase::eval {
 
@@ -40,7 +41,10 @@ struct StyleTrainOptions {
   int64_t batch_size = 256;          // >= 2 (batch norm)
   double lr = 1e-3;                  // Adam (CAMDM: 1e-3)
   std::string data_path;             // recorded in classifier.json only
-  bool progress = true;              // progress bar on stderr
+  // Where the training's progress bar, notes and warnings go
+  // (train/step_driver.h): empty callbacks draw on stderr; quiet = true
+  // shows only warnings.
+  train::Reporting reporting;
 };
 // Throws funphase::Error naming the first bad field.
 void validate_style_train_options(const StyleTrainOptions& options);

@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,9 @@ struct VideoOptions {
   double fps = 30;        // output frame rate
   int panel_width = 480;  // pixels per motion
   int height = 480;
+  // Called after each frame is handed to ffmpeg with (frames done, frames in
+  // all); empty: nothing is shown. The library reports, the CLI draws.
+  std::function<void(int64_t, int64_t)> progress;
 };
 
 // The view's screen axes: x right, y up, both in cm; depth grows away from
@@ -57,8 +61,9 @@ int64_t video_frame_count(const std::vector<StickMotion>& motions, const VideoOp
 
 // Writes `out` (.mp4 or .gif, chosen by extension) through ffmpeg: frames go
 // to a temporary file beside `out`, renamed over it once ffmpeg succeeded.
-// MP4 sizes are rounded up to even numbers (H.264 4:2:0 needs them). Shows
-// progress on stderr. Throws funphase::Error naming `out` on failure.
+// MP4 sizes are rounded up to even numbers (H.264 4:2:0 needs them).
+// Reports each frame through options.progress. Throws funphase::Error naming
+// `out` on failure.
 void write_stick_video(const std::vector<StickMotion>& motions, const std::filesystem::path& out,
                        const VideoOptions& options);
 
