@@ -11,6 +11,7 @@
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
 #include "funphase/core/preset_path.h"
+#include "funphase/core/text.h"
 
 namespace funphase::control {
 namespace fs = std::filesystem;
@@ -21,6 +22,25 @@ void to_json(json& j, const ControllerTrainOptions& o) {
            {"min_lr", o.min_lr},     {"warmup_steps", o.warmup_steps}, {"weight_decay", o.weight_decay},
            {"grad_clip", o.grad_clip}, {"val_every", o.val_every},   {"val_frames", o.val_frames},
            {"checkpoint_every", o.checkpoint_every}, {"log_every", o.log_every}, {"seed", o.seed}};
+}
+
+void ControllerTrainOptions::validate() const {
+  auto refuse = [](const std::string& what, double value) {
+    throw Error("controller training options: " + what + " (got " + format_text("%g", value) + ")");
+  };
+  if (steps < 1) refuse("steps must be >= 1", static_cast<double>(steps));
+  if (batch_size < 1) refuse("batch_size must be >= 1", static_cast<double>(batch_size));
+  if (!(lr > 0) || !std::isfinite(lr)) refuse("lr must be a positive number", lr);
+  if (!(min_lr >= 0) || min_lr > lr) refuse("min_lr must be in [0, lr]", min_lr);
+  if (warmup_steps < 0) refuse("warmup_steps must be >= 0", static_cast<double>(warmup_steps));
+  if (!(weight_decay >= 0)) refuse("weight_decay must be >= 0", weight_decay);
+  const std::pair<const char*, int64_t> counts[] = {{"val_every", val_every},
+                                                    {"val_frames", val_frames},
+                                                    {"checkpoint_every", checkpoint_every},
+                                                    {"log_every", log_every}};
+  for (const auto& [name, v] : counts) {
+    if (v < 0) refuse(std::string(name) + " must be >= 0", static_cast<double>(v));
+  }
 }
 
 void from_json(const json& j, ControllerTrainOptions& o) {

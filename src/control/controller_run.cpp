@@ -271,7 +271,7 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   auto& cfg = info.config;
   cfg.features.validate("controller features");
   const auto& opt = cfg.train;
-  if (opt.steps < 1 || opt.batch_size < 1) throw Error("controller training needs steps >= 1 and batch_size >= 1");
+  opt.validate();
   if (!(info.fps > 0)) throw Error("controller training needs the frame rate of its clips");
 
   resolve_layout(info, clips);

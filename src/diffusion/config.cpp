@@ -9,6 +9,7 @@
 #include "funphase/core/error.h"
 #include "funphase/core/json_reader.h"
 #include "funphase/core/preset_path.h"
+#include "funphase/core/text.h"
 
 namespace funphase::diffusion {
 namespace fs = std::filesystem;
@@ -75,6 +76,27 @@ void to_json(json& j, const DiffusionTrainOptions& o) {
            {"checkpoint_every", o.checkpoint_every},
            {"log_every", o.log_every},
            {"seed", o.seed}};
+}
+
+void DiffusionTrainOptions::validate() const {
+  auto refuse = [](const std::string& what, double value) {
+    throw Error("diffusion training options: " + what + " (got " + format_text("%g", value) + ")");
+  };
+  if (steps < 1) refuse("steps must be >= 1", static_cast<double>(steps));
+  if (batch_size < 1) refuse("batch_size must be >= 1", static_cast<double>(batch_size));
+  if (!(lr > 0) || !std::isfinite(lr)) refuse("lr must be a positive number", lr);
+  if (!(weight_decay >= 0)) refuse("weight_decay must be >= 0", weight_decay);
+  if (warmup_steps < 0) refuse("warmup_steps must be >= 0", static_cast<double>(warmup_steps));
+  if (!(ema_decay >= 0 && ema_decay < 1)) refuse("ema_decay must be in [0, 1)", ema_decay);
+  if (!(class_drop >= 0 && class_drop <= 1)) refuse("class_drop must be in [0, 1]", class_drop);
+  if (!(context_drop >= 0 && context_drop <= 1)) refuse("context_drop must be in [0, 1]", context_drop);
+  if (!(min_snr_gamma > 0)) refuse("min_snr_gamma must be > 0", min_snr_gamma);
+  if (timesteps < 1) refuse("timesteps must be >= 1", static_cast<double>(timesteps));
+  if (!(beta_min > 0 && beta_min <= beta_max && beta_max < 1)) {
+    refuse("beta_min and beta_max must satisfy 0 < beta_min <= beta_max < 1", beta_min);
+  }
+  if (checkpoint_every < 0) refuse("checkpoint_every must be >= 0", static_cast<double>(checkpoint_every));
+  if (log_every < 0) refuse("log_every must be >= 0", static_cast<double>(log_every));
 }
 
 void from_json(const json& j, DiffusionTrainOptions& o) {

@@ -263,10 +263,7 @@ void complete_config(DiffusionRunConfig& config, const train::TrainedModel& ae, 
                 std::to_string(dataset.options().window_frames) + " frames");
   }
   const auto& opt = config.diffusion.train;
-  if (opt.steps < 1 || opt.batch_size < 1) throw Error("diffusion training needs steps >= 1 and batch_size >= 1");
-  for (double p : {opt.class_drop, opt.context_drop}) {
-    if (!(p >= 0 && p <= 1)) throw Error("class_drop and context_drop must be in [0, 1]");
-  }
+  opt.validate();
   auto& mc = config.diffusion.model;
   mc.tokens = ae.config.model.channels;
   mc.token_dim = ae.config.model.use_phase ? 4 : ae.config.model.latent_length;

@@ -149,6 +149,21 @@ TEST(ControllerNet, RejectsBadSizes) {
 
 }  // namespace
 
+TEST(ControllerTrainOptions, EveryPresetIsValidAndEachBadValueIsNamed) {
+  for (const char* preset : {"tiny", "small", "paper"}) EXPECT_NO_THROW(load_controller_preset(preset).train.validate());
+  ControllerTrainOptions o = load_controller_preset("tiny").train;
+  o.min_lr = o.lr * 2;
+  EXPECT_THROW(o.validate(), funphase::Error);
+  o = load_controller_preset("tiny").train;
+  o.batch_size = 0;
+  try {
+    o.validate();
+    ADD_FAILURE() << "no error";
+  } catch (const funphase::Error& e) {
+    EXPECT_EQ(std::string(e.what()), "controller training options: batch_size must be >= 1 (got 0)");
+  }
+}
+
 TEST(ControllerConfigJson, ReadsStrictlyNamingTheKey) {
   // The controller's config (preset files and run folders) goes through the
   // strict reader: a typo or a fraction where an integer belongs is an error

@@ -1,5 +1,6 @@
 // The diffusion transformer, the EMA and overfitting a tiny latent set.
 #include <cmath>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -80,6 +81,28 @@ TEST(DiffusionTransformer, PaperPresetHasAboutTenMillionParameters) {
   small.classes = 5;
   EXPECT_LT(DiffusionTransformer(small)->parameter_count(), n / 5);
   EXPECT_THROW(load_diffusion_preset("huge"), Error);
+}
+
+TEST(DiffusionTrainOptions, EveryPresetIsValidAndEachBadValueIsNamed) {
+  for (const char* preset : {"tiny", "small", "paper"}) EXPECT_NO_THROW(load_diffusion_preset(preset).train.validate());
+  const DiffusionTrainOptions good = load_diffusion_preset("tiny").train;
+  auto message = [&](auto edit) {
+    DiffusionTrainOptions o = good;
+    edit(o);
+    try {
+      o.validate();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message([](auto& o) { o.steps = 0; }), "diffusion training options: steps must be >= 1 (got 0)");
+  EXPECT_EQ(message([](auto& o) { o.context_drop = 1.5; }),
+            "diffusion training options: context_drop must be in [0, 1] (got 1.5)");
+  EXPECT_EQ(message([](auto& o) { o.ema_decay = 1.0; }), "diffusion training options: ema_decay must be in [0, 1) (got 1)");
+  EXPECT_EQ(message([](auto& o) { o.beta_max = 2.0; }),
+            "diffusion training options: beta_min and beta_max must satisfy 0 < beta_min <= beta_max < 1 (got 0.0001)");
+  EXPECT_EQ(message([](auto& o) { o.lr = -1; }), "diffusion training options: lr must be a positive number (got -1)");
 }
 
 TEST(Ema, UpdateArithmetic) {

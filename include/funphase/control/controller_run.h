@@ -43,6 +43,11 @@ struct ControllerTrainOptions {
   int64_t checkpoint_every = 500;
   int64_t log_every = 50;
   uint64_t seed = 0;
+
+  // Throws funphase::Error "controller training options: <key> ..." naming
+  // the value when these cannot train (steps or batch < 1, a rate <= 0,
+  // min_lr above lr, a negative cadence or validation size).
+  void validate() const;
 };
 void to_json(nlohmann::json& j, const ControllerTrainOptions& o);
 void from_json(const nlohmann::json& j, ControllerTrainOptions& o);

@@ -51,6 +51,12 @@ struct DiffusionTrainOptions {
   int64_t checkpoint_every = 500;
   int64_t log_every = 10;
   uint64_t seed = 0;
+
+  // Throws funphase::Error "diffusion training options: <key> ..." naming the
+  // value when these cannot train (steps or batch < 1, a rate <= 0, a share
+  // outside [0, 1], an EMA decay outside [0, 1), a bad noise schedule, a
+  // negative cadence).
+  void validate() const;
 };
 
 struct DiffusionConfig {
