@@ -9,6 +9,7 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <vector>
 
 #include "funphase/core/error.h"
 
@@ -95,10 +96,20 @@ std::string read_file(const fs::path& path, uint64_t max_bytes) {
   if (!ec && size > max_bytes)
     throw Error(path.string() + ": " + std::to_string(size) + " bytes is over the limit of " +
                 std::to_string(max_bytes) + " bytes for one file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
+  // Read in chunks and counted, so that what has no size to ask (a pipe,
+  // /dev/zero) is bounded by the same limit.
+  std::string content;
+  std::vector<char> chunk(1 << 16);
+  while (in) {
+    in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    const auto got = static_cast<uint64_t>(in.gcount());
+    if (content.size() + got > max_bytes) {
+      throw Error(path.string() + ": over the limit of " + std::to_string(max_bytes) + " bytes for one file");
+    }
+    content.append(chunk.data(), static_cast<size_t>(got));
+  }
   if (in.bad()) throw Error(path.string() + ": read failed");
-  return ss.str();
+  return content;
 }
 
 }  // namespace funphase

@@ -133,6 +133,14 @@ TEST(AtomicFile, ReadRefusesFilesOverItsLimit) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("100 bytes is over the limit of 99 bytes"), std::string::npos) << e.what();
   }
+  // What has no size to ask (a character device, a pipe) is bounded while
+  // it is read: /dev/zero never ends.
+  try {
+    read_file("/dev/zero", 1000);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/zero: over the limit of 1000 bytes"), std::string::npos) << e.what();
+  }
   fs::remove_all(dir);
 }
 
