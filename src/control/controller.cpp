@@ -5,8 +5,8 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
-#include "funphase/core/json_reader.h"
 #include "funphase/core/error.h"
+#include "funphase/core/json_reader.h"
 
 namespace funphase::control {
 using nlohmann::json;

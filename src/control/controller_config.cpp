@@ -1,15 +1,17 @@
 // Controller configuration: presets (configs/controller_*.json or a file),
 // their JSON form, and the names of the phase sources. The training run
 // that uses them is controller_run.cpp.
+#include <cmath>
 #include <filesystem>
 #include <string>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
-#include "funphase/core/json_reader.h"
 #include "funphase/control/controller_run.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/json_reader.h"
 #include "funphase/core/preset_path.h"
 #include "funphase/core/text.h"
 

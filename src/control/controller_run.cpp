@@ -7,13 +7,13 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
-#include "funphase/core/json_reader.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/json_reader.h"
 #include "funphase/core/text.h"
 #include "funphase/runtime/tensor_values.h"
-#include "funphase/train/run.h"
 #include "funphase/train/checkpoint.h"
+#include "funphase/train/run.h"
 #include "funphase/train/schedule.h"
 #include "funphase/train/step_driver.h"
 #include "funphase/train/training_loop.h"

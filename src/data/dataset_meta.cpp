@@ -3,9 +3,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "funphase/core/json_reader.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/json_reader.h"
 #include "funphase/data/dataset.h"
 
 namespace fs = std::filesystem;

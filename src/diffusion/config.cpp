@@ -93,7 +93,8 @@ void DiffusionTrainOptions::validate() const {
   if (!(min_snr_gamma > 0)) refuse("min_snr_gamma must be > 0", min_snr_gamma);
   if (timesteps < 1) refuse("timesteps must be >= 1", static_cast<double>(timesteps));
   if (!(beta_min > 0 && beta_min <= beta_max && beta_max < 1)) {
-    refuse("beta_min and beta_max must satisfy 0 < beta_min <= beta_max < 1", beta_min);
+    throw Error("diffusion training options: beta_min and beta_max must satisfy 0 < beta_min <= beta_max < 1 (got " +
+                format_text("%g and %g", beta_min, beta_max) + ")");
   }
   if (checkpoint_every < 0) refuse("checkpoint_every must be >= 0", static_cast<double>(checkpoint_every));
   if (log_every < 0) refuse("log_every must be >= 0", static_cast<double>(log_every));

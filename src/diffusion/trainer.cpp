@@ -8,16 +8,16 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
-#include "funphase/core/json_reader.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/json_reader.h"
 #include "funphase/core/text.h"
 #include "funphase/data/batch.h"
 #include "funphase/diffusion/schedule.h"
 #include "funphase/train/schedule.h"
 #include "funphase/train/step_driver.h"
-#include "funphase/train/training_loop.h"
 #include "funphase/train/trainer.h"
+#include "funphase/train/training_loop.h"
 #include "state.h"
 
 namespace funphase::diffusion {
@@ -278,7 +278,16 @@ void complete_config(DiffusionRunConfig& config, const train::TrainedModel& ae, 
 DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedModel& ae,
                                      const data::MotionDataset& dataset, const fs::path& dir, torch::Device device,
                                      bool resume, const train::Reporting& reporting) {
+  const std::vector<std::string> trained_classes = config.classes;
   complete_config(config, ae, dataset);
+  // The class indices the checkpoint learned are the run's vocabulary: a
+  // resume on data whose labels changed (a style renamed) must not remap them.
+  if (resume && config.classes != trained_classes) {
+    std::string names;
+    for (const auto& name : trained_classes) names += (names.empty() ? "" : ", ") + name;
+    throw Error("the data's '" + config.diffusion.train.label_kind + "' labels are not the " +
+                std::to_string(trained_classes.size()) + " the run trained on (" + names + "); resume on the run's data");
+  }
   const auto& train_refs = dataset.windows(data::Split::Train);
   auto& opt = config.diffusion.train;
   const auto& mc = config.diffusion.model;

@@ -11,13 +11,13 @@ torch::Tensor interpolate_frames(const torch::Tensor& values, const torch::Tenso
                   times.size(1) == values.size(1) && times.size(1) >= 1 && at.dim() == 1,
               "interpolate_frames: values [B,T,...], times [B,T] (T >= 1) and at [N] expected");
   const int64_t batch = values.size(0), frames = values.size(1), samples = at.size(0);
-  torch::Tensor query = at.to(times.dtype()).unsqueeze(0).expand({batch, samples}).contiguous();  // [B,N]
+  torch::Tensor query = at.detach().to(times.dtype()).unsqueeze(0).expand({batch, samples}).contiguous();  // [B,N]
   if (frames == 1) {
     std::vector<int64_t> shape = values.sizes().vec();
     shape[1] = samples;
     return values.expand(shape);
   }
-  torch::Tensor sorted = times.contiguous();
+  torch::Tensor sorted = times.detach().contiguous();
   // hi: the first frame at or after the sample, kept within [1, T-1] so that
   // samples outside the frames use the end pair (and are clamped below).
   torch::Tensor hi = torch::searchsorted(sorted, query).clamp(1, frames - 1);  // [B,N]

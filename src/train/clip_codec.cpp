@@ -182,6 +182,11 @@ data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion
                 std::to_string(fps) + " fps gives over " + std::to_string(data::kMaxResampledFrames) + " frames");
   }
   const int64_t out_frames = static_cast<int64_t>(out_span) + 1;
+  // The blend holds out_frames x joints poses: bounded as a resample is.
+  if (out_frames > data::kMaxResampledJointFrames / static_cast<int64_t>(decoded.size())) {
+    throw Error("decoding " + std::to_string(out_frames) + " frames of " + std::to_string(decoded.size()) +
+                " joints is over the limit of " + std::to_string(data::kMaxResampledJointFrames) + " joint-frames");
+  }
   const double span = (code.window_frames - 1) / code.fps;
   const double edge = 1.0 / code.fps;  // keeps window edges at a small, non-zero weight
 
@@ -195,7 +200,11 @@ data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion
     const double t0 = w.start_frame / code.fps;
     std::vector<int64_t> frames;
     std::vector<float> local;
-    for (int64_t k = 0; k < out_frames; ++k) {
+    // Only the output frames this window covers (not a scan of all of them
+    // per window): k / fps within [t0, t0 + span], 1e-9 s either side.
+    const auto first_k = std::max<int64_t>(0, static_cast<int64_t>(std::floor((t0 - 1e-9) * fps)));
+    const auto last_k = std::min<int64_t>(out_frames - 1, static_cast<int64_t>(std::ceil((t0 + span + 1e-9) * fps)));
+    for (int64_t k = first_k; k <= last_k; ++k) {
       const double u = k / fps - t0;
       if (u >= -1e-9 && u <= span + 1e-9) {
         frames.push_back(k);
@@ -304,12 +313,18 @@ json clip_code_to_json(const ClipCode& code, const torch::Tensor& manifold) {
 
 ClipCode clip_code_from_json(const json& j, const std::string& source) {
   ClipCode code;
+  // Counts must be integers: 8.9 is refused, not cut to 8.
+  auto integer = [&source](const json& object, const char* key) {
+    const json& v = object.at(key);
+    if (!v.is_number_integer()) throw InputError(source, 0, std::string("'") + key + "' must be an integer, got " + v.dump());
+    return v.get<int64_t>();
+  };
   try {
     if (j.value("format", "") != "funphase-phases") throw InputError(source, 0, "not a funphase phases file");
     code.fps = j.at("fps").get<double>();
-    code.frames = j.at("frames").get<int64_t>();
-    code.window_frames = j.at("window_frames").get<int64_t>();
-    code.skeleton = j.at("skeleton").get<int64_t>();
+    code.frames = integer(j, "frames");
+    code.window_frames = integer(j, "window_frames");
+    code.skeleton = integer(j, "skeleton");
     // The same bounds a BVH file gets (a frame time of at most 10 s, at most
     // kMaxResampledFrames frames): a phases file from elsewhere must not ask
     // decode for more frames than a resample may make.
@@ -324,7 +339,7 @@ ClipCode clip_code_from_json(const json& j, const std::string& source) {
     size_t channels = 0;
     for (const auto& w : j.at("windows")) {
       WindowCode wc;
-      wc.start_frame = w.at("start_frame").get<int64_t>();
+      wc.start_frame = integer(w, "start_frame");
       wc.yaw = w.at("yaw").get<double>();
       wc.origin_x = w.at("origin_x").get<double>();
       wc.origin_z = w.at("origin_z").get<double>();

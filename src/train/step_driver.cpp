@@ -186,6 +186,11 @@ int64_t open_run_state(const DriverOptions& o, torch::nn::Module& model, torch::
     return 0;
   }
   const int64_t step = load_checkpoint(o.checkpoint, model, &optimizer, device, o.model_config);
+  if (step > o.steps) {
+    throw Error(o.checkpoint.string() + " is at step " + std::to_string(step) + ", past the " +
+                std::to_string(o.steps) + " steps asked for (--steps on --resume must be at least " +
+                std::to_string(step) + ")");
+  }
   if (!o.log.empty() && writer) truncate_log(o.log, step);
   return step;
 }

@@ -52,6 +52,12 @@ cli_test(train_resume 0 "trained 5 steps.*--steps 25 on resume: the run now ends
   SETUP cli_run_resumed REQUIRES "cli_run;cli_refused"
   COMMAND train --out ${OUT}/run --resume --steps 25)
 json_check(train_resume_records_steps ${OUT}/run/config.json "train|steps" 25 REQUIRES cli_run_resumed)
+# --steps below the checkpoint's step is refused (the notice line comes
+# first, so this checks the message, not a one-line stderr).
+add_test(NAME cli_train_resume_before_the_checkpoint
+  COMMAND ${CMAKE_COMMAND} "-DCOMMAND=${FP}|train|--out|${OUT}/run|--resume|--steps|10" -DEXPECT_RC=1
+          "-DEXPECT_REGEX=checkpoint.pt is at step 25, past the 10 steps asked for" -P ${CHECK})
+set_tests_properties(cli_train_resume_before_the_checkpoint PROPERTIES LABELS cli FIXTURES_REQUIRED cli_run_resumed)
 # Data-parallel training on this machine: two ranks over c10d Gloo
 # (runtime/process_group.h), resumed, then read by a single process; a
 # command that does not train refuses --nproc.

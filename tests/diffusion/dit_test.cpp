@@ -101,7 +101,7 @@ TEST(DiffusionTrainOptions, EveryPresetIsValidAndEachBadValueIsNamed) {
             "diffusion training options: context_drop must be in [0, 1] (got 1.5)");
   EXPECT_EQ(message([](auto& o) { o.ema_decay = 1.0; }), "diffusion training options: ema_decay must be in [0, 1) (got 1)");
   EXPECT_EQ(message([](auto& o) { o.beta_max = 2.0; }),
-            "diffusion training options: beta_min and beta_max must satisfy 0 < beta_min <= beta_max < 1 (got 0.0001)");
+            "diffusion training options: beta_min and beta_max must satisfy 0 < beta_min <= beta_max < 1 (got 0.0001 and 2)");
   EXPECT_EQ(message([](auto& o) { o.lr = -1; }), "diffusion training options: lr must be a positive number (got -1)");
 }
 

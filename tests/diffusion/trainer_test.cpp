@@ -164,6 +164,11 @@ TEST_F(DiffusionRunTest, ResumesExactly) {
   train_diffusion(diffusion_config(*root_ / "ae", 3), ae, dataset, dir, torch::kCPU, false);
   auto config = load_diffusion_run_config(dir);
   config.diffusion.train.steps = 6;
+  // A vocabulary other than the data's (a style renamed since) is refused:
+  // resuming would remap the class indices the checkpoint learned.
+  auto renamed = config;
+  renamed.classes.front() = "trot";
+  EXPECT_THROW(train_diffusion(renamed, ae, dataset, dir, torch::kCPU, true), Error);
   auto result = train_diffusion(config, ae, dataset, dir, torch::kCPU, true);
   EXPECT_EQ(result.first_step, 3);
   EXPECT_EQ(result.steps_done, 3);

@@ -98,7 +98,8 @@ TEST_F(TrainedTinyModel, PhasesJsonRoundTripDecodesIdentically) {
   // Bounds on what a phases file may ask for (each alone on a good file):
   // decode would otherwise allocate frames / fps · out_fps frames.
   for (const auto& [key, value] : std::vector<std::pair<std::string, nlohmann::json>>{
-           {"frames", int64_t{1} << 40}, {"fps", 1e-300}, {"fps", std::nan("")}, {"window_frames", 0}}) {
+           {"frames", int64_t{1} << 40}, {"frames", 30.5}, {"fps", 1e-300}, {"fps", std::nan("")},
+           {"window_frames", 0}}) {
     auto bad = json;
     bad[key] = value;
     EXPECT_THROW(clip_code_from_json(bad, "phases.json"), InputError) << key << " = " << value;

@@ -8,9 +8,11 @@
 //   at [N] (seconds, any order)  ->  [B,N,...]
 //
 // Exact for values linear in time between frames; at a frame's own time it
-// returns that frame. Gradients flow to `values`, not to the times. Only
-// time differences enter, so moving every time and every `at` by the same
-// Δ changes nothing (the reader's shift-equivariance is kept).
+// returns that frame. Gradients flow to `values`, not to the times (they are
+// detached). Only time differences enter, so moving every time and every
+// `at` by the same Δ changes nothing (the reader's shift-equivariance is
+// kept). Times that do not increase are not checked (the callers' frames
+// are sorted) and give meaningless weights.
 #pragma once
 
 #include <torch/types.h>
