@@ -61,7 +61,7 @@ TEST(Config, BadFilesNameFileAndKey) {
 }
 
 TEST(Config, PresetsLoadAndRoundTrip) {
-  for (const char* name : {"tiny", "small", "small_function_ae", "paper"}) {
+  for (const char* name : {"tiny", "small", "small_function_ae", "small_frames", "paper"}) {
     FunPhaseConfig config = load_preset(name);
     EXPECT_EQ(config.preset, name);
     nlohmann::json json = config;
@@ -69,6 +69,13 @@ TEST(Config, PresetsLoadAndRoundTrip) {
     EXPECT_EQ(nlohmann::json(again), json) << name;
   }
   EXPECT_FALSE(load_preset("small_function_ae").use_phase);
+  // small_frames: the small preset with the frame reader and its options.
+  const FunPhaseConfig frames = load_preset("small_frames");
+  EXPECT_TRUE(frames.latent_from_frames && frames.frame_interpolation && frames.latent_at_query_time);
+  FunPhaseConfig as_small = frames;
+  as_small.preset = "small";
+  as_small.latent_from_frames = as_small.frame_interpolation = as_small.latent_at_query_time = false;
+  EXPECT_EQ(nlohmann::json(as_small), nlohmann::json(load_preset("small")));
   FunPhaseConfig trend = load_preset("tiny");
   trend.root_trend = !trend.root_trend;
   trend.root_velocity_input = !trend.root_velocity_input;

@@ -179,7 +179,7 @@ TEST(FunPhase, SaveLoadReproducesOutputsExactly) {
 }
 
 TEST(FunPhase, PresetParameterCounts) {
-  for (const char* name : {"tiny", "small", "small_function_ae", "paper"}) {
+  for (const char* name : {"tiny", "small", "small_function_ae", "small_frames", "paper"}) {
     FunPhase model(load_preset(name));
     std::cout << "[params] " << name << " " << model->parameter_count() << "\n";
     if (std::string(name) == "paper") {
