@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <thread>
 
@@ -71,6 +72,29 @@ TEST(ClipCodec, EncodeDecodeIsExact) {
   std::string bytes = data::encode_clips(clips);
   EXPECT_THROW(data::decode_clips(bytes.substr(0, bytes.size() - 3)), Error);
   EXPECT_THROW(data::decode_clips(bytes + "x"), Error);
+}
+
+TEST(ClipCodec, AHugeValueAtAnyPlaceIsAnErrorNotAnAllocation) {
+  // What a checksum cannot catch (a payload written corrupt, or forged): a
+  // count or length anywhere claiming far more than the payload holds.
+  // Every 8-byte slot in turn is set to 2^62; decoding must either succeed
+  // (the slot held a value, not a count) or throw funphase::Error, never
+  // allocate for the claim (std::bad_alloc) or read past the end.
+  const std::string bytes = data::encode_clips({walking_clip("a", 5, 3, 0.2, 1.0), walking_clip("b", 4, 3, 0.1, 1.0)});
+  int refused = 0;
+  for (size_t at = 0; at + 8 <= bytes.size(); at += 8) {
+    std::string bad = bytes;
+    const uint64_t huge = uint64_t{1} << 62;
+    std::memcpy(bad.data() + at, &huge, sizeof huge);
+    try {
+      (void)data::decode_clips(bad);
+    } catch (const Error&) {
+      ++refused;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "byte " << at << ": " << e.what();
+    }
+  }
+  EXPECT_GT(refused, 0);
 }
 
 TEST(ClipCache, SecondLoadComesFromTheCacheAndEqualsAFreshParse) {
