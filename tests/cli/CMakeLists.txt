@@ -45,6 +45,13 @@ cli_test(train 0 "trained 20 steps" SETUP cli_run REQUIRES cli_clean
 cli_test(train_refuses_to_overwrite 1 "already holds a trained autoencoder run" SETUP cli_refused REQUIRES cli_run
   COMMAND train --config tiny --data synthetic --out ${OUT}/run)
 cli_test(train_unknown_preset 1 "huge" COMMAND train --config huge --data synthetic --out ${OUT}/never)
+# The small_frames preset (frame reader with frame_interpolation) trains from
+# the CLI and its run encodes a clip from keyframes only (in-betweening input).
+cli_test(train_small_frames 0 "trained 3 steps" SETUP cli_run_frames REQUIRES cli_clean
+  COMMAND train --config small_frames --data synthetic --out ${OUT}/run_frames --fps 30 --window 30 --stride 10
+          --steps 3 --batch-size 4 --val-every 3 --checkpoint-every 3)
+cli_test(inbetween_small_frames 0 "wrote [^ ]*jog_frames_inbetween.bvh \\(90 frames at 30 fps\\)" REQUIRES "cli_run_frames;cli_input"
+  COMMAND inbetween ${OUT}/run_frames ${OUT}/jog.bvh --keyframe-every 10 --out ${OUT}/jog_frames_inbetween.bvh)
 # The diffusion and controller runs are built on the run as resumed here: they
 # record its checkpoint's fingerprint and refuse it once it changes.
 # stdout (the result) comes before stderr (the notice) in what cli_test matches.
