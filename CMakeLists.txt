@@ -29,28 +29,38 @@ set(FUNPHASE_UNITY_BATCH 0 CACHE STRING "Source files per unity batch (0: one ba
 # must see the same optimization macros (cmake/funphase.cmake).
 set(FUNPHASE_TEST_OPTIMIZATION "-O1" CACHE STRING "Optimization flag for the test binaries in a Release build (empty: the build type's)")
 
-# LibTorch: Debian's libtorch-dev 1.13 by default. Against a PyTorch 2.x
-# wheel: -DFUNPHASE_TORCH_WHEEL=<its torch package folder> (cmake/torch_wheel.cmake
-# says why not its CMake config); `make test-torch2` does it all.
-set(FUNPHASE_TORCH_WHEEL "" CACHE PATH "torch package folder of a PyTorch wheel to build against")
-if(FUNPHASE_TORCH_WHEEL)
-  include(cmake/torch_wheel.cmake)
-else()
-  find_package(Torch REQUIRED)
-endif()
-# Newer LibTorch headers stop at "#error C++20 or later ... is required";
-# take the standard the LibTorch found asks for (1.13: C++17).
-foreach(dir ${TORCH_INCLUDE_DIRS} "${FUNPHASE_TORCH_WHEEL}/include")
-  if(EXISTS "${dir}/ATen/ATen.h")
-    file(STRINGS "${dir}/ATen/ATen.h" _needs_cxx20 REGEX "C\\+\\+20 or later")
-    if(_needs_cxx20)
-      set(CMAKE_CXX_STANDARD 20)
-    endif()
+# OFF: only the torch-free base (core, io: errors, atomic files, JSON
+# reading, BVH read/write) and its tests, configured and built on a machine
+# without LibTorch (`make test-base`); no CLI, no benchmarks.
+option(FUNPHASE_TORCH "Build the LibTorch modules, the CLI and their tests (OFF: the torch-free base alone)" ON)
+if(FUNPHASE_TORCH)
+  # LibTorch: Debian's libtorch-dev 1.13 by default. Against a PyTorch 2.x
+  # wheel: -DFUNPHASE_TORCH_WHEEL=<its torch package folder> (cmake/torch_wheel.cmake
+  # says why not its CMake config); `make test-torch2` does it all.
+  set(FUNPHASE_TORCH_WHEEL "" CACHE PATH "torch package folder of a PyTorch wheel to build against")
+  if(FUNPHASE_TORCH_WHEEL)
+    include(cmake/torch_wheel.cmake)
+  else()
+    find_package(Torch REQUIRED)
   endif()
-endforeach()
-message(STATUS "funphase: LibTorch ${Torch_VERSION}, C++${CMAKE_CXX_STANDARD}")
+  # Newer LibTorch headers stop at "#error C++20 or later ... is required";
+  # take the standard the LibTorch found asks for (1.13: C++17).
+  foreach(dir ${TORCH_INCLUDE_DIRS} "${FUNPHASE_TORCH_WHEEL}/include")
+    if(EXISTS "${dir}/ATen/ATen.h")
+      file(STRINGS "${dir}/ATen/ATen.h" _needs_cxx20 REGEX "C\\+\\+20 or later")
+      if(_needs_cxx20)
+        set(CMAKE_CXX_STANDARD 20)
+      endif()
+    endif()
+  endforeach()
+  message(STATUS "funphase: LibTorch ${Torch_VERSION}, C++${CMAKE_CXX_STANDARD}")
+else()
+  message(STATUS "funphase: the torch-free base only (core, io), C++${CMAKE_CXX_STANDARD}")
+endif()
 find_package(nlohmann_json 3 REQUIRED)
-find_package(CLI11 REQUIRED)
+if(FUNPHASE_TORCH)
+  find_package(CLI11 REQUIRED)
+endif()
 find_package(Threads REQUIRED)
 
 include(cmake/funphase.cmake)
@@ -58,7 +68,9 @@ include(cmake/funphase.cmake)
 # The library is one static archive per module, in dependency order
 # (see docs/architecture.md): a module only links the ones before it.
 add_subdirectory(src)
-add_subdirectory(apps/funphase)
+if(FUNPHASE_TORCH)
+  add_subdirectory(apps/funphase)
+endif()
 
 if(FUNPHASE_BUILD_TESTS)
   find_package(GTest REQUIRED)
@@ -67,11 +79,11 @@ if(FUNPHASE_BUILD_TESTS)
 endif()
 # The benchmarks are not part of the default build: `make bench` builds the
 # target funphase_bench (see bench/CMakeLists.txt).
-if(FUNPHASE_BUILD_BENCH)
+if(FUNPHASE_BUILD_BENCH AND FUNPHASE_TORCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 else()
   add_custom_target(funphase_bench
-    COMMAND ${CMAKE_COMMAND} -E echo "benchmarks are off in this build folder (FUNPHASE_BUILD_BENCH=OFF)"
+    COMMAND ${CMAKE_COMMAND} -E echo "benchmarks are off in this build folder (FUNPHASE_BUILD_BENCH=OFF or FUNPHASE_TORCH=OFF)"
     COMMAND ${CMAKE_COMMAND} -E false)
 endif()

@@ -5,7 +5,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all setup configure build test test-fast test-torch2 bench fuzz demo clean
+.PHONY: all setup configure build test test-fast test-base test-torch2 bench fuzz demo clean
 
 all: build
 
@@ -32,6 +32,13 @@ test: build
 # Everything but the tests labelled "slow".
 test-fast: build
 	cd $(BUILD) && ctest --output-on-failure -j$(JOBS) -LE slow
+
+# The torch-free base (core, io) alone, in its own tree configured with
+# LibTorch unfindable; checks that none of its objects includes a LibTorch
+# header (docs/building.md).
+BASE_BUILD ?= build-base
+test-base: setup
+	JOBS=$(JOBS) GENERATOR="$(GENERATOR)" scripts/test-base.sh $(BASE_BUILD)
 
 # The same suite against the current PyTorch 2.x wheel (PyPI, into a venv
 # under the build folder), in a second tree: docs/building.md.

@@ -2,10 +2,20 @@
 
 # Torch's headers are heavy (about 20 s per translation unit): every target
 # reuses one precompiled header built from src/pch.h.
-add_library(funphase_pch OBJECT ${PROJECT_SOURCE_DIR}/src/pch.cpp)
-target_link_libraries(funphase_pch PUBLIC ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
-target_include_directories(funphase_pch PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_precompile_headers(funphase_pch PRIVATE ${PROJECT_SOURCE_DIR}/src/pch.h)
+if(FUNPHASE_TORCH)
+  add_library(funphase_pch OBJECT ${PROJECT_SOURCE_DIR}/src/pch.cpp)
+  target_link_libraries(funphase_pch PUBLIC ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
+  target_include_directories(funphase_pch PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_precompile_headers(funphase_pch PRIVATE ${PROJECT_SOURCE_DIR}/src/pch.h)
+endif()
+
+# The modules in dependency order (docs/architecture.md); src/ and tests/
+# add a folder per module. Without LibTorch, the torch-free base alone.
+if(FUNPHASE_TORCH)
+  set(FUNPHASE_MODULES core io runtime motion data nn train diffusion eval viz control)
+else()
+  set(FUNPHASE_MODULES core io)
+endif()
 
 # funphase_target_settings(TARGET [NO_TORCH]): warnings, the torch PCH and
 # the unity batches. NO_TORCH targets (the torch-free base: core, io and their
@@ -23,6 +33,9 @@ function(funphase_target_settings target)
   endif()
   if(FUNPHASE_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  if(NOT ARG_NO_TORCH AND NOT FUNPHASE_TORCH)
+    message(FATAL_ERROR "${target} needs LibTorch, and this tree is configured with FUNPHASE_TORCH=OFF")
   endif()
   if(ARG_NO_TORCH)
     separate_arguments(torch_abi_flags UNIX_COMMAND "${TORCH_CXX_FLAGS}")

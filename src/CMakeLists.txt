@@ -1,6 +1,6 @@
-# Modules in dependency order; each src/<module>/CMakeLists.txt declares its
-# library with funphase_add_module().
-foreach(module core io runtime motion data nn train diffusion eval viz control)
+# Modules in dependency order (FUNPHASE_MODULES, cmake/funphase.cmake); each
+# src/<module>/CMakeLists.txt declares its library with funphase_add_module().
+foreach(module ${FUNPHASE_MODULES})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
