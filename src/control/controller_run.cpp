@@ -14,6 +14,7 @@
 #include "funphase/runtime/tensor_values.h"
 #include "funphase/train/checkpoint.h"
 #include "funphase/train/run.h"
+#include "funphase/train/same_statistics.h"
 #include "funphase/train/schedule.h"
 #include "funphase/train/step_driver.h"
 #include "funphase/train/training_loop.h"
@@ -94,6 +95,21 @@ void save_start_states(const fs::path& path, const std::map<std::string, StartSt
                     {"phase", s.phase.defined() ? json(to_doubles(s.phase)) : json(nullptr)}};
   }
   write_text_atomically(path, sj.dump() + "\n");
+}
+
+// A resume must train on the clips the run started on: their feature
+// statistics, recomputed, against those the checkpoint holds.
+void check_same_features(const std::string& checkpoint, const ControllerNetImpl& net,
+                         const std::vector<torch::Tensor>& fresh) {
+  train::check_same_statistics(checkpoint,
+                               {{"input_mean", net.input_mean, fresh[0]},
+                                {"input_std", net.input_std, fresh[1]},
+                                {"gating_mean", net.gating_mean, fresh[2]},
+                                {"gating_std", net.gating_std, fresh[3]},
+                                {"output_mean", net.output_mean, fresh[4]},
+                                {"output_std", net.output_std, fresh[5]}},
+                               "the clips' features differ from those this run started on (clips changed, added "
+                               "or removed); resume on the run's data, or start a new run");
 }
 
 }  // namespace
@@ -282,8 +298,10 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   fs::create_directories(dir);
   torch::manual_seed(opt.seed);
   ControllerNet net(cfg.net);
-  net->set_statistics(train_m.input.mean(0), train_m.input.std(0, false), train_m.gating.mean(0),
-                      train_m.gating.std(0, false), train_m.output.mean(0), train_m.output.std(0, false));
+  const std::vector<torch::Tensor> fresh = {train_m.input.mean(0),  train_m.input.std(0, false),
+                                            train_m.gating.mean(0), train_m.gating.std(0, false),
+                                            train_m.output.mean(0), train_m.output.std(0, false)};
+  net->set_statistics(fresh[0], fresh[1], fresh[2], fresh[3], fresh[4], fresh[5]);
   torch::optim::AdamW optimizer(net->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
   train::DriverOptions driver = train::driver_options_for(opt, opt.val_every, "train-controller", "controller training",
@@ -291,6 +309,7 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   driver.reporting = reporting;
   driver.model_config = cfg.net;
   const int64_t first_step = train::open_run_state(driver, *net, optimizer, torch::kCPU, resume);
+  if (resume) check_same_features(driver.checkpoint.string(), *net, fresh);
   const bool writer = train::writes_run_files(driver);
   // On resume too: a resumed run records an extended step count.
   if (writer) save_controller_run_info(dir, info);

@@ -14,6 +14,7 @@
 #include "funphase/core/text.h"
 #include "funphase/data/batch.h"
 #include "funphase/diffusion/schedule.h"
+#include "funphase/train/same_statistics.h"
 #include "funphase/train/schedule.h"
 #include "funphase/train/step_driver.h"
 #include "funphase/train/trainer.h"
@@ -255,6 +256,17 @@ torch::Tensor encode_window_tokens(train::TrainedModel& ae, const data::MotionDa
 
 namespace {
 
+// The statistics the run saved when it started, after checking that the
+// windows of this resume encode to the same ones.
+LatentStats saved_latent_stats_for(const fs::path& dir, const LatentStats& now) {
+  LatentStats saved = load_latent_stats(dir);
+  train::check_same_statistics(
+      (dir / "latent_stats.json").string(), {{"mean", saved.mean, now.mean}, {"std", saved.std, now.std}},
+      "the training windows encode to other latents than when this run started (its clips or its autoencoder "
+      "changed); resume on the run's data, or start a new run");
+  return saved;
+}
+
 // Checks the training options and fills what the autoencoder and the data
 // decide: tokens (channels), token size, the class vocabulary.
 void complete_config(DiffusionRunConfig& config, const train::TrainedModel& ae, const data::MotionDataset& dataset) {
@@ -297,7 +309,8 @@ DiffusionTrainResult train_diffusion(DiffusionRunConfig config, train::TrainedMo
 
   reporting.say(format_text("encoding %zu train windows with %s", train_refs.size(), ae.dir.string().c_str()));
   auto raw = encode_window_tokens(ae, dataset, train_refs, transform);
-  LatentStats stats = resume ? load_latent_stats(dir) : LatentStats::compute(raw);
+  LatentStats stats = LatentStats::compute(raw);
+  if (resume) stats = saved_latent_stats_for(dir, stats);
   auto z_all = stats.standardize(raw);  // [n, C, D] CPU
 
   torch::manual_seed(opt.seed);

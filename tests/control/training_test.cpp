@@ -131,6 +131,18 @@ TEST(ControllerTraining, ResumeIsExact) {
   train_controller(first, clips, split, false);
   auto resumed = load_controller_run_info(split);
   resumed.config.train.steps = 20;
+  // On other clips (one training clip gone) the features' statistics differ
+  // from the checkpoint's: refused, and the run is left as it was.
+  auto fewer = clips;
+  fewer.erase(fewer.begin());
+  try {
+    train_controller(resumed, fewer, split, true);
+    ADD_FAILURE() << "a resume on other clips was accepted";
+  } catch (const funphase::Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("checkpoint.pt: the clips' features differ"), std::string::npos) << what;
+  }
+  EXPECT_EQ(load_controller_run_info(split).config.train.steps, 10);
   auto r = train_controller(resumed, clips, split, true);
   EXPECT_EQ(r.first_step, 10);
   EXPECT_EQ(r.steps_done, 10);

@@ -169,6 +169,18 @@ TEST_F(DiffusionRunTest, ResumesExactly) {
   auto renamed = config;
   renamed.classes.front() = "trot";
   EXPECT_THROW(train_diffusion(renamed, ae, dataset, dir, torch::kCPU, true), Error);
+  // Other clips (one gone) encode to other latents: refused, naming the
+  // statistics file, before anything in the run is written.
+  auto fewer = clips();
+  fewer.erase(fewer.begin());
+  data::MotionDataset other(std::move(fewer), ae.meta.options, &ae.meta);
+  try {
+    train_diffusion(config, ae, other, dir, torch::kCPU, true);
+    ADD_FAILURE() << "a resume on other clips was accepted";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("latent_stats.json: the training windows encode to other latents"), std::string::npos) << what;
+  }
   auto result = train_diffusion(config, ae, dataset, dir, torch::kCPU, true);
   EXPECT_EQ(result.first_step, 3);
   EXPECT_EQ(result.steps_done, 3);
