@@ -89,6 +89,19 @@ std::string config_differences(const nlohmann::json& stored, const nlohmann::jso
   return out.empty() ? stored.dump() + " in the checkpoint, " + now.dump() + " now" : out;
 }
 
+// archive.save_to(stream) on a stream that fails (a full disk) throws from
+// inside LibTorch's zip writer, whose destructor then writes the end of the
+// file, fails again and throws out of a destructor: std::terminate, and the
+// temporary file is left behind (measured with a file-size limit). So LibTorch
+// is told every byte was taken; the stream keeps its failure, which
+// write_file_atomically reports once the archive is done.
+void save_archive(torch::serialize::OutputArchive& archive, std::ostream& out) {
+  archive.save_to([&out](const void* data, size_t size) -> size_t {
+    if (out) out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
+    return size;
+  });
+}
+
 }  // namespace
 
 void save_checkpoint(const std::filesystem::path& path, torch::nn::Module& model,
@@ -123,7 +136,7 @@ void save_checkpoint(const std::filesystem::path& path, torch::nn::Module& model
     }
   };
   write_file_atomically(
-      path, [&](std::ostream& out) { archive.save_to(out); }, verify);
+      path, [&](std::ostream& out) { save_archive(archive, out); }, verify);
 }
 
 std::filesystem::path weights_path(const std::filesystem::path& checkpoint) {

@@ -56,3 +56,9 @@ fault_test(lr_overflow 1 "training diverged at step [0-9]+"
   COMMAND --threads 1 train --config tiny --data synthetic --fps 30 --window 30 --steps 40 --batch-size 8
           --lr 1e30 --warmup 0 --checkpoint-every 5 --out ${WORK}/lr_overflow)
 set_tests_properties(faults_lr_overflow PROPERTIES FIXTURES_REQUIRED faults_clean)
+
+# A full disk at a checkpoint and a diverged run: each a clear error, the
+# checkpoint before it intact bit for bit, the run resumable.
+add_test(NAME faults_checkpoint_survives
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint_survives.sh ${FP} ${DIGEST} ${WORK}/survives)
+set_tests_properties(faults_checkpoint_survives PROPERTIES LABELS faults TIMEOUT 300)
