@@ -298,10 +298,12 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   fs::create_directories(dir);
   torch::manual_seed(opt.seed);
   ControllerNet net(cfg.net);
-  const std::vector<torch::Tensor> fresh = {train_m.input.mean(0),  train_m.input.std(0, false),
-                                            train_m.gating.mean(0), train_m.gating.std(0, false),
-                                            train_m.output.mean(0), train_m.output.std(0, false)};
-  net->set_statistics(fresh[0], fresh[1], fresh[2], fresh[3], fresh[4], fresh[5]);
+  net->set_statistics(train_m.input.mean(0), train_m.input.std(0, false), train_m.gating.mean(0),
+                      train_m.gating.std(0, false), train_m.output.mean(0), train_m.output.std(0, false));
+  // As stored (stds floored), so that a resume compares like with like.
+  const std::vector<torch::Tensor> fresh = {net->input_mean.clone(),  net->input_std.clone(),
+                                            net->gating_mean.clone(), net->gating_std.clone(),
+                                            net->output_mean.clone(), net->output_std.clone()};
   torch::optim::AdamW optimizer(net->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
   train::DriverOptions driver = train::driver_options_for(opt, opt.val_every, "train-controller", "controller training",

@@ -7,12 +7,22 @@
 
 namespace funphase::train {
 
+namespace {
+
+std::string shape_text(const torch::Tensor& t) {
+  std::string out;
+  for (int64_t size : t.sizes()) out += (out.empty() ? "" : " x ") + std::to_string(size);
+  return out.empty() ? "a scalar" : out;
+}
+
+}  // namespace
+
 void check_same_statistics(const std::string& where, const std::vector<SavedStatistic>& statistics,
                            const std::string& advice) {
   for (const SavedStatistic& s : statistics) {
     if (!s.saved.sizes().equals(s.now.sizes())) {
-      throw Error(where + ": " + advice + " (" + s.name + " has " + std::to_string(s.now.numel()) +
-                  " values now, " + std::to_string(s.saved.numel()) + " when the run started)");
+      throw Error(where + ": " + advice + " (" + s.name + " is " + shape_text(s.now) + " now, " + shape_text(s.saved) +
+                  " when the run started)");
     }
     if (s.saved.numel() == 0) continue;
     const auto saved = s.saved.to(torch::kCPU, torch::kFloat64).reshape({-1});

@@ -154,6 +154,24 @@ TEST(ControllerTraining, ResumeIsExact) {
   EXPECT_TRUE(torch::equal(a.net->output_std, b.net->output_std));
 }
 
+// Statistics far below 1 (a skeleton in metres, not cm): the resume compares
+// what the checkpoint stored (each std floored at 1e-3, constant features
+// included) with the same floored values, so unchanged data resumes.
+TEST(ControllerTraining, ResumesOnUnchangedDataAtAnyScale) {
+  auto clips = walk_clips(false);
+  for (auto& c : clips) {
+    c.clip.root_positions = c.clip.root_positions * 0.01;
+    for (auto& offset : c.clip.skeleton.offsets)
+      for (double& v : offset) v *= 0.01;
+  }
+  auto dir = funphase::testing::temp_dir("controller_metres");
+  auto info = tiny_info(PhaseSource::None, 5);
+  train_controller(info, clips, dir, false);
+  auto resumed = load_controller_run_info(dir);
+  resumed.config.train.steps = 10;
+  EXPECT_EQ(train_controller(resumed, clips, dir, true).first_step, 5);
+}
+
 TEST(ControllerTraining, RejectsMismatchedPhaseTracks) {
   auto clips = walk_clips(true);
   clips[1].phase = clips[1].phase.slice(0, 0, 10);

@@ -45,7 +45,9 @@ TEST(SameStatistics, NamesTheFirstElementThatMoved) {
 
 TEST(SameStatistics, RefusesAnotherShapeAndNonFiniteValues) {
   EXPECT_EQ(refusal(torch::zeros({3}), torch::zeros({4})),
-            "run/stats.json: the data changed (mean has 4 values now, 3 when the run started)");
+            "run/stats.json: the data changed (mean is 4 now, 3 when the run started)");
+  EXPECT_EQ(refusal(torch::zeros({2, 4}), torch::zeros({8})),
+            "run/stats.json: the data changed (mean is 8 now, 2 x 4 when the run started)");
   const double nan = std::numeric_limits<double>::quiet_NaN();
   EXPECT_NE(refusal(torch::tensor({1.0, 2.0}), torch::tensor({1.0, nan})).find("mean[1]: saved 2, now nan"),
             std::string::npos);

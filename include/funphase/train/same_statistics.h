@@ -23,6 +23,11 @@ struct SavedStatistic {
 
 // Floating-point noise (another thread count or device computing the same
 // sums) stays far below this share of each statistic's largest magnitude.
+// What moves a statistic less goes unnoticed: one scale per statistic, so a
+// small-magnitude component of it (a 6D rotation beside velocities in cm/s)
+// may move by up to this share of the largest. And a diffusion run without
+// the phase transform, whose raw shift wraps at ±0.5, may see a window near
+// the wrap flip on another device: resume it where it started.
 inline constexpr double kStatisticTolerance = 1e-4;
 
 // Throws funphase::Error when a statistic changed shape or any element moved
