@@ -11,7 +11,9 @@ dir=${1:-build-base}
 jobs=${JOBS:-$(nproc)}
 generator=${GENERATOR:-$(command -v ninja >/dev/null 2>&1 && echo Ninja || echo "Unix Makefiles")}
 
-cmake -S . -B "$dir" -G "$generator" -DCMAKE_BUILD_TYPE=Release \
+# A folder configured before keeps its generator (as the Makefile's do).
+[[ -f "$dir/CMakeCache.txt" ]] && generator_flag=() || generator_flag=(-G "$generator")
+cmake -S . -B "$dir" "${generator_flag[@]}" -DCMAKE_BUILD_TYPE=Release \
   -DFUNPHASE_TORCH=OFF -DCMAKE_DISABLE_FIND_PACKAGE_Torch=ON
 cmake --build "$dir" -j"$jobs"
 (cd "$dir" && ctest --output-on-failure -j"$jobs")
@@ -27,7 +29,10 @@ if [[ -z "$deps" ]]; then
   echo "test-base: no dependency record in $dir: cannot check the headers" >&2
   exit 1
 fi
-torch_headers=$(grep -E '/(ATen|c10|torch|caffe2)/' <<<"$deps" | sort -u || true)
+# The project's own files first out: a checkout under a folder named torch
+# would match.
+source_dir=$(pwd -P)
+torch_headers=$(grep -v -F "$source_dir/" <<<"$deps" | grep -E '/(ATen|c10|torch|caffe2)/' | sort -u || true)
 if [[ -n "$torch_headers" ]]; then
   echo "test-base: the torch-free base includes LibTorch headers:" >&2
   echo "$torch_headers" | head -20 >&2

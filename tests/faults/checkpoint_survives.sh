@@ -35,7 +35,8 @@ limit=$(( $(stat -c %s "$run/checkpoint.pt") / 2048 ))
 (trap '' XFSZ; ulimit -f "$limit"; exec "$fp" --threads 1 train --out "$run" --resume --steps 40) > "$work/full.txt" 2>&1
 rc=$?
 [[ $rc != 0 ]] || fail "the run went on past a checkpoint it could not write"
-grep -q "checkpoint" "$work/full.txt" || fail "the error does not name the checkpoint: $(tail -n 3 "$work/full.txt")"
+grep -q "checkpoint\.pt: write failed" "$work/full.txt" ||
+  fail "the error does not say the checkpoint could not be written: $(tail -n 3 "$work/full.txt")"
 [[ "$("$digest" "$run/checkpoint.pt")" == "$at20" ]] ||
   fail "the step-20 checkpoint changed when the step-30 one could not be written"
 no_temporaries "the failed write"
