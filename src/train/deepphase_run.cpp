@@ -196,38 +196,14 @@ torch::Tensor deepphase_loss(const torch::Tensor& reconstruction, const torch::T
 ReconstructionMetrics evaluate_deepphase(nn::DeepPhase& model, const data::MotionDataset& dataset,
                                          const std::vector<data::WindowRef>& refs, torch::Device device,
                                          int64_t batch_size) {
-  ReconstructionMetrics m;
-  if (refs.empty()) return m;
-  torch::NoGradGuard no_grad;
-  const bool was_training = model->is_training();
-  model->eval();
-  double loss = 0, root = 0;
-  JointErrorSums errors;
-  for (size_t first = 0; first < refs.size(); first += static_cast<size_t>(batch_size)) {
-    std::vector<data::WindowRef> chunk(refs.begin() + static_cast<std::ptrdiff_t>(first),
-                                       refs.begin() + static_cast<std::ptrdiff_t>(std::min(refs.size(), first + batch_size)));
-    auto batch = data::make_batch(dataset, chunk, device);
+  // Scored exactly as FunPhase is (FK of the prediction, the same sums); the
+  // loss is the PAE's own.
+  return score_windows(*model, dataset, refs, LossWeights{}, device, batch_size, [&](const data::Batch& batch) {
     auto x = deepphase_batch_features(batch);
     auto out = model->forward(x);
-    const auto b = static_cast<double>(chunk.size());
-    loss += deepphase_loss(out.reconstruction, x, batch.joint_mask).item<double>() * b;
     auto [rot6d, root_norm] = nn::deepphase_split_features(out.reconstruction);
-    const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
-    // FK of the prediction exactly as the FunPhase evaluation does it.
-    nn::DecodeOutput decoded{rot6d, root_norm};
-    auto li = loss_inputs(batch, decoded, torch::arange(T, torch::kInt64), torch::arange(J, torch::kInt64), dataset);
-    auto terms = funphase_loss(li);
-    errors.add(batch, terms.pred_positions, rot6d);
-    auto root_cm = root_norm * li.root_std + li.root_mean;
-    root += (root_cm - batch.root).norm(2, -1).mean().item<double>() * b;
-    m.windows += static_cast<int64_t>(chunk.size());
-  }
-  m.loss = loss / m.windows;
-  m.position_error_cm = errors.mean_position_cm();
-  m.rotation_error_rad = errors.mean_rotation_rad();
-  m.root_error_cm = root / m.windows;
-  if (was_training) model->train();
-  return m;
+    return BatchDecode{{rot6d, root_norm}, deepphase_loss(out.reconstruction, x, batch.joint_mask)};
+  });
 }
 
 std::string TrainedDeepPhase::label() const { return "DeepPhase-" + std::to_string(config.model.channels) + "C"; }

@@ -293,31 +293,29 @@ void JointErrorSums::add(const data::Batch& batch, const torch::Tensor& pred_pos
   joint_frames += (mask.sum() * batch.times.size(1)).item<double>();
 }
 
-ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::MotionDataset& dataset,
-                                              const std::vector<SkeletonCodes>& skeletons,
-                                              const std::vector<data::WindowRef>& refs, const LossWeights& weights,
-                                              torch::Device device, int64_t batch_size) {
+ReconstructionMetrics score_windows(torch::nn::Module& module, const data::MotionDataset& dataset,
+                                    const std::vector<data::WindowRef>& refs, const LossWeights& weights,
+                                    torch::Device device, int64_t batch_size,
+                                    const std::function<BatchDecode(const data::Batch&)>& decode) {
   ReconstructionMetrics m;
   if (refs.empty()) return m;
   torch::NoGradGuard no_grad;
-  const bool was_training = model->is_training();
-  model->eval();
+  const bool was_training = module.is_training();
+  module.eval();
   double loss = 0, root = 0;
   JointErrorSums errors;
   for (size_t first = 0; first < refs.size(); first += static_cast<size_t>(batch_size)) {
     std::vector<data::WindowRef> chunk(refs.begin() + static_cast<std::ptrdiff_t>(first),
                                        refs.begin() + static_cast<std::ptrdiff_t>(std::min(refs.size(), first + batch_size)));
     auto batch = data::make_batch(dataset, chunk, device);
-    auto input = model_input(batch, skeletons);
+    const BatchDecode out = decode(batch);
     const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
-    auto frames = torch::arange(T, torch::kInt64), joints = torch::arange(J, torch::kInt64);
-    auto out = model->forward(input, {batch.times, input.joint_codes});
-    auto li = loss_inputs(batch, out, frames, joints, dataset);
+    auto li = loss_inputs(batch, out.decoded, torch::arange(T, torch::kInt64), torch::arange(J, torch::kInt64), dataset);
     auto terms = funphase_loss(li, weights);
     const auto b = static_cast<double>(chunk.size());
-    loss += terms.total.item<double>() * b;
-    errors.add(batch, terms.pred_positions, out.rot6d);
-    auto root_cm = out.root * li.root_std + li.root_mean;
+    loss += (out.loss.defined() ? out.loss : terms.total).item<double>() * b;
+    errors.add(batch, terms.pred_positions, out.decoded.rot6d);
+    auto root_cm = out.decoded.root * li.root_std + li.root_mean;
     root += (root_cm - batch.root).norm(2, -1).mean().item<double>() * b;
     m.windows += static_cast<int64_t>(chunk.size());
   }
@@ -325,8 +323,18 @@ ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::M
   m.position_error_cm = errors.mean_position_cm();
   m.rotation_error_rad = errors.mean_rotation_rad();
   m.root_error_cm = root / m.windows;
-  if (was_training) model->train();
+  if (was_training) module.train();
   return m;
+}
+
+ReconstructionMetrics evaluate_reconstruction(nn::FunPhase& model, const data::MotionDataset& dataset,
+                                              const std::vector<SkeletonCodes>& skeletons,
+                                              const std::vector<data::WindowRef>& refs, const LossWeights& weights,
+                                              torch::Device device, int64_t batch_size) {
+  return score_windows(*model, dataset, refs, weights, device, batch_size, [&](const data::Batch& batch) {
+    auto input = model_input(batch, skeletons);
+    return BatchDecode{model->forward(input, {batch.times, input.joint_codes}), {}};
+  });
 }
 
 TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset& dataset, const fs::path& dir,

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include <torch/nn/module.h>
 #include <torch/types.h>
 
 #include "funphase/data/batch.h"
@@ -58,6 +59,25 @@ struct JointErrorSums {
   double mean_position_cm() const { return position_cm / joint_frames; }
   double mean_rotation_rad() const { return rotation_rad / joint_frames; }
 };
+
+// What one batch of windows decodes to, for score_windows: the decode at
+// every frame and joint, root normalised as the model outputs it; and the
+// model's own training objective where it is not FunPhase's loss (DeepPhase's
+// reconstruction MSE), undefined for funphase_loss with the given weights.
+struct BatchDecode {
+  nn::DecodeOutput decoded;
+  torch::Tensor loss;
+};
+
+// The one scoring pass every autoencoder's evaluation shares: the windows of
+// `refs` in batches of `batch_size`, each decoded by `decode`, scored by FK
+// joint positions, local rotations and the root (cm, rad), as means over
+// real joints and frames. `module` is in eval mode, without gradients, for
+// the pass, and is put back in training mode if it was.
+ReconstructionMetrics score_windows(torch::nn::Module& module, const data::MotionDataset& dataset,
+                                    const std::vector<data::WindowRef>& refs, const LossWeights& weights,
+                                    torch::Device device, int64_t batch_size,
+                                    const std::function<BatchDecode(const data::Batch&)>& decode);
 
 // Decodes every window of `refs` at all frames and joints and averages the
 // metrics (batches of `batch_size`).
