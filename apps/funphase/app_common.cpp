@@ -65,8 +65,11 @@ data::Clip read_clip(const std::filesystem::path& file) {
 
 void write_clip(const std::filesystem::path& file, const data::Clip& clip) {
   io::write_bvh(file, data::clip_to_bvh(clip));
-  std::printf("wrote %s (%lld frames at %g fps)\n", file.string().c_str(), static_cast<long long>(clip.num_frames()),
-              clip.fps);
+  // BVH has no place for a name: the skeleton a model decoded on is said here.
+  const std::string& skeleton = clip.skeleton.name;
+  std::printf("wrote %s (%lld frames at %g fps) on %s%s, %lld joints\n", file.string().c_str(),
+              static_cast<long long>(clip.num_frames()), clip.fps, skeleton.empty() ? "an unnamed skeleton" : "skeleton ",
+              skeleton.c_str(), static_cast<long long>(clip.skeleton.num_joints()));
 }
 
 void note_unseen_skeleton(const train::TrainedModel& trained, const data::Clip& clip, const std::string& command) {

@@ -40,7 +40,7 @@ cli_test(train_diffusion_on_skeletons 0 "4 clips from .*truebones_chicken.* as '
   SETUP cli_multi_diff REQUIRES cli_multi
   COMMAND train-diffusion --ae ${OUT}/multi --condition skeleton --out ${OUT}/multi_diff --config tiny --steps 6
           --batch-size 8 --checkpoint-every 6)
-cli_test(generate_on_named_skeleton 0 "wrote [^\n]*truebones_chicken_1\\.bvh \\(30 frames at 30 fps\\)"
+cli_test(generate_on_named_skeleton 0 "wrote [^\n]*truebones_chicken_1\\.bvh \\(30 frames at 30 fps\\) on skeleton truebones_chicken, 40 joints"
   SETUP cli_multi_generated REQUIRES cli_multi_diff
   COMMAND generate ${OUT}/multi_diff --skeleton truebones_chicken --count 2 --steps 4 --out ${OUT}/gen_chicken)
 cli_test(generated_on_named_skeleton_has_its_joints 0 "skeleton: 40 joints, root Bip01_Pelvis"
