@@ -1,5 +1,6 @@
-// BVH writer. Numbers are written as the shorter of two forms: the shortest
-// text that reads back to the exact same double (std::to_chars), or fixed
+// BVH writer. OFFSETs, End Sites and the Frame Time are written as the
+// shortest text that reads back to the exact same double (std::to_chars).
+// Channel values are written as the shorter of two forms: that one, or fixed
 // point with 6 decimals and trailing zeros cut (error <= 5e-7). Values that
 // came from a BVH file with <= 6 decimals therefore come back bit-exact, and
 // computed values cost at most ~11 bytes instead of 17-digit noise.
@@ -53,14 +54,20 @@ void append_number(std::string& out, double v) {
 }
 
 void append_exact(std::string& out, double v) {
+  if (v == 0) {  // also turns -0 into 0
+    out += '0';
+    return;
+  }
   char buffer[32];
   out.append(buffer, static_cast<size_t>(std::to_chars(buffer, buffer + sizeof buffer, v).ptr - buffer));
 }
 
+// OFFSETs and End Sites exactly: they define the skeleton, a file tool must
+// keep them to the bit (`convert`), and a file holds few of them.
 void append_vec3(std::string& out, const motion::Vec3& v) {
   for (int i = 0; i < 3; ++i) {
     out += ' ';
-    append_number(out, v[i]);
+    append_exact(out, v[i]);
   }
 }
 

@@ -109,6 +109,35 @@ TEST(BvhEdit, RefusesBadRatesAndHugeResults) {
   EXPECT_THAT_ERROR(data::resample_bvh(bvh, 30.0, "x.bvh"), "gives 30000000001");
 }
 
+// What `funphase convert IN OUT` does with no options (cut to the whole
+// range, nothing resampled, written, read back), on every BVH file of the
+// shared data: the same joints, names, order, channel layouts, OFFSETs and
+// End Sites, bit for bit, and every channel value within the writer's 5e-7
+// (exact where the file had at most 6 decimals).
+TEST(BvhEdit, ConvertWithNoOptionsKeepsEveryFileOfTheSharedData) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(shared_data())) GTEST_SKIP() << shared_data() << " is not there";
+  const auto out = temp_dir("convert_every_file") / "copy.bvh";
+  int64_t files = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(shared_data())) {
+    if (!entry.is_regular_file() || entry.path().extension() != ".bvh") continue;
+    SCOPED_TRACE(entry.path().string());
+    const io::Bvh bvh = io::read_bvh(entry.path());
+    const io::Bvh cut = data::cut_bvh(bvh, 0, bvh.num_frames, entry.path().string());
+    expect_same_hierarchy(bvh, cut);
+    ASSERT_EQ(cut.values, bvh.values);
+    io::write_bvh(out, cut);
+    const io::Bvh back = io::read_bvh(out);
+    expect_same_hierarchy(bvh, back);
+    ASSERT_EQ(back.values.size(), bvh.values.size());
+    double worst = 0;
+    for (size_t i = 0; i < bvh.values.size(); ++i) worst = std::max(worst, std::fabs(back.values[i] - bvh.values[i]));
+    ASSERT_LE(worst, 5.0001e-7);  // half the 6th decimal, plus the doubles' own rounding
+    ++files;
+  }
+  EXPECT_GE(files, 390);  // 342 Bandai Namco, 42 dog, 3 100STYLE, 4 chicken
+}
+
 TEST(BvhEdit, RealFilesKeepTheirJointsAndComeBackExactly) {
   // Bandai Namco's static joint_Root included: a file tool must not fold it.
   for (const auto& path : {bandai1_file(), dog_file(), style100_file(),
