@@ -18,10 +18,16 @@ fp=$1 digest=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
 run=$work/run
 fail() { echo "checkpoint_survives: $*" >&2; exit 1; }
-no_temporaries() {
-  local left
+# failed_alike WHAT LOG PATTERN DIGEST: the run whose output is LOG failed
+# (exit status in $rc) with PATTERN in its output, the checkpoint still has
+# DIGEST, and no temporary file is left.
+failed_alike() {
+  local what=$1 log=$2 pattern=$3 before=$4 left
+  [[ $rc != 0 ]] || fail "$what: the run ended without an error"
+  grep -q "$pattern" "$log" || fail "$what: the error does not match '$pattern': $(tail -n 3 "$log")"
+  [[ "$("$digest" "$run/checkpoint.pt")" == "$before" ]] || fail "$what: the checkpoint before it changed"
   left=$(find "$run" -name '*.tmp.*')
-  [[ -z "$left" ]] || fail "$1 left a temporary file: $left"
+  [[ -z "$left" ]] || fail "$what: a temporary file was left: $left"
 }
 
 "$fp" --threads 1 train --config tiny --data synthetic --fps 30 --window 30 --batch-size 8 --val-every 100 \
@@ -34,12 +40,7 @@ at20=$("$digest" "$run/checkpoint.pt") || fail "cannot read the first checkpoint
 limit=$(( $(stat -c %s "$run/checkpoint.pt") / 2048 ))
 (trap '' XFSZ; ulimit -f "$limit"; exec "$fp" --threads 1 train --out "$run" --resume --steps 40) > "$work/full.txt" 2>&1
 rc=$?
-[[ $rc != 0 ]] || fail "the run went on past a checkpoint it could not write"
-grep -q "checkpoint\.pt: write failed" "$work/full.txt" ||
-  fail "the error does not say the checkpoint could not be written: $(tail -n 3 "$work/full.txt")"
-[[ "$("$digest" "$run/checkpoint.pt")" == "$at20" ]] ||
-  fail "the step-20 checkpoint changed when the step-30 one could not be written"
-no_temporaries "the failed write"
+failed_alike "a full disk" "$work/full.txt" "checkpoint\.pt: write failed" "$at20"
 "$fp" --threads 1 train --out "$run" --resume --steps 40 > "$work/after_full.txt" 2>&1 ||
   fail "the run does not resume after the full disk: $(tail -n 3 "$work/after_full.txt")"
 at40=$("$digest" "$run/checkpoint.pt") || fail "cannot read the step-40 checkpoint"
@@ -55,10 +56,5 @@ json.dump(config, open(path, "w"))
 EOF
 "$fp" --threads 1 train --out "$run" --resume --steps 80 > "$work/overflow.txt" 2>&1
 rc=$?
-[[ $rc != 0 ]] || fail "a run at learning rate 1e30 ended without an error"
-grep -q "training diverged at step" "$work/overflow.txt" ||
-  fail "the error does not say the training diverged: $(tail -n 3 "$work/overflow.txt")"
-[[ "$("$digest" "$run/checkpoint.pt")" == "$at40" ]] ||
-  fail "the step-40 checkpoint changed in the run that diverged"
-no_temporaries "the diverged run"
+failed_alike "learning rate 1e30" "$work/overflow.txt" "training diverged at step" "$at40"
 echo "checkpoint_survives: a failed checkpoint write and a diverged run each left $at40"
