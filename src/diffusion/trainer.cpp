@@ -13,6 +13,7 @@
 #include "funphase/core/json_reader.h"
 #include "funphase/core/text.h"
 #include "funphase/data/batch.h"
+#include "funphase/diffusion/context_sampling.h"
 #include "funphase/diffusion/schedule.h"
 #include "funphase/train/same_statistics.h"
 #include "funphase/train/schedule.h"
@@ -83,51 +84,6 @@ std::vector<train::SkeletonCodes> dataset_codes(const train::TrainedModel& ae, c
 std::vector<data::WindowRef> slice(const std::vector<data::WindowRef>& refs, size_t first, size_t count) {
   return {refs.begin() + static_cast<std::ptrdiff_t>(first),
           refs.begin() + static_cast<std::ptrdiff_t>(std::min(refs.size(), first + count))};
-}
-
-enum class ContextKind { Prefix = 0, Keyframes = 1, Joints = 2 };
-const char* kind_name(ContextKind k) {
-  switch (k) {
-    case ContextKind::Prefix: return "prefix";
-    case ContextKind::Keyframes: return "keyframes";
-    case ContextKind::Joints: return "joints";
-  }
-  return "";
-}
-
-// Draws this step's kind of partial-motion context (from `rng`) and cuts the
-// encoder's input down to it: a prefix of the window (at least a quarter of
-// its W frames), every k-th frame plus the last (keyframes), or 20-80 % of
-// the joints every skeleton has (partial body). Returns the kind drawn.
-ContextKind reduce_to_context(nn::MotionInput& input, std::mt19937_64& rng, int64_t W, int64_t min_joints,
-                              torch::Device device) {
-  const auto kind = static_cast<ContextKind>(std::uniform_int_distribution<int>(0, 2)(rng));
-  if (kind == ContextKind::Prefix) {
-    const int64_t L = std::uniform_int_distribution<int64_t>(std::min<int64_t>(std::max<int64_t>(2, W / 4), W - 1),
-                                                             std::max<int64_t>(1, W - 1))(rng);
-    input.rot6d = input.rot6d.slice(1, 0, L);
-    input.root = input.root.slice(1, 0, L);
-    input.times = input.times.slice(1, 0, L);
-  } else if (kind == ContextKind::Keyframes) {
-    const int64_t every = std::uniform_int_distribution<int64_t>(2, std::max<int64_t>(2, W / 3))(rng);
-    const int64_t phase = std::uniform_int_distribution<int64_t>(0, every - 1)(rng);
-    std::vector<int64_t> keep;
-    for (int64_t k = 0; k < W; ++k) {
-      if ((k + phase) % every == 0 || k == W - 1) keep.push_back(k);
-    }
-    auto idx = torch::tensor(keep, torch::kInt64).to(device);
-    input.rot6d = input.rot6d.index_select(1, idx);
-    input.root = input.root.index_select(1, idx);
-    input.times = input.times.index_select(1, idx);
-  } else {
-    const double share = 0.2 + 0.6 * std::uniform_real_distribution<double>(0.0, 1.0)(rng);
-    const int64_t kept = std::clamp<int64_t>(std::llround(share * static_cast<double>(min_joints)), 1, min_joints);
-    auto idx = train::sample_sorted(rng, min_joints, kept).to(device);
-    input.rot6d = input.rot6d.index_select(2, idx);
-    input.joint_codes = input.joint_codes.index_select(1, idx);
-    input.joint_mask = input.joint_mask.index_select(1, idx);
-  }
-  return kind;
 }
 
 // Standardised context tokens [B, C, D] (CPU): the autoencoder's encoding of
@@ -211,7 +167,7 @@ struct DiffusionStep {
                                    context.to(device), context_mask);
     auto per_sample = (v - v_target(z0, eps, ab)).pow(2).mean({1, 2});
     train::StepResult r{(min_snr_v_weight(ab.view({B}), opt.min_snr_gamma) * per_sample).mean()};
-    r.fields = {{"context", kind_name(kind)}};
+    r.fields = {{"context", context_kind_name(kind)}};
     return r;
   }
 };
