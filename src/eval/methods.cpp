@@ -24,6 +24,26 @@ nlohmann::json source_paths(const std::vector<data::DataSource>& sources) {
   return out;
 }
 
+// What results.json records of every trained-run method: the run, its
+// training and the data it saw, so a table row can be traced to its run.
+nlohmann::json describe_run(const Method& m, int64_t step, const train::TrainOptions& train, uint64_t split_seed,
+                            double fps, int64_t window_frames, const std::vector<data::DataSource>& sources) {
+  return {{"dir", m.run_dir().string()},
+          {"method", m.name()},
+          {"label", m.label()},
+          {"channels", m.channels()},
+          {"code_numbers", m.code_numbers()},
+          {"step", step},
+          {"steps", train.steps},
+          {"seed", train.seed},
+          {"split_seed", split_seed},
+          {"fps", fps},
+          {"window_frames", window_frames},
+          {"data", sources.empty() ? std::string() : sources.front().path},
+          {"data_format", sources.empty() ? std::string("auto") : sources.front().format},
+          {"data_sources", source_paths(sources)}};
+}
+
 
 class FunPhaseMethod : public Method {
  public:
@@ -51,21 +71,8 @@ class FunPhaseMethod : public Method {
   }
   train::TrainedModel* funphase_model() override { return &trained_; }
   nlohmann::json describe() const override {
-    const auto& c = trained_.config;
-    return {{"dir", trained_.dir.string()},
-            {"method", name()},
-            {"label", label()},
-            {"channels", channels()},
-            {"code_numbers", code_numbers()},
-            {"step", trained_.step},
-            {"steps", c.train.steps},
-            {"seed", c.train.seed},
-            {"split_seed", trained_.meta.options.seed},
-            {"fps", trained_.meta.options.fps},
-            {"window_frames", trained_.meta.options.window_frames},
-            {"data", c.sources.empty() ? std::string() : c.sources.front().path},
-            {"data_format", c.sources.empty() ? std::string("auto") : c.sources.front().format},
-            {"data_sources", source_paths(c.sources)}};
+    return describe_run(*this, trained_.step, trained_.config.train, trained_.meta.options.seed,
+                        trained_.meta.options.fps, trained_.meta.options.window_frames, trained_.config.sources);
   }
 
  private:
@@ -97,21 +104,8 @@ class DeepPhaseMethod : public Method {
     return out;
   }
   nlohmann::json describe() const override {
-    const auto& c = trained_.config;
-    return {{"dir", trained_.dir.string()},
-            {"method", name()},
-            {"label", label()},
-            {"channels", channels()},
-            {"code_numbers", code_numbers()},
-            {"step", trained_.step},
-            {"steps", c.train.steps},
-            {"seed", c.train.seed},
-            {"split_seed", trained_.meta.options.seed},
-            {"fps", trained_.fps()},
-            {"window_frames", trained_.window_frames()},
-            {"data", c.sources.empty() ? std::string() : c.sources.front().path},
-            {"data_format", c.sources.empty() ? std::string("auto") : c.sources.front().format},
-            {"data_sources", source_paths(c.sources)}};
+    return describe_run(*this, trained_.step, trained_.config.train, trained_.meta.options.seed, trained_.fps(),
+                        trained_.window_frames(), trained_.config.sources);
   }
 
  private:
