@@ -27,23 +27,17 @@ using nlohmann::json;
 
 namespace {
 
-// The TrainOptions fields the PAE uses (deepphase_run.h).
+// The TrainOptions fields the PAE uses (deepphase_run.h), each written as
+// the autoencoder's run config writes it.
 json train_options_json(const TrainOptions& o) {
-  return json{{"steps", o.steps},
-              {"batch_size", o.batch_size},
-              {"lr", o.lr},
-              {"min_lr", o.min_lr},
-              {"warmup_steps", o.warmup_steps},
-              {"weight_decay", o.weight_decay},
-              {"grad_clip", o.grad_clip},
-              {"val_every", o.val_every},
-              {"val_windows", o.val_windows},
-              {"checkpoint_every", o.checkpoint_every},
-              {"log_every", o.log_every},
-              {"seed", o.seed}};
+  static const char* const kUsed[] = {"steps",        "batch_size", "lr",          "min_lr",
+                                      "warmup_steps", "weight_decay", "grad_clip", "val_every",
+                                      "val_windows",  "checkpoint_every", "log_every", "seed"};
+  const json all = o;
+  json used = json::object();
+  for (const char* key : kUsed) used[key] = all.at(key);
+  return used;
 }
-
-
 
 json rows_json(const torch::Tensor& t) {  // [T, K] -> [[...], ...]
   json rows = json::array();
