@@ -12,31 +12,24 @@
 #include "funphase/data/resample.h"
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
+#include "prepared_clip.h"
 
 namespace funphase::train {
 using nlohmann::json;
 
 namespace {
 
-// A clip at the model's frame rate with what windowing needs.
-struct Prepared {
-  data::Clip clip;
-  torch::Tensor positions;  // [T, J, 3] cm
-  data::FacingJoints facing;
+// A clip at the model's frame rate with what windowing needs, and which of
+// the run's skeletons it is on.
+struct Prepared : PreparedClip {
   int64_t skeleton = 0;
-  RootStats root;  // the run's root normalisation (CPU)
 };
 
 Prepared prepare(TrainedModel& trained, const data::Clip& clip) {
   Prepared p;
-  const double fps = model_fps(trained, clip);
-  p.clip = std::abs(clip.fps - fps) > 1e-9 ? data::resample(clip, fps) : clip;
-  p.skeleton = skeleton_for(trained, p.clip.skeleton, clip.source.empty() ? clip.name : clip.source);
-  p.positions = motion::forward_kinematics(motion::quat_to_matrix(p.clip.rotations), p.clip.root_positions,
-                                           p.clip.skeleton)
-                    .positions;
-  p.facing = data::find_facing_joints(p.clip.skeleton);
-  p.root = root_stats(trained.meta.stats, p.clip.skeleton);
+  // Resampling keeps the skeleton: an unknown one is refused before any work.
+  p.skeleton = skeleton_for(trained, clip.skeleton, clip.source.empty() ? clip.name : clip.source);
+  static_cast<PreparedClip&>(p) = prepare_clip(clip, model_fps(trained, clip), trained.meta.stats);
   return p;
 }
 

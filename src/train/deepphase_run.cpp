@@ -20,6 +20,7 @@
 #include "funphase/train/clip_codec.h"
 #include "funphase/train/losses.h"
 #include "funphase/train/run.h"
+#include "prepared_clip.h"
 
 namespace funphase::train {
 namespace fs = std::filesystem;
@@ -47,12 +48,7 @@ json rows_json(const torch::Tensor& t) {  // [T, K] -> [[...], ...]
 
 // ---- whole clips --------------------------------------------------------
 
-struct PreparedPaeClip {
-  data::Clip clip;          // at the model's frame rate
-  torch::Tensor positions;  // [T, J, 3] cm
-  data::FacingJoints facing;
-  RootStats root;
-};
+using PreparedPaeClip = PreparedClip;
 
 PreparedPaeClip prepare(const TrainedDeepPhase& trained, const data::Clip& clip) {
   const std::string name = clip.source.empty() ? clip.name : clip.source;
@@ -67,14 +63,7 @@ PreparedPaeClip prepare(const TrainedDeepPhase& trained, const data::Clip& clip)
     throw Error(name + ": " + std::to_string(clip.num_joints()) + " joints, the DeepPhase run has " +
                 std::to_string(trained.config.model.joints));
   }
-  PreparedPaeClip p;
-  p.clip = std::abs(clip.fps - trained.fps()) > 1e-9 ? data::resample(clip, trained.fps()) : clip;
-  p.positions = motion::forward_kinematics(motion::quat_to_matrix(p.clip.rotations), p.clip.root_positions,
-                                           p.clip.skeleton)
-                    .positions;
-  p.facing = data::find_facing_joints(p.clip.skeleton);
-  p.root = root_stats(trained.meta.stats, p.clip.skeleton);
-  return p;
+  return prepare_clip(clip, trained.fps(), trained.meta.stats);
 }
 
 struct Canonical {
