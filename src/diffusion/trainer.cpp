@@ -226,10 +226,7 @@ LatentStats saved_latent_stats_for(const fs::path& dir, const LatentStats& now) 
 // Checks the training options and fills what the autoencoder and the data
 // decide: tokens (channels), token size, the class vocabulary.
 void complete_config(DiffusionRunConfig& config, const train::TrainedModel& ae, const data::MotionDataset& dataset) {
-  if (dataset.windows(data::Split::Train).empty()) {
-    throw Error("no training windows: every train clip is shorter than " +
-                std::to_string(dataset.options().window_frames) + " frames");
-  }
+  train::training_windows(dataset);  // throws when there are none
   const auto& opt = config.diffusion.train;
   opt.validate();
   auto& mc = config.diffusion.model;

@@ -27,11 +27,7 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
                             torch::Device device, bool resume, const Reporting& reporting) {
   const TrainOptions& opt = config.train;
   validate(opt);
-  const auto& train_refs = dataset.windows(data::Split::Train);
-  if (train_refs.empty()) {
-    throw Error("no training windows: every train clip is shorter than " +
-                std::to_string(dataset.options().window_frames) + " frames");
-  }
+  const auto& train_refs = training_windows(dataset);
   resolve_deepphase_config(config.model, dataset);
   fs::create_directories(dir);
   torch::manual_seed(static_cast<uint64_t>(opt.seed));

@@ -341,11 +341,7 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
                               torch::Device device, bool resume, const Reporting& reporting) {
   const TrainOptions& opt = config.train;
   validate(opt);
-  const auto& train_refs = dataset.windows(data::Split::Train);
-  if (train_refs.empty()) {
-    throw Error("no training windows: every train clip is shorter than " +
-                std::to_string(dataset.options().window_frames) + " frames");
-  }
+  const auto& train_refs = training_windows(dataset);
   if (!resume) check_time_frequencies(config.model, dataset);
   if (!resume) check_joint_code(config.model, dataset.skeletons());
   if (resume) data::check_same_dataset(dir, dataset.meta(), data::describe_sources(config.sources));

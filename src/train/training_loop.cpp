@@ -9,9 +9,19 @@
 #include <torch/torch.h>
 
 #include "funphase/core/atomic_file.h"
+#include "funphase/core/error.h"
 
 namespace funphase::train {
 namespace fs = std::filesystem;
+
+const std::vector<data::WindowRef>& training_windows(const data::MotionDataset& dataset) {
+  const auto& refs = dataset.windows(data::Split::Train);
+  if (refs.empty()) {
+    throw Error("no training windows: every train clip is shorter than " +
+                std::to_string(dataset.options().window_frames) + " frames");
+  }
+  return refs;
+}
 using nlohmann::json;
 
 std::mt19937_64 step_rng(uint64_t seed, int64_t step) {

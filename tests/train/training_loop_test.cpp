@@ -6,6 +6,10 @@
 #include <torch/torch.h>
 
 #include <set>
+#include <string>
+
+#include "funphase/core/error.h"
+#include "funphase/data/synthetic.h"
 
 using namespace funphase::train;
 
@@ -48,4 +52,25 @@ TEST(TrainingLoop, InputFramesKeepAtLeastTwoAndAllWhenTheShareIsOne) {
   auto before = rng;
   sample_input_frames(rng, 30, 1.0);
   EXPECT_EQ(before(), rng());  // the whole window draws nothing
+}
+
+TEST(TrainingLoop, TrainingWindowsOrTheReasonThereAreNone) {
+  funphase::data::SyntheticOptions s;
+  s.clips_per_style = 2;
+  s.seconds = 3.0;
+  s.fps = 30.0;
+  funphase::data::DatasetOptions d;
+  d.window_frames = 30;
+  d.stride = 15;
+  funphase::data::MotionDataset fits(funphase::data::synthetic_dataset(s), d);
+  EXPECT_EQ(funphase::train::training_windows(fits).size(), fits.windows(funphase::data::Split::Train).size());
+  EXPECT_FALSE(funphase::train::training_windows(fits).empty());
+  d.window_frames = 120;  // 4 s: longer than every 3-s clip
+  funphase::data::MotionDataset too_short(funphase::data::synthetic_dataset(s), d);
+  try {
+    funphase::train::training_windows(too_short);
+    ADD_FAILURE() << "no error";
+  } catch (const funphase::Error& e) {
+    EXPECT_EQ(std::string(e.what()), "no training windows: every train clip is shorter than 120 frames");
+  }
 }

@@ -29,6 +29,10 @@ torch::Tensor sample_sorted(std::mt19937_64& rng, int64_t n, int64_t count);
 // (and draws nothing from `rng`).
 torch::Tensor sample_input_frames(std::mt19937_64& rng, int64_t frames, double min_fraction);
 
+// The dataset's training windows; throws funphase::Error when there are none
+// ("every train clip is shorter than N frames", the window).
+const std::vector<data::WindowRef>& training_windows(const data::MotionDataset& dataset);
+
 // At most `count` elements of `refs`, evenly spread (all when fewer).
 std::vector<data::WindowRef> spread(const std::vector<data::WindowRef>& refs, int64_t count);
 
