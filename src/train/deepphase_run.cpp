@@ -13,7 +13,6 @@
 #include "funphase/runtime/tensor_values.h"
 #include "funphase/data/batch.h"
 #include "funphase/data/canonical.h"
-#include "funphase/data/resample.h"
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
 #include "funphase/train/checkpoint.h"

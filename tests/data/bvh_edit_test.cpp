@@ -112,8 +112,7 @@ TEST(BvhEdit, RefusesBadRatesAndHugeResults) {
 // What `funphase convert IN OUT` does with no options (cut to the whole
 // range, nothing resampled, written, read back), on every BVH file of the
 // shared data: the same joints, names, order, channel layouts, OFFSETs and
-// End Sites, bit for bit, and every channel value within the writer's 5e-7
-// (exact where the file had at most 6 decimals).
+// End Sites, exactly, and every channel value within the writer's 5e-7.
 TEST(BvhEdit, ConvertWithNoOptionsKeepsEveryFileOfTheSharedData) {
   namespace fs = std::filesystem;
   if (!fs::is_directory(shared_data())) GTEST_SKIP() << shared_data() << " is not there";
