@@ -97,17 +97,22 @@ void save_start_states(const fs::path& path, const std::map<std::string, StartSt
   write_text_atomically(path, sj.dump() + "\n");
 }
 
-// A resume must train on the clips the run started on: their feature
-// statistics, recomputed, against those the checkpoint holds.
+// The net's buffers (its feature statistics, as set from the clips given)
+// copied before a resume loads the checkpoint's over them.
+std::vector<std::pair<std::string, torch::Tensor>> buffer_copies(const ControllerNetImpl& net) {
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  for (const auto& b : net.named_buffers()) out.emplace_back(b.key(), b.value().clone());
+  return out;
+}
+
+// A resume must train on the clips the run started on: the statistics the
+// checkpoint holds against those the clips given produce.
 void check_same_features(const std::string& checkpoint, const ControllerNetImpl& net,
-                         const std::vector<torch::Tensor>& fresh) {
-  train::check_same_statistics(checkpoint,
-                               {{"input_mean", net.input_mean, fresh[0]},
-                                {"input_std", net.input_std, fresh[1]},
-                                {"gating_mean", net.gating_mean, fresh[2]},
-                                {"gating_std", net.gating_std, fresh[3]},
-                                {"output_mean", net.output_mean, fresh[4]},
-                                {"output_std", net.output_std, fresh[5]}},
+                         const std::vector<std::pair<std::string, torch::Tensor>>& fresh) {
+  const auto loaded = net.named_buffers();
+  std::vector<train::SavedStatistic> statistics;
+  for (const auto& [name, now] : fresh) statistics.push_back({name, loaded[name], now});
+  train::check_same_statistics(checkpoint, statistics,
                                "the clips' features differ from those this run started on (clips changed, added "
                                "or removed); resume on the run's data, or start a new run");
 }
@@ -301,9 +306,7 @@ ControllerTrainResult train_controller(ControllerRunInfo info, const std::vector
   net->set_statistics(train_m.input.mean(0), train_m.input.std(0, false), train_m.gating.mean(0),
                       train_m.gating.std(0, false), train_m.output.mean(0), train_m.output.std(0, false));
   // As stored (stds floored), so that a resume compares like with like.
-  const std::vector<torch::Tensor> fresh = {net->input_mean.clone(),  net->input_std.clone(),
-                                            net->gating_mean.clone(), net->gating_std.clone(),
-                                            net->output_mean.clone(), net->output_std.clone()};
+  const auto fresh = buffer_copies(*net);
   torch::optim::AdamW optimizer(net->parameters(),
                                 torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay).betas({0.9, 0.999}));
   train::DriverOptions driver = train::driver_options_for(opt, opt.val_every, "train-controller", "controller training",
