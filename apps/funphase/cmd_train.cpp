@@ -230,6 +230,10 @@ void add_recipe_options(CLI::App& sub, TrainArgs* a) {
   sub.add_option("--batch-size", a->train.batch_size, "windows per step")->capture_default_str();
   sub.add_option("--lr", a->train.lr, "AdamW peak learning rate")->capture_default_str();
   sub.add_option("--warmup", a->train.warmup_steps, "warm-up steps")->capture_default_str();
+  sub.add_option("--weight-decay", a->train.weight_decay,
+                 "AdamW decoupled weight decay, on every parameter (each step multiplies weights by 1 - lr * this)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   sub.add_option("--seed", a->train.seed, "seed for initialisation and sampling")->capture_default_str();
   sub.add_option("--precision", a->train.precision,
                  "fp32, or bf16: the network's forward pass under autocast, losses and optimizer in fp32")
@@ -250,6 +254,11 @@ void add_recipe_options(CLI::App& sub, TrainArgs* a) {
   sub.add_option("--speed-augment", a->train.speed_augment,
                  "play each training window at a random speed in [1-A, 1+A] (0: as recorded)")
       ->check(CLI::Range(0.0, 0.49))
+      ->capture_default_str();
+  sub.add_option("--mirror", a->train.mirror_augment,
+                 "share of training windows shown as their left-right mirror image (0: as recorded; 0.5: "
+                 "each motion and its mirror image equally often); joint names must say their side")
+      ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   sub.add_option("--continuous-times", a->train.continuous_query_times,
                  "decode at random times between frames against interpolated truth (1) or at frames (0)")

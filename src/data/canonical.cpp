@@ -8,51 +8,11 @@
 
 #include <torch/torch.h>
 
+#include "funphase/data/sides.h"
 #include "funphase/motion/rotation.h"
 
 namespace funphase::data {
 namespace {
-
-enum class Side { None, Left, Right };
-
-struct SidedName {
-  Side side = Side::None;
-  std::string key;  // lower-case name without the side marker
-};
-
-bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
-SidedName sided(const std::string& name) {
-  std::string n = name;
-  std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  SidedName out;
-  for (auto [word, side] : {std::pair{"left", Side::Left}, std::pair{"right", Side::Right}}) {
-    size_t at = n.find(word);
-    if (at != std::string::npos) {
-      out.side = side;
-      out.key = n.substr(0, at) + n.substr(at + std::string(word).size());
-      return out;
-    }
-  }
-  for (auto [marker, side] : {std::pair{"_l", Side::Left}, std::pair{"_r", Side::Right}, std::pair{".l", Side::Left},
-                              std::pair{".r", Side::Right}}) {
-    if (ends_with(n, marker)) {
-      out.side = side;
-      out.key = n.substr(0, n.size() - 2);
-      return out;
-    }
-  }
-  for (auto [marker, side] : {std::pair{"l_", Side::Left}, std::pair{"r_", Side::Right}}) {
-    if (n.rfind(marker, 0) == 0) {
-      out.side = side;
-      out.key = n.substr(2);
-      return out;
-    }
-  }
-  return out;
-}
 
 int64_t depth(const motion::Skeleton& skeleton, int64_t joint) {
   int64_t d = 0;
@@ -65,13 +25,13 @@ FacingJoints best_pair(const motion::Skeleton& skeleton, const std::vector<std::
   int64_t best_depth = 0;
   const int64_t count = skeleton.num_joints();
   for (int64_t l = 0; l < count; ++l) {
-    SidedName left = sided(skeleton.names[l]);
+    SidedName left = sided_name(skeleton.names[l]);
     if (left.side != Side::Left) continue;
     bool relevant = std::any_of(keywords.begin(), keywords.end(),
                                 [&](const std::string& k) { return left.key.find(k) != std::string::npos; });
     if (!relevant) continue;
     for (int64_t r = 0; r < count; ++r) {
-      SidedName right = sided(skeleton.names[r]);
+      SidedName right = sided_name(skeleton.names[r]);
       if (right.side != Side::Right || right.key != left.key) continue;
       int64_t d = std::max(depth(skeleton, l), depth(skeleton, r));
       if (!best.found() || d < best_depth) {

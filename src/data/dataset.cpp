@@ -2,8 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <optional>
 #include <set>
 #include <string>
+#include <tuple>
+#include <utility>
 
 #include <torch/torch.h>
 
@@ -39,6 +43,63 @@ bool same_offsets(const motion::Skeleton& a, const motion::Skeleton& b) {
   return a.offsets == b.offsets && a.name == b.name;
 }
 
+// The mirror estimate of one topology (its actors share the rig's joint
+// frames, so one map serves them all), summed over its train clips.
+struct TopologyMirror {
+  motion::Skeleton skeleton;  // its first train actor: the one whose bones choose the reflections
+  std::optional<MirrorEstimate> estimate;
+  std::string refusal;        // why it cannot be mirrored (no estimate then)
+};
+
+void add_to_mirror_estimate(std::vector<TopologyMirror>& mirrors, const motion::Skeleton& skeleton,
+                            const torch::Tensor& local_rotations) {
+  auto it = std::find_if(mirrors.begin(), mirrors.end(),
+                         [&](const TopologyMirror& m) { return m.skeleton.same_topology(skeleton); });
+  if (it == mirrors.end()) {
+    TopologyMirror fresh{skeleton, std::nullopt, ""};
+    try {
+      fresh.estimate.emplace(mirror_partners(skeleton));
+    } catch (const Error& e) {
+      fresh.refusal = e.what();
+    }
+    mirrors.push_back(std::move(fresh));
+    it = std::prev(mirrors.end());
+  }
+  if (it->estimate) it->estimate->add(local_rotations);
+}
+
+// Per skeleton: its topology's map (every actor's bones checked against it)
+// or why there is none.
+std::pair<std::vector<MirrorMap>, std::vector<std::string>> finish_mirror_maps(
+    std::vector<TopologyMirror>& mirrors, const std::vector<motion::Skeleton>& skeletons) {
+  std::vector<std::optional<MirrorMap>> finished(mirrors.size());
+  std::vector<MirrorMap> maps(skeletons.size());
+  std::vector<std::string> refusals(skeletons.size());
+  for (size_t s = 0; s < skeletons.size(); ++s) {
+    try {
+      auto it = std::find_if(mirrors.begin(), mirrors.end(),
+                             [&](const TopologyMirror& m) { return m.skeleton.same_topology(skeletons[s]); });
+      if (it == mirrors.end())
+        throw Error("skeleton '" + skeletons[s].name + "' has no train clips to estimate its mirror image from");
+      if (!it->refusal.empty()) throw Error(it->refusal);
+      auto& done = finished[static_cast<size_t>(it - mirrors.begin())];
+      if (!done) {
+        try {
+          done = it->estimate->finish(it->skeleton);
+        } catch (const Error& e) {
+          it->refusal = e.what();
+          throw;
+        }
+      }
+      check_mirror_offsets(skeletons[s], *done);
+      maps[s] = *done;
+    } catch (const Error& e) {
+      refusals[s] = e.what();
+    }
+  }
+  return {maps, refusals};
+}
+
 }  // namespace
 
 MotionDataset::MotionDataset(std::vector<Clip> clips, DatasetOptions options, const DatasetMeta* reuse)
@@ -50,7 +111,9 @@ MotionDataset::MotionDataset(std::vector<Clip> clips, DatasetOptions options, co
   }
   splits_ = split_clips(clips_, options_);
 
-  for (const auto& clip : clips_) {
+  std::vector<TopologyMirror> mirrors;  // summed over the train clips as they come
+  for (size_t c = 0; c < clips_.size(); ++c) {
+    const Clip& clip = clips_[c];
     int64_t index = -1;
     for (size_t s = 0; s < skeletons_.size(); ++s)
       if (skeletons_[s].same_topology(clip.skeleton) && same_offsets(skeletons_[s], clip.skeleton)) {
@@ -64,10 +127,17 @@ MotionDataset::MotionDataset(std::vector<Clip> clips, DatasetOptions options, co
     clip_skeleton_.push_back(index);
     clip_facing_.push_back(find_facing_joints(clip.skeleton));
     torch::NoGradGuard no_grad;
-    positions_.push_back(motion::forward_kinematics(motion::quat_to_matrix(clip.rotations), clip.root_positions,
-                                                    clip.skeleton)
-                             .positions.contiguous());
+    torch::Tensor local = motion::quat_to_matrix(clip.rotations);
+    const auto fk = motion::forward_kinematics(local, clip.root_positions, clip.skeleton);
+    positions_.push_back(fk.positions.contiguous());
+    if (splits_[c] == Split::Train) {
+      // The mirror estimate reads local rotations with the root's turned to face +Z in each frame.
+      const torch::Tensor yaw = facing_yaw(facing_directions(fk.positions, clip.rotations.select(1, 0), clip_facing_.back()));
+      local.select(1, 0).copy_(motion::rotation_about_y(-yaw).to(local.scalar_type()).matmul(local.select(1, 0)));
+      add_to_mirror_estimate(mirrors, clip.skeleton, local);
+    }
   }
+  std::tie(mirrors_, mirror_refusals_) = finish_mirror_maps(mirrors, skeletons_);
 
   for (size_t c = 0; c < clips_.size(); ++c) {
     const int64_t frames = clips_[c].num_frames();
@@ -126,6 +196,14 @@ Clip played_at_speed(const Clip& clip, int64_t start, int64_t frames, double spe
 
 }  // namespace
 
+const MirrorMap& MotionDataset::mirror_map(int64_t skeleton) const {
+  if (skeleton < 0 || skeleton >= static_cast<int64_t>(mirrors_.size()))
+    throw Error("mirror_map: skeleton " + std::to_string(skeleton) + " is not in the dataset");
+  if (!mirror_refusals_[skeleton].empty())
+    throw Error("cannot mirror windows: " + mirror_refusals_[skeleton]);
+  return mirrors_[skeleton];
+}
+
 Window MotionDataset::window(const WindowRef& ref) const {
   if (ref.clip < 0 || ref.clip >= static_cast<int64_t>(clips_.size()))
     throw Error("window: clip " + std::to_string(ref.clip) + " is not in the dataset of " +
@@ -151,10 +229,18 @@ Window MotionDataset::window(const WindowRef& ref) const {
             .positions;
     canonical = canonicalize(played.rotations, played.root_positions, positions, clip_facing_[ref.clip]);
   }
+  torch::Tensor local = motion::quat_to_matrix(canonical.rotations);
+  torch::Tensor root = canonical.root_positions, positions = canonical.positions;
+  if (ref.mirrored) {  // the canonical frame faces +Z: its mirror plane is x = 0
+    const auto mirrored = mirror_motion(local, root, clip.skeleton.parents, mirror_map(clip_skeleton_[ref.clip]));
+    local = mirrored.local_rotations;
+    root = mirrored.root_positions;
+    positions = motion::forward_kinematics(local, root, clip.skeleton).positions;
+  }
   Window w;
-  w.rot6d = motion::matrix_to_6d(motion::quat_to_matrix(canonical.rotations)).contiguous();
-  w.root = canonical.root_positions.contiguous();
-  w.positions = canonical.positions.contiguous();
+  w.rot6d = motion::matrix_to_6d(local).contiguous();
+  w.root = root.contiguous();
+  w.positions = positions.contiguous();
   w.times = torch::arange(frames, torch::kFloat64).div(clip.fps).to(torch::kFloat32);
   w.clip_index = ref.clip;
   w.start_frame = ref.start;

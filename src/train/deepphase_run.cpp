@@ -32,7 +32,8 @@ namespace {
 json train_options_json(const TrainOptions& o) {
   static const char* const kUsed[] = {"steps",        "batch_size", "lr",          "min_lr",
                                       "warmup_steps", "weight_decay", "grad_clip", "val_every",
-                                      "val_windows",  "checkpoint_every", "log_every", "seed"};
+                                      "val_windows",  "checkpoint_every", "log_every", "seed",
+                                      "speed_augment", "mirror_augment", "precision"};
   const json all = o;
   json used = json::object();
   for (const char* key : kUsed) used[key] = all.at(key);

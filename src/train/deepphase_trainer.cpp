@@ -29,6 +29,7 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
   validate(opt);
   const auto& train_refs = training_windows(dataset);
   resolve_deepphase_config(config.model, dataset);
+  const std::string mirroring = check_mirroring(opt, dataset);
   fs::create_directories(dir);
   torch::manual_seed(static_cast<uint64_t>(opt.seed));
   nn::DeepPhase model(config.model);
@@ -56,6 +57,7 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
                static_cast<long long>(model->parameter_count()), train_refs.size(),
                dataset.windows(data::Split::Val).size(),
                first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch"));
+  if (writer && !mirroring.empty()) reporting.say(mirroring);
 
   const TrainingWindows windows(dataset, train_refs, data::source_weights(config.sources));
   const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};

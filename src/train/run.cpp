@@ -28,6 +28,7 @@ void to_json(json& j, const TrainOptions& o) {
            {"input_whole_window_share", o.input_whole_window_share},
            {"continuous_query_times", o.continuous_query_times},
            {"speed_augment", o.speed_augment},
+           {"mirror_augment", o.mirror_augment},
            {"val_every", o.val_every},
            {"val_windows", o.val_windows},
            {"checkpoint_every", o.checkpoint_every},
@@ -50,11 +51,12 @@ void validate(const TrainOptions& o) {
   if (!(o.lr > 0) || !std::isfinite(o.lr)) refuse("lr must be a positive number", o.lr);
   if (!(o.min_lr >= 0) || o.min_lr > o.lr) refuse("min_lr must be in [0, lr]", o.min_lr);
   if (o.warmup_steps < 0) refuse("warmup_steps must be >= 0", static_cast<double>(o.warmup_steps));
-  if (!(o.weight_decay >= 0)) refuse("weight_decay must be >= 0", o.weight_decay);
+  if (!(o.weight_decay >= 0) || !std::isfinite(o.weight_decay)) refuse("weight_decay must be a number >= 0", o.weight_decay);
   const std::pair<const char*, double> shares[] = {{"query_time_fraction", o.query_time_fraction},
                                                    {"query_joint_fraction", o.query_joint_fraction},
                                                    {"input_time_fraction_min", o.input_time_fraction_min},
-                                                   {"input_whole_window_share", o.input_whole_window_share}};
+                                                   {"input_whole_window_share", o.input_whole_window_share},
+                                                   {"mirror_augment", o.mirror_augment}};
   for (const auto& [name, v] : shares) {
     if (!(v >= 0 && v <= 1)) refuse(std::string(name) + " must be in [0, 1]", v);
   }
@@ -103,6 +105,7 @@ void from_json(const json& j, TrainOptions& o) {
   r.optional("input_whole_window_share", o.input_whole_window_share);
   r.optional("continuous_query_times", o.continuous_query_times);
   r.optional("speed_augment", o.speed_augment);
+  r.optional("mirror_augment", o.mirror_augment);
   r.optional("val_every", o.val_every);
   r.optional("val_windows", o.val_windows);
   r.optional("checkpoint_every", o.checkpoint_every);

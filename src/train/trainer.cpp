@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 #include <random>
 #include <sstream>
 
@@ -101,7 +102,9 @@ std::pair<std::vector<data::WindowRef>, torch::Tensor> moved_windows(const data:
     const auto last = [&](int64_t start) { return static_cast<double>(start) + (frames - 1) * ref.speed; };
     int64_t m = move(rng);
     if (last(ref.start + m) > clip_frames - 1) m = ref.start - m >= 0 ? -m : 0;
-    moved.push_back({ref.clip, ref.start + m, ref.speed});
+    data::WindowRef later = ref;  // the same speed and mirror image
+    later.start += m;
+    moved.push_back(later);
     shares.push_back(static_cast<double>(m) / (ref.speed * static_cast<double>(frames)));
   }
   return {moved, torch::tensor(shares, torch::kFloat64)};
@@ -219,7 +222,36 @@ std::vector<data::WindowRef> draw_training_windows(const data::MotionDataset& da
     const int64_t frames = dataset.options().window_frames;
     for (auto& ref : refs) ref = data::at_speed(ref, speed(rng), dataset.clips()[ref.clip].num_frames(), frames);
   }
+  if (opt.mirror_augment > 0) {
+    std::bernoulli_distribution mirror(opt.mirror_augment);
+    for (auto& ref : refs) ref.mirrored = mirror(rng);
+  }
   return refs;
+}
+
+std::string check_mirroring(const TrainOptions& opt, const data::MotionDataset& dataset) {
+  if (opt.mirror_augment <= 0) return "";
+  std::string line = format_text("mirror images of %.0f%% of the training windows", 100 * opt.mirror_augment);
+  const auto& skeletons = dataset.skeletons();
+  std::set<int64_t> drawn;  // skeletons with train windows: a held-out-only one is never mirrored
+  for (const auto& ref : dataset.windows(data::Split::Train)) drawn.insert(dataset.skeleton_index_of(ref.clip));
+  for (size_t s = 0; s < skeletons.size(); ++s) {
+    if (!drawn.count(static_cast<int64_t>(s))) continue;
+    const auto& map = dataset.mirror_map(static_cast<int64_t>(s));  // every actor's bones are checked
+    bool seen = false;  // a topology's actors share one map: one report each
+    for (size_t e = 0; e < s; ++e) seen = seen || skeletons[e].same_topology(skeletons[s]);
+    if (seen) continue;
+    int64_t pairs = 0;
+    double lowest = 3;
+    for (size_t j = 0; j < map.partner.size(); ++j) {
+      pairs += map.partner[j] > static_cast<int64_t>(j);
+      lowest = std::min(lowest, map.agreement[j]);
+    }
+    const double degrees = std::acos(std::clamp((lowest - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
+    line += format_text("; '%s': %lld joint pairs, mean poses mirrored within %.1f degrees",
+                        skeletons[s].name.c_str(), static_cast<long long>(pairs), degrees);
+  }
+  return line;
 }
 
 json metrics_json(const ReconstructionMetrics& m) {
@@ -346,6 +378,7 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
   if (!resume) check_joint_code(config.model, dataset.skeletons());
   if (resume) data::check_same_dataset(dir, dataset.meta(), data::describe_sources(config.sources));
   check_window_seconds(config.model, dataset);
+  const std::string mirroring = check_mirroring(opt, dataset);
   fs::create_directories(dir);
   torch::manual_seed(static_cast<uint64_t>(opt.seed));
   nn::FunPhase model(config.model);
@@ -372,6 +405,7 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
                config.model.preset.c_str(), config.model.use_phase ? "FunPhase" : "Function AE",
                static_cast<long long>(model->parameter_count()), train_refs.size(),
                dataset.windows(data::Split::Val).size(), first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch"));
+  if (writer && !mirroring.empty()) reporting.say(mirroring);
 
   const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
   DriverHooks hooks;

@@ -36,6 +36,9 @@ TEST(TrainOptionsValidation, RefusesOptionsThatCannotTrainAndNamesThem) {
   o.speed_augment = 0.5;
   EXPECT_NE(message(o).find("speed_augment must be in [0, 0.5) (got 0.5)"), std::string::npos) << message(o);
   o = TrainOptions{};
+  o.mirror_augment = 1.5;
+  EXPECT_NE(message(o).find("mirror_augment must be in [0, 1] (got 1.5)"), std::string::npos) << message(o);
+  o = TrainOptions{};
   o.weights.fk = -1;
   EXPECT_NE(message(o).find("loss weight fk"), std::string::npos);
   o = TrainOptions{};
@@ -49,9 +52,11 @@ TEST(RunConfig, TrainOptionsAreReadStrictlyAndErrorsNameTheFile) {
   c.model = nn::load_preset("tiny");
   c.sources = data::resolve_sources(data::sources_from_arguments({"synthetic"}, "auto", ""));
   c.train.speed_augment = 0.2;
+  c.train.mirror_augment = 0.5;
   save_run_config(dir, c);
   EXPECT_EQ(load_run_config(dir).train.steps, c.train.steps);
   EXPECT_EQ(load_run_config(dir).train.speed_augment, 0.2);
+  EXPECT_EQ(load_run_config(dir).train.mirror_augment, 0.5);
   auto with_train = [&](const char* key, nlohmann::json value) {
     auto j = nlohmann::json::parse(read_file(dir / "config.json"));
     j["train"][key] = value;

@@ -3,6 +3,8 @@
 // windows it draws. The tiny preset, so each test runs in seconds.
 #include "funphase/train/trainer.h"
 
+#include <functional>
+
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -10,6 +12,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/data/batch.h"
 #include "funphase/train/checkpoint.h"
 #include "support/test_support.h"
 #include "train_fixtures.h"
@@ -270,16 +273,64 @@ TEST(Trainer, RefusesLatentAxisTimesOverAnotherWindowLength) {
   std::filesystem::remove_all(dir);
 }
 
-TEST(Trainer, TrainingWindowsArePlayedAtSpeedsInsideTheirRangeAndClip) {
-  const auto dataset = small_dataset();
+namespace {
+
+// `batch` training windows drawn twice from one seed: as recorded, and with
+// the augmentation `augment` sets.
+std::pair<std::vector<data::WindowRef>, std::vector<data::WindowRef>> draw_twice(
+    const data::MotionDataset& dataset, int64_t batch, uint64_t seed, const std::function<void(TrainOptions&)>& augment) {
   const auto& refs = dataset.windows(data::Split::Train);
   TrainOptions opt;
-  opt.batch_size = 200;
-  std::mt19937_64 plain_rng(3), augmented_rng(3);
-  const auto plain = draw_training_windows(dataset, refs, opt, plain_rng);
+  opt.batch_size = batch;
+  std::mt19937_64 plain_rng(seed), augmented_rng(seed);
+  auto plain = draw_training_windows(dataset, refs, opt, plain_rng);
+  augment(opt);
+  return {plain, draw_training_windows(dataset, refs, opt, augmented_rng)};
+}
+
+}  // namespace
+
+TEST(Trainer, MirrorAugmentMirrorsAboutItsShareOfTheSameWindows) {
+  const auto dataset = small_dataset();
+  TrainOptions opt;
+  opt.mirror_augment = 0.5;
+  EXPECT_NE(check_mirroring(opt, dataset).find("mirror images of 50% of the training windows"),
+            std::string::npos);  // the synthetic bipeds name their sides
+  const auto [plain, drawn] = draw_twice(dataset, 400, 5, [](TrainOptions& o) { o.mirror_augment = 0.5; });
+  for (const auto& r : plain) EXPECT_FALSE(r.mirrored);
+  ASSERT_EQ(drawn.size(), plain.size());
+  int mirrored = 0;
+  for (size_t i = 0; i < drawn.size(); ++i) {
+    EXPECT_EQ(drawn[i].clip, plain[i].clip);  // the same windows, then a coin each
+    EXPECT_EQ(drawn[i].start, plain[i].start);
+    mirrored += drawn[i].mirrored;
+  }
+  EXPECT_GT(mirrored, 150);  // 400 fair coins: 200 +- 10
+  EXPECT_LT(mirrored, 250);
+  EXPECT_NO_THROW(data::make_batch(dataset, drawn, torch::kCPU));
+}
+
+TEST(Trainer, MirrorAugmentRefusesASkeletonWhoseJointsDoNotSayTheirSide) {
+  auto clips = small_dataset().clips();
+  for (auto& clip : clips)
+    for (auto& name : clip.skeleton.names) {  // LeftFoot -> AFoot, RightFoot -> BFoot
+      if (name.rfind("Left", 0) == 0) name = "A" + name.substr(4);
+      if (name.rfind("Right", 0) == 0) name = "B" + name.substr(5);
+    }
+  data::DatasetOptions options;
+  options.window_frames = 30;
+  const data::MotionDataset sideless(clips, options);
+  TrainOptions opt;
+  EXPECT_EQ(check_mirroring(opt, sideless), "");  // off: nothing to check
+  opt.mirror_augment = 0.5;
+  EXPECT_NE(funphase::testing::error_message([&] { check_mirroring(opt, sideless); }).find("no joint name says its side"),
+            std::string::npos);
+}
+
+TEST(Trainer, TrainingWindowsArePlayedAtSpeedsInsideTheirRangeAndClip) {
+  const auto dataset = small_dataset();
+  const auto [plain, augmented] = draw_twice(dataset, 200, 3, [](TrainOptions& o) { o.speed_augment = 0.3; });
   for (const auto& r : plain) EXPECT_EQ(r.speed, 1.0);
-  opt.speed_augment = 0.3;
-  const auto augmented = draw_training_windows(dataset, refs, opt, augmented_rng);
   ASSERT_EQ(augmented.size(), plain.size());
   const int64_t span = dataset.options().window_frames - 1;
   double lowest = 2, highest = 0;

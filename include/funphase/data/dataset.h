@@ -19,6 +19,7 @@
 
 #include "funphase/data/canonical.h"
 #include "funphase/data/clip.h"
+#include "funphase/data/mirror.h"
 #include "funphase/motion/skeleton.h"
 
 namespace funphase::data {
@@ -76,11 +77,15 @@ std::vector<Split> split_clips(const std::vector<Clip>& clips, const DatasetOpti
 // clip at frame start + i·speed (SLERP of rotations, linear root between the
 // neighbouring frames), still i / fps seconds into the window. 1 = as
 // recorded (the stored windows); anything else is training augmentation.
+// `mirrored`: the window's left-right mirror image (mirror.h), augmentation too.
 struct WindowRef {
   int64_t clip = 0;
   int64_t start = 0;
   double speed = 1.0;
-  bool operator==(const WindowRef& o) const { return clip == o.clip && start == o.start && speed == o.speed; }
+  bool mirrored = false;
+  bool operator==(const WindowRef& o) const {
+    return clip == o.clip && start == o.start && speed == o.speed && mirrored == o.mirrored;
+  }
 };
 
 // `ref` played at `speed` (> 0), its start moved back as far as needed for the
@@ -176,8 +181,13 @@ class MotionDataset {
   // Windows of one split, clip-major, start-ascending.
   const std::vector<WindowRef>& windows(Split split) const { return windows_[static_cast<int>(split)]; }
   // Builds a window (canonicalisation and FK slices); throws funphase::Error
-  // for a ref outside the dataset.
+  // for a ref outside the dataset, or a mirrored one on a skeleton without a mirror map.
   Window window(const WindowRef& ref) const;
+  // How skeleton `skeleton` (index into skeletons()) is mirrored, estimated
+  // from its train clips (mirror.h). Throws funphase::Error naming the
+  // skeleton and why when it cannot be (joint names without sides, partners
+  // that are not mirror images, no train clips).
+  const MirrorMap& mirror_map(int64_t skeleton) const;
 
   const NormalizationStats& stats() const { return meta_.stats; }
   const std::map<std::string, std::vector<std::string>>& label_values() const { return meta_.label_values; }
@@ -198,6 +208,8 @@ class MotionDataset {
   std::vector<int64_t> clip_skeleton_;
   std::vector<FacingJoints> clip_facing_;
   std::vector<torch::Tensor> positions_;
+  std::vector<MirrorMap> mirrors_;            // per skeleton; empty partner list where refused
+  std::vector<std::string> mirror_refusals_;  // per skeleton: why it cannot be mirrored, "" when it can
   std::vector<WindowRef> windows_[3];
   DatasetMeta meta_;
 };

@@ -64,6 +64,11 @@ struct TrainOptions {
   // speed: stride frequency and travel scale together), so a gait seen at a
   // few speeds is learnt over a range of them. 0 = as recorded; below 0.5.
   double speed_augment = 0.0;
+  // Share of training windows shown as their left-right mirror image
+  // (data/mirror.h): 0.5 shows every recorded motion and its mirror image
+  // equally often, twice the motion to learn from. 0 = as recorded; 0..1.
+  // Needs joint names that say their side (every skeleton of the data).
+  double mirror_augment = 0.0;
   int64_t val_every = 100;        // steps between validations (0: only at the end)
   int64_t val_windows = 64;       // validation windows, spread evenly over the val split
   int64_t checkpoint_every = 200; // steps between checkpoints (and always at the end)

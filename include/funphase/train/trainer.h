@@ -119,10 +119,18 @@ class TrainingWindows {
 
 // One training step's windows: opt.batch_size refs drawn from `windows`,
 // each played at a speed from [1 - opt.speed_augment, 1 + opt.speed_augment]
-// when that is on (no speed is drawn when it is off, so such runs sample as
+// and mirrored with probability opt.mirror_augment when those are on
+// (nothing is drawn for an augmentation that is off, so such runs sample as
 // before). Shared by the autoencoder and DeepPhase trainers.
 std::vector<data::WindowRef> draw_training_windows(const data::MotionDataset& dataset, const TrainingWindows& windows,
                                                    const TrainOptions& opt, std::mt19937_64& rng);
+// Before a run starts: throws funphase::Error naming the skeleton and why
+// when opt.mirror_augment > 0 and a skeleton with train windows cannot be
+// mirrored. Returns a line for the user ("" when mirroring is off): the
+// share, and per topology its joint pairs and the largest angle between a
+// joint's mean local rotation and its partner's mirrored (what the mirror
+// map rests on).
+std::string check_mirroring(const TrainOptions& opt, const data::MotionDataset& dataset);
 // The same from every source alike (weights 1).
 std::vector<data::WindowRef> draw_training_windows(const data::MotionDataset& dataset,
                                                    const std::vector<data::WindowRef>& train_refs,
