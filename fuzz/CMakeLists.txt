@@ -1,5 +1,6 @@
 # libFuzzer targets for the parsers that read files users download (issue 14):
-# the BVH reader, the dataset cache decoder and the model config reader.
+# the BVH reader, the dataset cache decoder, the model config reader and the
+# phases file reader.
 # A project of its own, built with clang (scripts/fuzz.sh, `make fuzz`):
 #   cmake -S fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++-14 -DFUNPHASE_BUILD=$PWD/build
 # The code under test is compiled here with coverage and sanitizers; what it
@@ -46,7 +47,9 @@ fuzz_target(fuzz_cache cache_fuzz.cpp SOURCES ${ROOT}/src/data/clip_bytes.cpp TO
   LIBS data motion io core)
 fuzz_target(fuzz_config config_fuzz.cpp SOURCES ${ROOT}/src/nn/config.cpp TORCH
   LIBS nn motion core)
-foreach(t fuzz_cache fuzz_config)
+fuzz_target(fuzz_phases phases_fuzz.cpp SOURCES ${ROOT}/src/train/phases_json.cpp TORCH
+  LIBS train core)
+foreach(t fuzz_cache fuzz_config fuzz_phases)
   target_include_directories(${t} PRIVATE ${TORCH_INCLUDE_DIRS})
   target_link_libraries(${t} PRIVATE nlohmann_json::nlohmann_json)
 endforeach()

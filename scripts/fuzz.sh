@@ -20,14 +20,14 @@ if ! command -v clang++-14 >/dev/null || [ ! -e /usr/lib/llvm-14/lib/clang/14.0.
   "${sudo_cmd[@]}" apt-get update -qq
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends clang-14 libclang-rt-14-dev
 fi
-cmake --build "$build" -j"${JOBS:-$(nproc)}" --target funphase_data funphase_nn
+cmake --build "$build" -j"${JOBS:-$(nproc)}" --target funphase_data funphase_nn funphase_train
 cmake -S "$root/fuzz" -B "$out" -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DFUNPHASE_BUILD="$(cd "$build" && pwd)" >/dev/null
 cmake --build "$out" -j"${JOBS:-$(nproc)}"
 
 # Seeds: the heads of real files (never committed: they stay in build-fuzz),
-# the presets, a two-clip cache payload.
-mkdir -p "$out/corpus/fuzz_bvh" "$out/corpus/fuzz_cache" "$out/corpus/fuzz_config"
+# the presets, a two-clip cache payload, a two-window phases file.
+mkdir -p "$out/corpus/fuzz_bvh" "$out/corpus/fuzz_cache" "$out/corpus/fuzz_config" "$out/corpus/fuzz_phases"
 if [ -d "$data" ]; then
   find "$data" -name '*.bvh' | sort | awk 'NR % 25 == 1' | while read -r f; do
     head -c 16384 "$f" > "$out/corpus/fuzz_bvh/$(basename "$f")"
@@ -35,10 +35,18 @@ if [ -d "$data" ]; then
 fi
 cp "$root"/configs/*.json "$out/corpus/fuzz_config/" 2>/dev/null || true
 "$out/cache_seed" "$out/corpus/fuzz_cache/two_clips.bin"
+cat > "$out/corpus/fuzz_phases/two_windows.json" <<'JSON'
+{"format": "funphase-phases", "version": 1, "fps": 30.0, "frames": 45, "window_frames": 30, "skeleton": 0,
+ "windows": [
+  {"start_frame": 0, "yaw": 0.5, "origin_x": 1.0, "origin_z": -2.0, "shift": [0.1, -0.25],
+   "amplitude": [1.0, 0.5], "frequency": [1.8, 3.6], "offset": [0.0, 0.2]},
+  {"start_frame": 15, "yaw": -3.0, "origin_x": 20.5, "origin_z": 7.25, "shift": [0.4, 0.0],
+   "amplitude": [0.9, 0.0], "frequency": [1.9, 0.5], "offset": [-0.1, 1e-3]}]}
+JSON
 
 : > "$out/fuzz-summary.txt"
 status=0
-for t in fuzz_bvh fuzz_cache fuzz_config; do
+for t in fuzz_bvh fuzz_cache fuzz_config fuzz_phases; do
   rm -rf "$out/findings/$t" && mkdir -p "$out/findings/$t"
   echo "== $t ($seconds s)"
   set +e
