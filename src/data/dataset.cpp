@@ -105,10 +105,11 @@ std::pair<std::vector<MirrorMap>, std::vector<std::string>> finish_mirror_maps(
 MotionDataset::MotionDataset(std::vector<Clip> clips, DatasetOptions options, const DatasetMeta* reuse)
     : options_(options), clips_(split_clips_in_time(std::move(clips), options)) {
   validate_dataset_options(options_);
-  for (auto& clip : clips_) {
-    validate_clip(clip);
+  for (const auto& clip : clips_) validate_clip(clip);
+  meta_.clip_count = static_cast<int64_t>(clips_.size());
+  meta_.clip_fingerprint = clips_fingerprint(clips_);  // before resampling: the bytes as read
+  for (auto& clip : clips_)
     if (options_.fps > 0 && clip.fps != options_.fps) clip = resample(clip, options_.fps);
-  }
   splits_ = split_clips(clips_, options_);
 
   std::vector<TopologyMirror> mirrors;  // summed over the train clips as they come

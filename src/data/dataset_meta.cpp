@@ -1,5 +1,7 @@
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 
 #include <nlohmann/json.hpp>
 
@@ -83,9 +85,34 @@ json meta_json(const DatasetMeta& meta) {
                           {"root_mean", t.root.mean},
                           {"root_std", t.root.std}});
   j["stats"]["topologies"] = topologies;
+  if (!meta.clip_fingerprint.empty()) j["clips"] = {{"count", meta.clip_count}, {"fingerprint", meta.clip_fingerprint}};
   return j;
 }
 }  // namespace
+
+std::string clips_fingerprint(const std::vector<Clip>& clips) {
+  uint64_t hash = 14695981039346656037ull;  // FNV-1a, 64 bits
+  auto mix = [&hash](const void* data, size_t bytes) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < bytes; ++i) {
+      hash ^= p[i];
+      hash *= 1099511628211ull;
+    }
+  };
+  for (const auto& clip : clips) {
+    mix(clip.name.data(), clip.name.size() + 1);  // with its terminator: "ab"+"c" is not "a"+"bc"
+    const int64_t frames = clip.num_frames();
+    mix(&clip.fps, sizeof clip.fps);
+    mix(&frames, sizeof frames);
+    for (const torch::Tensor& t : {clip.rotations, clip.root_positions}) {
+      const torch::Tensor c = t.to(torch::kFloat32).contiguous();
+      mix(c.data_ptr(), static_cast<size_t>(c.numel()) * sizeof(float));
+    }
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(hash));
+  return hex;
+}
 
 void save_dataset_meta(const fs::path& dir, const DatasetMeta& meta) {
   // 17 significant digits: the statistics read back bit for bit.
@@ -126,14 +153,21 @@ void check_same_dataset(const fs::path& dir, const DatasetMeta& current, const s
                 " skeleton topologies before root statistics were kept per topology; resuming it would normalise "
                 "them differently: finish it with the funphase that started it, or start a new run");
   }
-  const json saved = meta_json(saved_meta), now = meta_json(current);
+  const json saved = meta_json(saved_meta);
+  json now = meta_json(current);
+  if (!saved.contains("clips")) now.erase("clips");  // metadata from before fingerprints: what it has
   if (nearly_equal(saved, now)) return;
   // Name the first part that differs, so the user knows what changed.
   std::string what;
   if (!nearly_equal(saved.at("options"), now.at("options"))) what = "the dataset options";
   else if (saved.at("label_values") != now.at("label_values")) what = "the label values";
   else if (saved.at("stats").at("topologies").size() != now.at("stats").at("topologies").size()) what = "the skeletons";
-  else what = "the normalisation statistics (clips added, removed or changed)";
+  else if (!nearly_equal(saved.at("stats"), now.at("stats")))
+    what = "the normalisation statistics (clips added, removed or changed)";
+  else
+    what = "the clips (" + std::to_string(current.clip_count) + " now, " + std::to_string(saved_meta.clip_count) +
+           " then; their fingerprint " + current.clip_fingerprint + " against " + saved_meta.clip_fingerprint +
+           ": a clip renamed or changed too little to move the statistics)";
   throw Error((dir / kMetaFile).string() + ": " + data_path + " is not the data this run was trained on: " + what +
               " differ from those saved when it started; resume with the same data, or start a new run");
 }
@@ -156,6 +190,10 @@ DatasetMeta load_dataset_meta(const fs::path& dir) {
       throw InputError(file, 0, "version " + std::to_string(j.value("version", 0)) + " is not supported (expected " +
                                     std::to_string(kMetaVersion) + ")");
     meta.options = dataset_options_from_json(j.at("options"));
+    if (j.contains("clips")) {
+      meta.clip_count = j.at("clips").at("count").get<int64_t>();
+      meta.clip_fingerprint = j.at("clips").at("fingerprint").get<std::string>();
+    }
     meta.label_values = j.at("label_values").get<std::map<std::string, std::vector<std::string>>>();
     const json& s = j.at("stats");
     meta.stats.root_mean = s.at("root_mean").get<std::vector<double>>();

@@ -366,4 +366,37 @@ TEST(DatasetMeta, AResumeOnOtherDataIsRefusedWithWhatChanged) {
   for (auto& c : relabelled) c.labels["style"] = c.labels["style"] == "even" ? "pair" : "impair";
   EXPECT_NE(message(data::MotionDataset(relabelled, small_options())).find("the label values differ"),
             std::string::npos);
+  // One root coordinate of one frame moved by a micrometre: the statistics
+  // stay within their tolerance, the fingerprint does not.
+  auto touched = many_clips(10);
+  touched[4].root_positions[7][0] += 1e-4f;
+  const data::MotionDataset touched_set(touched, small_options());
+  const std::string clips = message(touched_set);
+  EXPECT_NE(clips.find("the clips (10 now, 10 then; their fingerprint " + touched_set.meta().clip_fingerprint +
+                       " against " + ds.meta().clip_fingerprint),
+            std::string::npos)
+      << clips;
+  EXPECT_NE(touched_set.meta().clip_fingerprint, ds.meta().clip_fingerprint);
+  // Metadata written before fingerprints were kept is checked on what it has.
+  auto old = nlohmann::json::parse(read_file(dir / "dataset_meta.json"));
+  ASSERT_TRUE(old.contains("clips"));
+  old.erase("clips");
+  write_text_atomically(dir / "dataset_meta.json", old.dump());
+  EXPECT_NO_THROW(data::check_same_dataset(dir, touched_set.meta(), "d"));
+}
+
+TEST(DatasetMeta, TheClipFingerprintIsTheSameForTheSameClipsAndReadsBack) {
+  const auto a = data::clips_fingerprint(many_clips(3)), b = data::clips_fingerprint(many_clips(3));
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(a.size(), 16u);
+  auto renamed = many_clips(3);
+  renamed[1].name += "x";
+  EXPECT_NE(data::clips_fingerprint(renamed), a);
+  EXPECT_NE(data::clips_fingerprint(many_clips(2)), a);
+  auto dir = temp_dir("dataset_meta_fingerprint");
+  data::MotionDataset ds(many_clips(10), small_options());
+  data::save_dataset_meta(dir, ds.meta());
+  const auto back = data::load_dataset_meta(dir);
+  EXPECT_EQ(back.clip_count, 10);
+  EXPECT_EQ(back.clip_fingerprint, ds.meta().clip_fingerprint);
 }

@@ -146,14 +146,26 @@ struct DatasetMeta {
   DatasetOptions options;
   NormalizationStats stats;
   std::map<std::string, std::vector<std::string>> label_values;  // kind -> sorted distinct values
+  // The clips as read (after split_in_time, before resampling, whose last
+  // bits may differ between CPUs): how many, and a 64-bit FNV-1a hash of
+  // each one's name, fps, frame count and the bytes of its rotations and
+  // root positions, as 16 hex digits. What a resume checks so that a clip
+  // changed too little to move the statistics is still noticed; "" in
+  // metadata written before it was kept.
+  int64_t clip_count = 0;
+  std::string clip_fingerprint;
 };
+
+// The fingerprint above for `clips`.
+std::string clips_fingerprint(const std::vector<Clip>& clips);
 
 // Writes `dir`/dataset_meta.json atomically (creating `dir`).
 void save_dataset_meta(const std::filesystem::path& dir, const DatasetMeta& meta);
 // Reads it back; throws funphase::InputError naming the file when missing or malformed.
 DatasetMeta load_dataset_meta(const std::filesystem::path& dir);
 // For a resume: throws funphase::Error naming `dir`/dataset_meta.json, the
-// data path and what differs (options, labels, skeletons, statistics) unless
+// data path and what differs (options, labels, skeletons, statistics, the
+// clips' fingerprint where the saved metadata has one) unless
 // `current` (the dataset loaded now from `data_path`) equals the saved one
 // (statistics within a relative 1e-6). A run resumed on other data would normalise it differently.
 void check_same_dataset(const std::filesystem::path& dir, const DatasetMeta& current, const std::string& data_path);
