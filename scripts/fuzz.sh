@@ -20,19 +20,22 @@ if ! command -v clang++-14 >/dev/null || [ ! -e /usr/lib/llvm-14/lib/clang/14.0.
   "${sudo_cmd[@]}" apt-get update -qq
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends clang-14 libclang-rt-14-dev
 fi
-cmake --build "$build" -j"${JOBS:-$(nproc)}" --target funphase_data funphase_nn funphase_train
+cmake --build "$build" -j"${JOBS:-$(nproc)}" --target funphase_data funphase_nn funphase_train io_test
 cmake -S "$root/fuzz" -B "$out" -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DFUNPHASE_BUILD="$(cd "$build" && pwd)" >/dev/null
 cmake --build "$out" -j"${JOBS:-$(nproc)}"
 
 # Seeds: the heads of real files (never committed: they stay in build-fuzz),
-# the presets, a two-clip cache payload, a two-window phases file.
+# the malformed BVH of the error tests, the presets, a two-clip cache
+# payload, a two-window phases file.
 mkdir -p "$out/corpus/fuzz_bvh" "$out/corpus/fuzz_cache" "$out/corpus/fuzz_config" "$out/corpus/fuzz_phases"
 if [ -d "$data" ]; then
   find "$data" -name '*.bvh' | sort | awk 'NR % 25 == 1' | while read -r f; do
     head -c 16384 "$f" > "$out/corpus/fuzz_bvh/$(basename "$f")"
   done
 fi
+# The malformed files the BVH error tests parse, one file per case.
+FUNPHASE_FUZZ_CORPUS="$out/corpus/fuzz_bvh" "$build/tests/io/io_test" --gtest_filter='BvhErrors.*' >/dev/null
 cp "$root"/configs/*.json "$out/corpus/fuzz_config/" 2>/dev/null || true
 "$out/cache_seed" "$out/corpus/fuzz_cache/two_clips.bin"
 cat > "$out/corpus/fuzz_phases/two_windows.json" <<'JSON'

@@ -2,6 +2,8 @@
 // the right line, never a crash, a hang or garbage values. One test per case.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <fstream>
 #include <random>
 
 #include "bvh_test_util.h"
@@ -17,9 +19,21 @@ using funphase::testing::three_joint_hierarchy;
 namespace {
 const char* kSource = "bad.bvh";
 
+// With FUNPHASE_FUZZ_CORPUS set to a folder, every malformed case below is
+// also written there as a file (scripts/fuzz.sh seeds fuzz_bvh with them).
+void keep_for_the_fuzzer(const std::string& text) {
+  const char* dir = std::getenv("FUNPHASE_FUZZ_CORPUS");
+  if (!dir) return;
+  static int count = 0;
+  const auto* test = ::testing::UnitTest::GetInstance()->current_test_info();
+  const std::string path = std::string(dir) + "/" + test->name() + "_" + std::to_string(count++) + ".bvh";
+  std::ofstream(path, std::ios::binary) << text;
+}
+
 // Parses `text`, expects an InputError at `line` whose problem contains `fragment`.
 void expect_input_error(const std::string& text, int64_t line, const std::string& fragment,
                         const BvhLimits& limits = {}) {
+  keep_for_the_fuzzer(text);
   try {
     Bvh bvh = parse_bvh(text, kSource, limits);
     ADD_FAILURE() << "expected an InputError containing '" << fragment << "', parsed " << bvh.joints.size()
