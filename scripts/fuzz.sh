@@ -34,8 +34,9 @@ if [ -d "$data" ]; then
     head -c 16384 "$f" > "$out/corpus/fuzz_bvh/$(basename "$f")"
   done
 fi
-# The malformed files the BVH error tests parse, one file per case.
-FUNPHASE_FUZZ_CORPUS="$out/corpus/fuzz_bvh" "$build/tests/io/io_test" --gtest_filter='BvhErrors.*' >/dev/null
+# The inputs the BVH error tests parse (malformed, or over a limit), one file per case.
+FUNPHASE_FUZZ_CORPUS="$out/corpus/fuzz_bvh" "$build/tests/io/io_test" --gtest_filter='BvhErrors.*' \
+  > "$out/bvh_error_seeds.log" || { tail -n 30 "$out/bvh_error_seeds.log"; exit 1; }
 cp "$root"/configs/*.json "$out/corpus/fuzz_config/" 2>/dev/null || true
 "$out/cache_seed" "$out/corpus/fuzz_cache/two_clips.bin"
 cat > "$out/corpus/fuzz_phases/two_windows.json" <<'JSON'

@@ -108,6 +108,11 @@ std::string clips_fingerprint(const std::vector<Clip>& clips) {
       const torch::Tensor c = t.to(torch::kFloat32).contiguous();
       mix(c.data_ptr(), static_cast<size_t>(c.numel()) * sizeof(float));
     }
+    for (const auto& offset : clip.skeleton.offsets) mix(offset.data(), sizeof(double) * offset.size());  // bone lengths
+    for (const auto& [kind, value] : clip.labels) {
+      mix(kind.data(), kind.size() + 1);
+      mix(value.data(), value.size() + 1);
+    }
   }
   char hex[17];
   std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(hash));

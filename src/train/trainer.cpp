@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <set>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -247,7 +247,7 @@ std::string check_mirroring(const TrainOptions& opt, const data::MotionDataset& 
       pairs += map.partner[j] > static_cast<int64_t>(j);
       lowest = std::min(lowest, map.agreement[j]);
     }
-    const double degrees = std::acos(std::clamp((lowest - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
+    const double degrees = std::acos(std::clamp((lowest - 1) / 2, -1.0, 1.0)) * 180 / std::acos(-1.0);
     line += format_text("; '%s': %lld joint pairs, mean poses mirrored within %.1f degrees",
                         skeletons[s].name.c_str(), static_cast<long long>(pairs), degrees);
   }

@@ -63,6 +63,19 @@ TEST(DeepPhaseRun, ResolvesSizesFromTheData) {
   EXPECT_THROW(resolve_deepphase_config(model, dataset), Error);
 }
 
+TEST(DeepPhaseRun, TheConfigKeepsTheAugmentationsAndPrecisionAResumeNeeds) {
+  auto config = tiny_deepphase_config(3);
+  config.train.speed_augment = 0.2;
+  config.train.mirror_augment = 0.5;
+  config.train.precision = "bf16";
+  auto dir = funphase::testing::temp_dir("deepphase_config_keys");
+  save_deepphase_run_config(dir, config);
+  const auto back = load_deepphase_run_config(dir);
+  EXPECT_EQ(back.train.speed_augment, 0.2);
+  EXPECT_EQ(back.train.mirror_augment, 0.5);
+  EXPECT_EQ(back.train.precision, "bf16");
+}
+
 TEST(DeepPhaseRun, WritesTheRunFolderAndResumesExactly) {
   auto dataset = small_dataset();
   auto straight = funphase::testing::temp_dir("deepphase_straight");

@@ -146,12 +146,15 @@ struct DatasetMeta {
   DatasetOptions options;
   NormalizationStats stats;
   std::map<std::string, std::vector<std::string>> label_values;  // kind -> sorted distinct values
-  // The clips as read (after split_in_time, before resampling, whose last
-  // bits may differ between CPUs): how many, and a 64-bit FNV-1a hash of
-  // each one's name, fps, frame count and the bytes of its rotations and
-  // root positions, as 16 hex digits. What a resume checks so that a clip
+  // The clips as read (after split_in_time, before resampling): how many,
+  // and a 64-bit FNV-1a hash of each one's name, fps, frame count, the bytes
+  // of its rotations and root positions (float32), its skeleton's offsets
+  // and its labels, as 16 hex digits. What a resume checks so that a clip
   // changed too little to move the statistics is still noticed; "" in
-  // metadata written before it was kept.
+  // metadata written before it was kept. Exact bytes: reading the same BVH
+  // files on another CPU could in principle round a converted rotation
+  // differently in its last bit (the clip cache's bytes are the same
+  // everywhere).
   int64_t clip_count = 0;
   std::string clip_fingerprint;
 };
