@@ -8,18 +8,15 @@
 #include <nlohmann/json.hpp>
 
 #include "funphase/core/error.h"
+#include "fuzz_json.h"
 #include "funphase/nn/config.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(reinterpret_cast<const char*>(data), reinterpret_cast<const char*>(data) + size);
-  } catch (const nlohmann::json::exception&) {
-    return 0;
-  }
+  const auto j = fuzz_json(data, size);
+  if (!j) return 0;
   try {
     funphase::nn::FunPhaseConfig config;
-    from_json(j, config);
+    from_json(*j, config);
     config.validate("fuzz.json");
   } catch (const funphase::Error&) {
   }

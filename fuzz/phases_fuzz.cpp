@@ -10,6 +10,7 @@
 #include <torch/torch.h>
 
 #include "funphase/core/error.h"
+#include "fuzz_json.h"
 #include "funphase/train/clip_codec.h"
 
 namespace {
@@ -31,15 +32,11 @@ bool same(const funphase::train::ClipCode& a, const funphase::train::ClipCode& b
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(reinterpret_cast<const char*>(data), reinterpret_cast<const char*>(data) + size);
-  } catch (const nlohmann::json::exception&) {
-    return 0;
-  }
+  const auto j = fuzz_json(data, size);
+  if (!j) return 0;
   funphase::train::ClipCode code;
   try {
-    code = funphase::train::clip_code_from_json(j, "fuzz.json");
+    code = funphase::train::clip_code_from_json(*j, "fuzz.json");
   } catch (const funphase::Error&) {
     return 0;
   }
