@@ -69,7 +69,9 @@ std::optional<ProcessGroupOptions> process_group_from_environment();
 
 // One process's membership in a group. Every collective below must be called
 // by every process of the group, in the same order, or they all wait until
-// the timeout and fail.
+// the timeout and fail. A process that exits instead (its own error, a kill)
+// closes its connections, and the others' next collective fails at once
+// with an error that says another process stopped.
 class ProcessGroup {
  public:
   // Joins the group: blocks until all world_size processes have joined.
