@@ -80,16 +80,8 @@ ControllerConfig load_controller_preset(const std::string& name) {
     throw Error("controller config '" + name + "': no such file");
   }
   const fs::path path = find_preset_file(name, {"controller", "controller_"});
-  ControllerConfig c;
-  try {
-    c = json::parse(read_file(path)).get<ControllerConfig>();
-  } catch (const json::exception& e) {
-    throw InputError(path.string(), 0, std::string("malformed controller config: ") + e.what());
-  } catch (const InputError&) {
-    throw;
-  } catch (const Error& e) {
-    throw InputError(path.string(), 0, e.what());
-  }
+  ControllerConfig c = read_naming_file(path.string(), "malformed controller config",
+                                        [&] { return json::parse(read_file(path)).get<ControllerConfig>(); });
   if (c.preset.empty()) c.preset = path.stem().string();
   c.features.validate(path.string());
   return c;

@@ -139,7 +139,7 @@ ControllerRunInfo load_controller_run_info(const fs::path& dir) {
   const fs::path path = dir / train::run_files::kConfig;
   const train::RunConfigFile file = train::RunFolder(dir).read_config(train::RunKind::Controller);
   ControllerRunInfo info;
-  try {
+  read_naming_file(path.string(), "malformed controller run config", [&] {
     JsonObjectReader r(file.body, "config");
     std::string phase;
     json skeleton;
@@ -158,13 +158,7 @@ ControllerRunInfo load_controller_run_info(const fs::path& dir) {
     r.required("skeleton", skeleton);
     info.skeleton = skeleton_from_json(skeleton);
     r.finish();
-  } catch (const json::exception& e) {
-    throw InputError(path.string(), 0, std::string("malformed controller run config: ") + e.what());
-  } catch (const InputError&) {
-    throw;
-  } catch (const Error& e) {
-    throw InputError(path.string(), 0, e.what());
-  }
+  });
   return info;
 }
 

@@ -8,6 +8,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/json_reader.h"
 
 namespace funphase::control {
 namespace fs = std::filesystem;
@@ -86,7 +87,7 @@ ControlPath load_path_file(const fs::path& file, double default_speed) {
   } catch (const json::exception& e) {
     throw InputError(file.string(), 0, std::string("malformed JSON: ") + e.what());
   }
-  try {
+  return read_naming_file(file.string(), "bad waypoint", [&] {
     if (!j.is_object() || !j.contains("waypoints") || !j.at("waypoints").is_array()) {
       throw InputError(file.string(), 0, "expected an object with a \"waypoints\" array");
     }
@@ -101,13 +102,7 @@ ControlPath load_path_file(const fs::path& file, double default_speed) {
       points.push_back(p);
     }
     return ControlPath(std::move(points), j.value("closed", false), file.string());
-  } catch (const json::exception& e) {
-    throw InputError(file.string(), 0, std::string("bad waypoint: ") + e.what());
-  } catch (const InputError&) {
-    throw;
-  } catch (const Error& e) {
-    throw InputError(file.string(), 0, e.what());
-  }
+  });
 }
 
 ControlPath make_path(const std::string& kind, double speed, double seconds) {

@@ -39,7 +39,7 @@ DiffusionRunConfig load_diffusion_run_config(const fs::path& dir) {
   const train::RunConfigFile file = train::RunFolder(dir).read_config(train::RunKind::Diffusion);
   const json& j = file.body;
   DiffusionRunConfig c;
-  try {
+  read_naming_file(path.string(), "malformed diffusion run config", [&] {
     JsonObjectReader r(j, "config");
     r.required("diffusion", c.diffusion);
     r.required("classes", c.classes);
@@ -60,13 +60,7 @@ DiffusionRunConfig load_diffusion_run_config(const fs::path& dir) {
       if (!one.path.empty()) c.sources.push_back(one);
     }
     r.finish();
-  } catch (const json::exception& e) {
-    throw InputError(path.string(), 0, std::string("malformed diffusion run config: ") + e.what());
-  } catch (const InputError&) {
-    throw;
-  } catch (const Error& e) {
-    throw InputError(path.string(), 0, e.what());
-  }
+  });
   return c;
 }
 

@@ -158,14 +158,7 @@ FunPhaseConfig load_preset(const std::string& name_or_path) {
   if (json.is_object() && json.contains("preset") && json["preset"].is_string() &&
       json["preset"].get<std::string>().rfind("deepphase", 0) == 0)
     throw InputError(path.string(), 0, "a DeepPhase preset: train it with --model deepphase");
-  FunPhaseConfig config;
-  try {
-    config = json.get<FunPhaseConfig>();
-  } catch (const InputError&) {
-    throw;
-  } catch (const Error& e) {
-    throw InputError(path.string(), 0, e.what());
-  }
+  FunPhaseConfig config = read_naming_file(path.string(), "bad FunPhase config", [&] { return json.get<FunPhaseConfig>(); });
   if (config.preset.empty()) config.preset = path.stem().string();
   config.validate(path.string());
   return config;

@@ -10,6 +10,7 @@
 
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/core/json_reader.h"
 #include "funphase/runtime/tensor_values.h"
 #include "funphase/data/batch.h"
 #include "funphase/data/canonical.h"
@@ -116,19 +117,13 @@ DeepPhaseRunConfig load_deepphase_run_config(const fs::path& dir) {
   const fs::path path = dir / run_files::kConfig;
   const json j = RunFolder(dir).read_config(RunKind::DeepPhase).body;
   DeepPhaseRunConfig c;
-  try {
+  read_naming_file(path.string(), "bad run config", [&] {
     nn::from_json(j.at("model"), c.model);
     from_json(j.at("train"), c.train);
     const auto& d = j.at("data");
     c.sources = data::run_data_sources(d, "data");
     c.dataset = data::dataset_options_from_json(d.at("options"));
-  } catch (const json::exception& e) {
-    throw InputError(path.string(), 0, std::string("bad run config: ") + e.what());
-  } catch (const InputError&) {
-    throw;
-  } catch (const Error& e) {
-    throw InputError(path.string(), 0, e.what());  // the readers name the key
-  }
+  });
   c.model.validate(path.string(), false);
   return c;
 }

@@ -160,7 +160,7 @@ RunConfig load_run_config(const fs::path& dir) {
   const json& j = file.body;
   const fs::path path = dir / run_files::kConfig;
   RunConfig c;
-  try {
+  read_naming_file(path.string(), "bad run config", [&] {
     nn::from_json(j.at("model"), c.model);
     from_json(j.at("train"), c.train);
     const auto& d = j.at("data");
@@ -168,13 +168,7 @@ RunConfig load_run_config(const fs::path& dir) {
     c.init_run = file.parent.run;
     c.init_fingerprint = file.parent.fingerprint;
     c.dataset = data::dataset_options_from_json(d.at("options"));
-  } catch (const json::exception& e) {
-    throw InputError(path.string(), 0, std::string("bad run config: ") + e.what());
-  } catch (const InputError&) {
-    throw;
-  } catch (const Error& e) {  // the strict readers name the key; this names the file
-    throw InputError(path.string(), 0, e.what());
-  }
+  });
   return c;
 }
 

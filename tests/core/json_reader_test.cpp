@@ -76,3 +76,37 @@ TEST(JsonObjectReader, FinishNamesTheFirstUnknownKey) {
   r.optional("steps", steps);
   EXPECT_EQ(error_message([&] { r.finish(" (a typo?)"); }), "train.stpes: unknown key (a typo?)");
 }
+
+// read_naming_file: every error of a read names the file, once.
+TEST(ReadNamingFile, EveryErrorNamesTheFileOnce) {
+  using funphase::InputError;
+  using funphase::read_naming_file;
+  // What InputError's text is for (file, 0, problem), to compare whole messages.
+  auto as_input = [](const std::string& problem) { return std::string(InputError("a.json", 0, problem).what()); };
+  EXPECT_EQ(read_naming_file("a.json", "bad run config", [] { return 7; }), 7);
+  // The strict reader's error gets the file.
+  EXPECT_EQ(error_message([] {
+              read_naming_file("a.json", "bad run config", [] {
+                int64_t steps = 0;
+                JsonObjectReader(json::parse(R"({"steps": 2.5})"), "train").optional("steps", steps);
+              });
+            }),
+            as_input("train.steps: expected an integer, got 2.5"));
+  // A JSON library error gets the file and what was being read.
+  std::string library;
+  try {
+    (void)json::parse("{}").at("model");
+  } catch (const json::exception& e) {
+    library = e.what();
+  }
+  ASSERT_FALSE(library.empty());
+  EXPECT_EQ(error_message([] {
+              read_naming_file("a.json", "bad run config", [] { return json::parse("{}").at("model").get<int>(); });
+            }),
+            as_input("bad run config: " + library));
+  // An error that names its own file keeps it (no second file name).
+  EXPECT_EQ(error_message([] {
+              read_naming_file("a.json", "bad run config", [] { throw InputError("b.bvh", 3, "no ROOT"); });
+            }),
+            std::string(InputError("b.bvh", 3, "no ROOT").what()));
+}

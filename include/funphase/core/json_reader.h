@@ -100,4 +100,23 @@ inline void require_value(bool ok, const std::string& source, const std::string&
   if (!ok) throw InputError(source, 0, key + ": " + problem);
 }
 
+// Runs `read` (which parses something read from `file`) and makes every error
+// it throws name the file: an InputError, which names its own, passes as it
+// is; a funphase::Error (the strict reader's "<where>.<key>: <problem>")
+// becomes InputError(file, 0, its text); a JSON library error becomes
+// InputError(file, 0, "<what>: <its text>"), `what` saying what was being read
+// ("malformed controller run config"). Returns what `read` returns.
+template <class Read>
+decltype(auto) read_naming_file(const std::string& file, const std::string& what, Read&& read) {
+  try {
+    return read();
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file, 0, what + ": " + e.what());
+  } catch (const InputError&) {
+    throw;
+  } catch (const Error& e) {
+    throw InputError(file, 0, e.what());
+  }
+}
+
 }  // namespace funphase
