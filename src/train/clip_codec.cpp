@@ -153,6 +153,46 @@ ClipCode encode_clip(TrainedModel& trained, const data::Clip& clip, int64_t keyf
   return code;
 }
 
+namespace {
+
+// How many frames decoding `code` at `fps` gives, for `joints` decoded
+// joints. Checked in double before the conversion: a tiny code rate or a
+// huge output rate must be an error, not an allocation or an overflow; the
+// blend holds frames x joints poses, bounded as a resample is.
+int64_t decoded_frame_count(const ClipCode& code, double fps, int64_t joints) {
+  const double duration = (code.frames - 1) / code.fps;
+  const double out_span = std::floor(duration * fps + 1e-6);
+  if (!(out_span < static_cast<double>(data::kMaxResampledFrames))) {
+    throw Error("decoding " + std::to_string(code.frames) + " frames at " + std::to_string(code.fps) + " fps to " +
+                std::to_string(fps) + " fps gives over " + std::to_string(data::kMaxResampledFrames) + " frames");
+  }
+  const int64_t out_frames = static_cast<int64_t>(out_span) + 1;
+  if (out_frames > data::kMaxResampledJointFrames / joints) {
+    throw Error("decoding " + std::to_string(out_frames) + " frames of " + std::to_string(joints) +
+                " joints is over the limit of " + std::to_string(data::kMaxResampledJointFrames) + " joint-frames");
+  }
+  return out_frames;
+}
+
+// The output frames k (of `out_frames` at `fps`) that a window starting at
+// t0 s and lasting `span` s covers, and their times within it (clamped to
+// [0, span]): k / fps within [t0, t0 + span], 1e-9 s either side. Only
+// those frames are visited, not a scan of all of them per window.
+void frames_in_window(double t0, double span, double fps, int64_t out_frames, std::vector<int64_t>& frames,
+                      std::vector<float>& local) {
+  const auto first_k = std::max<int64_t>(0, static_cast<int64_t>(std::floor((t0 - 1e-9) * fps)));
+  const auto last_k = std::min<int64_t>(out_frames - 1, static_cast<int64_t>(std::ceil((t0 + span + 1e-9) * fps)));
+  for (int64_t k = first_k; k <= last_k; ++k) {
+    const double u = k / fps - t0;
+    if (u >= -1e-9 && u <= span + 1e-9) {
+      frames.push_back(k);
+      local.push_back(static_cast<float>(std::clamp(u, 0.0, span)));
+    }
+  }
+}
+
+}  // namespace
+
 data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion::Skeleton& skeleton, double fps,
                        const std::vector<int64_t>& joints, const data::Clip* fill) {
   torch::NoGradGuard no_grad;
@@ -166,20 +206,7 @@ data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion
   for (int64_t j : decoded) {
     if (j < 0 || j >= J) throw Error("joint index " + std::to_string(j) + " outside the skeleton");
   }
-  const double duration = (code.frames - 1) / code.fps;
-  // Checked in double before the conversion: a tiny code rate or a huge
-  // output rate must be an error, not an allocation or an overflow.
-  const double out_span = std::floor(duration * fps + 1e-6);
-  if (!(out_span < static_cast<double>(data::kMaxResampledFrames))) {
-    throw Error("decoding " + std::to_string(code.frames) + " frames at " + std::to_string(code.fps) + " fps to " +
-                std::to_string(fps) + " fps gives over " + std::to_string(data::kMaxResampledFrames) + " frames");
-  }
-  const int64_t out_frames = static_cast<int64_t>(out_span) + 1;
-  // The blend holds out_frames x joints poses: bounded as a resample is.
-  if (out_frames > data::kMaxResampledJointFrames / static_cast<int64_t>(decoded.size())) {
-    throw Error("decoding " + std::to_string(out_frames) + " frames of " + std::to_string(decoded.size()) +
-                " joints is over the limit of " + std::to_string(data::kMaxResampledJointFrames) + " joint-frames");
-  }
+  const int64_t out_frames = decoded_frame_count(code, fps, static_cast<int64_t>(decoded.size()));
   const double span = (code.window_frames - 1) / code.fps;
   const double edge = 1.0 / code.fps;  // keeps window edges at a small, non-zero weight
 
@@ -190,20 +217,9 @@ data::Clip decode_clip(TrainedModel& trained, const ClipCode& code, const motion
 
   WindowBlend blend(out_frames, static_cast<int64_t>(decoded.size()), span, edge);
   for (const auto& w : code.windows) {
-    const double t0 = w.start_frame / code.fps;
     std::vector<int64_t> frames;
     std::vector<float> local;
-    // Only the output frames this window covers (not a scan of all of them
-    // per window): k / fps within [t0, t0 + span], 1e-9 s either side.
-    const auto first_k = std::max<int64_t>(0, static_cast<int64_t>(std::floor((t0 - 1e-9) * fps)));
-    const auto last_k = std::min<int64_t>(out_frames - 1, static_cast<int64_t>(std::ceil((t0 + span + 1e-9) * fps)));
-    for (int64_t k = first_k; k <= last_k; ++k) {
-      const double u = k / fps - t0;
-      if (u >= -1e-9 && u <= span + 1e-9) {
-        frames.push_back(k);
-        local.push_back(static_cast<float>(std::clamp(u, 0.0, span)));
-      }
-    }
+    frames_in_window(w.start_frame / code.fps, span, fps, out_frames, frames, local);
     if (frames.empty()) continue;
     auto times = torch::tensor(local).unsqueeze(0).to(trained.device);
     torch::Tensor latent = w.latent.defined() ? w.latent.unsqueeze(0).to(trained.device)
