@@ -1,6 +1,7 @@
 #include "funphase/runtime/process_group.h"
 
 #include <cerrno>
+#include <csignal>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -77,6 +78,11 @@ bool process_groups_available() { return true; }
 
 ProcessGroup::ProcessGroup(const ProcessGroupOptions& options) : options_(options), impl_(std::make_unique<Impl>()) {
   check(options_);
+  // Gloo writes to its peers with writev, which raises SIGPIPE when a peer
+  // has gone: without this a surviving process would die silently (exit
+  // 141) instead of failing its collective with an error. Python ignores
+  // SIGPIPE from the start, which is why torch.distributed never has to.
+  std::signal(SIGPIPE, SIG_IGN);
   const auto timeout = std::chrono::duration_cast<std::chrono::milliseconds>(options_.timeout);
   try {
     if (options_.init_method.rfind("file://", 0) == 0) {
@@ -130,7 +136,7 @@ namespace {
 std::string collective_failure(const ProcessGroupOptions& o, const char* what, const std::string& detail) {
   std::string message = where(o) + ": " + what + " failed: " + detail;
   if (detail.find("closed by peer") != std::string::npos || detail.find("reset by peer") != std::string::npos) {
-    message += " (another process of the group stopped: its own error says why)";
+    message += " (another process of the group stopped: its own output says why)";
   }
   return message;
 }

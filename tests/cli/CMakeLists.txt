@@ -90,10 +90,12 @@ if(FUNPHASE_PROCESS_GROUPS)
   add_test(NAME cli_train_nproc_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/nproc_signal.sh ${FP} ${OUT}/nproc_signals)
   set_tests_properties(cli_train_nproc_signals PROPERTIES LABELS cli TIMEOUT 300 FIXTURES_REQUIRED cli_clean
     PASS_REGULAR_EXPRESSION "SIGKILL: launcher exited 137, no rank left")
-  # A rank that fails before training stops the others at once (rank_failure.sh).
+  # A rank that fails after joining makes the others fail at their next
+  # collective, not at the timeout (rank_failure.sh; skipped without python3,
+  # which finds it a free port).
   add_test(NAME cli_train_rank_failure COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/rank_failure.sh ${FP} ${OUT}/rank_failure)
   set_tests_properties(cli_train_rank_failure PROPERTIES LABELS cli TIMEOUT 300 FIXTURES_REQUIRED cli_clean
-    PASS_REGULAR_EXPRESSION "rank failure reaches the group")
+    SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "rank failure reaches the group" FAIL_REGULAR_EXPRESSION "FAILED:")
   # Under torchrun's agent (it serves the store; tests/cli/torchrun_agent.py
   # plays it with the Python peer's torch, skipped without one).
   add_test(NAME cli_train_under_torchrun_agent

@@ -4,7 +4,8 @@
 // for. A number with a fraction is no integer (2.5 is refused, not cut to 2;
 // 2.0 is read as 2), a negative number is no unsigned one, a number is no
 // boolean and no string. Errors are funphase::Error "<where>.<key>: <problem>";
-// a caller that knows the file wraps them in InputError.
+// a caller that knows the file wraps them in InputError (read_naming_file,
+// below).
 //
 //   JsonObjectReader r(j, "train");
 //   r.required("steps", o.steps);

@@ -69,9 +69,11 @@ std::optional<ProcessGroupOptions> process_group_from_environment();
 
 // One process's membership in a group. Every collective below must be called
 // by every process of the group, in the same order, or they all wait until
-// the timeout and fail. A process that exits instead (its own error, a kill)
-// closes its connections, and the others' next collective fails at once
-// with an error that says another process stopped.
+// the timeout and fail. Once every process has joined, one that exits
+// instead (its own error, a kill) closes its connections, and the others'
+// next collective fails within moments with an error that says another
+// process stopped. Joining ignores SIGPIPE for the process, so that a write
+// to a peer that has gone is such an error and not a silent death.
 class ProcessGroup {
  public:
   // Joins the group: blocks until all world_size processes have joined.
