@@ -135,7 +135,9 @@ namespace {
 // reader to the first error of the group's processes.
 std::string collective_failure(const ProcessGroupOptions& o, const char* what, const std::string& detail) {
   std::string message = where(o) + ": " + what + " failed: " + detail;
-  if (detail.find("closed by peer") != std::string::npos || detail.find("reset by peer") != std::string::npos) {
+  // "Broken pipe": a write to a peer that has gone, now that SIGPIPE is ignored.
+  if (detail.find("closed by peer") != std::string::npos || detail.find("reset by peer") != std::string::npos ||
+      detail.find("Broken pipe") != std::string::npos) {
     message += " (another process of the group stopped: its own output says why)";
   }
   return message;
