@@ -140,7 +140,8 @@ DiffusionConfig load_diffusion_preset(const std::string& name_or_path) {
   } catch (const json::exception& e) {
     throw InputError(path.string(), 0, std::string("malformed JSON: ") + e.what());
   }
-  DiffusionConfig config = read_naming_file(path.string(), "bad diffusion config", [&] { return j.get<DiffusionConfig>(); });
+  DiffusionConfig config =
+      read_naming_file(path.string(), "bad diffusion config", [&] { return j.get<DiffusionConfig>(); });
   if (config.model.preset.empty()) config.model.preset = path.stem().string();
   return config;
 }

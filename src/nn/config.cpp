@@ -158,7 +158,8 @@ FunPhaseConfig load_preset(const std::string& name_or_path) {
   if (json.is_object() && json.contains("preset") && json["preset"].is_string() &&
       json["preset"].get<std::string>().rfind("deepphase", 0) == 0)
     throw InputError(path.string(), 0, "a DeepPhase preset: train it with --model deepphase");
-  FunPhaseConfig config = read_naming_file(path.string(), "bad FunPhase config", [&] { return json.get<FunPhaseConfig>(); });
+  FunPhaseConfig config =
+      read_naming_file(path.string(), "bad FunPhase config", [&] { return json.get<FunPhaseConfig>(); });
   if (config.preset.empty()) config.preset = path.stem().string();
   config.validate(path.string());
   return config;
