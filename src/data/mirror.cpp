@@ -111,7 +111,7 @@ std::vector<int64_t> mirror_partners(const motion::Skeleton& skeleton) {
   }
   if (!any_side)
     throw Error("skeleton '" + skeleton.name +
-                "': no joint name says its side (Left/Right, _L/_R, .L/.R, L_/R_), so there is no mirror image to make");
+                "': no joint name says its side (Left/Right, _L/_R, .L/.R, L_/R_, _L_/_R_), so there is no mirror image to make");
   for (int64_t j = 0; j < count; ++j) {
     const int64_t parent = skeleton.parents[j];
     if (parent < 0 && partner[j] != j) throw Error(joint_at(skeleton, j) + " is a root but names a side");
@@ -119,7 +119,7 @@ std::vector<int64_t> mirror_partners(const motion::Skeleton& skeleton) {
     if (skeleton.parents[partner[j]] != want)
       throw Error(joint_at(skeleton, j) + " and its mirror partner '" + skeleton.names[partner[j]] +
                   "' hang from joints that are not mirror images of each other (or the side of a joint's name "
-                  "was not recognised: Left/Right, _L/_R, .L/.R, L_/R_)");
+                  "was not recognised: Left/Right, _L/_R, .L/.R, L_/R_, _L_/_R_)");
   }
   return partner;
 }

@@ -41,6 +41,16 @@ SidedName sided_name(const std::string& joint_name) {
       return out;
     }
   }
+  // 3ds Max Biped names, which Truebones Zoo uses (Bip01_L_Thigh,
+  // BN_Finger_R_01): the marker between underscores; the key keeps one.
+  for (auto [marker, side] : {std::pair{"_l_", Side::Left}, std::pair{"_r_", Side::Right}}) {
+    size_t at = n.find(marker);
+    if (at != std::string::npos) {
+      out.side = side;
+      out.key = n.substr(0, at) + n.substr(at + 2);
+      return out;
+    }
+  }
   return out;
 }
 

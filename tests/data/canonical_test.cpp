@@ -1,5 +1,7 @@
 #include "funphase/data/canonical.h"
 
+#include <algorithm>
+
 #include <gtest/gtest.h>
 
 #include "data/data_test_util.h"
@@ -45,6 +47,11 @@ TEST(FacingJoints, FindsHipsBeforeShouldersAndUnderstandsSideMarkers) {
   f = data::find_facing_joints(arms_only);
   EXPECT_EQ(f.left, 1);
   EXPECT_EQ(f.right, 2);
+  // 3ds Max Biped names (Truebones Zoo): the side between underscores.
+  auto biped = named({"Hips", "Bip01_Pelvis", "Bip01_R_Thigh", "Bip01_L_Thigh"});
+  f = data::find_facing_joints(biped);
+  EXPECT_EQ(f.left, 3);
+  EXPECT_EQ(f.right, 2);
   auto none = named({"Root", "Spine", "Head"});
   EXPECT_FALSE(data::find_facing_joints(none).found());
   // A left joint with no right twin is no pair.
@@ -60,6 +67,10 @@ TEST(FacingJoints, RealSkeletons) {
   f = data::find_facing_joints(bandai);
   EXPECT_EQ(bandai.names[f.left], "UpperLeg_L");
   EXPECT_EQ(bandai.names[f.right], "UpperLeg_R");
+  auto chicken = data::load_clips(chicken_file()).at(0).skeleton;
+  f = data::find_facing_joints(chicken);
+  EXPECT_EQ(chicken.names[f.left], "Bip01_L_Thigh");
+  EXPECT_EQ(chicken.names[f.right], "Bip01_R_Thigh");
 }
 
 TEST(Facing, HipsGiveForwardAndRootAxisIsTheFallback) {
@@ -90,6 +101,24 @@ TEST(Facing, RealWalksFaceTheirDirectionOfTravel) {
     torch::Tensor cosine = (facing.slice(0, 0, -step) * velocity).sum(-1) / speed.clamp_min(1e-6);
     EXPECT_GT(cosine.masked_select(moving).mean().item<double>(), 0.8) << file;
   }
+}
+
+// The Truebones chicken walks in place, so it has no direction of travel to
+// check against; its head is ahead of its hips (a bird's body is level).
+TEST(Facing, TheChickensFacingFromItsThighsPointsToItsHead) {
+  data::Clip clip = data::load_clips(chicken_file()).at(0);
+  torch::Tensor pos = positions_of(clip);
+  const auto& names = clip.skeleton.names;
+  const int64_t head = std::find(names.begin(), names.end(), "Bip01_Head") - names.begin();
+  const int64_t pelvis = std::find(names.begin(), names.end(), "Bip01_Pelvis") - names.begin();
+  ASSERT_LT(head, clip.skeleton.num_joints());
+  torch::Tensor ahead = pos.select(1, head) - pos.select(1, pelvis);
+  ahead.select(1, 1).zero_();
+  ahead = ahead / ahead.norm(2, -1, true);
+  auto facing = data::facing_directions(pos, clip.rotations.select(1, 0), data::find_facing_joints(clip.skeleton));
+  // Before its Biped names were read, the root's +Z was the facing: about
+  // square to the head (mean cosine -0.03).
+  EXPECT_GT((facing * ahead).sum(-1).min().item<double>(), 0.95);
 }
 
 TEST(Canonicalize, WalkAlongXBecomesWalkAlongZFromTheOrigin) {

@@ -81,6 +81,9 @@ inline std::filesystem::path dog_file(const std::string& stem = "D1_010_KAN01_00
 inline std::filesystem::path style100_file(const std::string& stem = "rushed_reference") {
   return shared_data() / "100style_sample" / "bvh" / (stem + ".bvh");
 }
+inline std::filesystem::path chicken_file(const std::string& stem = "Chicken_Walk") {
+  return shared_data() / "truebones_chicken" / (stem + ".bvh");
+}
 
 // A chain skeleton of `joints` joints: Hips at the root, then LeftUpLeg /
 // RightUpLeg beside it (left at +X) and a spine chain; euler orders ZXY.

@@ -71,9 +71,9 @@ TEST(FullFolders, Style100AllThree) {
 // reflected (measured: 0.04 cm at worst on Bandai Namco, 0.15 on the dog),
 // and the mirrored mean local rotations agree with the recorded ones
 // (1 + 2 cos of the angle between them; measured 2.79 to 2.97: 2.5 is 41
-// degrees). The chicken's Biped names (Bip01_L_Thigh) carry no side marker
-// the reader knows, so it is refused by name.
-TEST(FullFolders, EveryHumanAndTheDogMirrorOntoTheirPartners) {
+// degrees). The chicken's rig leans its spine bone 0.351 cm off the midline,
+// so its spine and all above land up to 2 x 0.351 cm off (mirror_test.cpp).
+TEST(FullFolders, EverySetMirrorsOntoItsPartners) {
   for (const char* folder : {"bandai_namco", "100style_sample", "mann_dog", "truebones_chicken"}) {
     SCOPED_TRACE(folder);
     data::DatasetOptions options;
@@ -81,10 +81,6 @@ TEST(FullFolders, EveryHumanAndTheDogMirrorOntoTheirPartners) {
     options.window_frames = 30;
     options.stride = 30;
     data::MotionDataset ds(data::load_clips(shared_data() / folder), options);
-    if (std::string(folder) == "truebones_chicken") {
-      EXPECT_NE(error_message([&] { ds.mirror_map(0); }).find("no joint name says its side"), std::string::npos);
-      continue;
-    }
     const auto& map = ds.mirror_map(0);
     for (size_t j = 0; j < map.agreement.size(); ++j)
       EXPECT_GT(map.agreement[j], 2.5) << ds.skeletons()[0].names[j];
@@ -96,6 +92,6 @@ TEST(FullFolders, EveryHumanAndTheDogMirrorOntoTheirPartners) {
       const auto expected = ds.window(ref).positions.index_select(1, partner) * torch::tensor({-1.0f, 1.0f, 1.0f});
       worst = std::max(worst, (ds.window(mirrored).positions - expected).abs().max().item<double>());
     }
-    EXPECT_LT(worst, 0.5);
+    EXPECT_LT(worst, std::string(folder) == "truebones_chicken" ? 2 * 0.351 + 0.005 : 0.5);
   }
 }

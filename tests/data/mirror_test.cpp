@@ -134,3 +134,53 @@ TEST(MirrorMotion, AWindowOfASkeletonThatCannotBeMirroredIsRefusedByName) {
   ref.mirrored = false;
   EXPECT_NO_THROW(dataset.window(ref));
 }
+
+// Truebones Zoo names its sides the 3ds Max Biped way (Bip01_L_Thigh,
+// BN_Finger_R_01): every such joint pairs with the same name on the other
+// side, and the tail, spine and head are their own images.
+TEST(MirrorPartners, PairsTheBipedNamesOfATruebonesChicken) {
+  const auto skeleton = data::load_clips(chicken_file()).at(0).skeleton;
+  const auto partner = data::mirror_partners(skeleton);
+  int64_t sided = 0;
+  for (size_t j = 0; j < partner.size(); ++j) {
+    std::string name = skeleton.names[j], expected = name;
+    for (auto [from, to] : {std::pair{"_L_", "_R_"}, std::pair{"_R_", "_L_"}}) {
+      const size_t at = name.find(from);
+      if (at != std::string::npos) expected = name.substr(0, at) + to + name.substr(at + 3);
+    }
+    sided += expected != name;
+    EXPECT_EQ(skeleton.names[partner[j]], expected) << name;
+  }
+  EXPECT_EQ(sided, 28);  // 2 x (12 leg and toe joints + 2 wing joints)
+}
+
+// The mirror maps estimated from the chicken's own clips put each mirrored
+// joint where its partner was, reflected, except for what the rig itself
+// leaves off the midline: Bip01_Spine's bone (2.495, 0.440, -0.351) leans
+// 0.351 cm sideways, so the spine and everything it carries land 2 x 0.351
+// cm from their reflected partners, and nothing lands farther.
+TEST(MirrorMotion, MirrorsTheTruebonesChickenUpToItsRigsAsymmetry) {
+  std::vector<data::Clip> clips;
+  for (const char* stem : {"Chicken_Walk", "Chicken_IdlePecking", "Chicken_EggLaying"})
+    clips.push_back(data::load_clips(chicken_file(stem)).at(0));
+  data::DatasetOptions options;
+  options.fps = 30;
+  options.window_frames = 30;
+  options.stride = 10;
+  options.val_fraction = 0;
+  options.test_fraction = 0;
+  const data::MotionDataset dataset(std::move(clips), options);
+  const auto& map = dataset.mirror_map(0);
+  for (size_t j = 0; j < map.agreement.size(); ++j)
+    EXPECT_GT(map.agreement[j], 2.5) << dataset.skeletons()[0].names[j];
+  const auto partner = torch::tensor(map.partner, torch::kInt64);
+  double worst = 0;
+  for (const auto& ref : dataset.windows(data::Split::Train)) {
+    data::WindowRef mirrored_ref = ref;
+    mirrored_ref.mirrored = true;
+    const auto original = dataset.window(ref), mirrored = dataset.window(mirrored_ref);
+    const auto expected = original.positions.index_select(1, partner) * torch::tensor({-1.0f, 1.0f, 1.0f});
+    worst = std::max(worst, (mirrored.positions - expected).abs().max().item<double>());
+  }
+  EXPECT_NEAR(worst, 2 * 0.350589, 0.005);
+}

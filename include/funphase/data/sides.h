@@ -15,9 +15,11 @@ struct SidedName {
 };
 
 // A side is read from a name containing "left"/"right" (any case, anywhere:
-// LeftUpLeg, RightHand), ending in "_L"/"_R" or ".L"/".R" (UpperArm_L), or
-// starting "L_"/"R_"; the first rule that matches decides. Anything else is
-// on the midline (Side::None, key = the lower-case name).
+// LeftUpLeg, RightHand), ending in "_L"/"_R" or ".L"/".R" (UpperArm_L),
+// starting "L_"/"R_", or holding "_L_"/"_R_" (3ds Max Biped, as in Truebones
+// Zoo: Bip01_L_Thigh, key "bip01_thigh"); the first rule that matches
+// decides. Anything else is on the midline (Side::None, key = the
+// lower-case name).
 SidedName sided_name(const std::string& joint_name);
 
 }  // namespace funphase::data
