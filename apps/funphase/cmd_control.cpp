@@ -17,6 +17,8 @@ namespace {
 struct ControlArgs {
   std::string run, path, style, out;
   double speed = 100, seconds = 10, fps = 0;
+  double bias_position = control::GenerateOptions{}.bias_position;
+  double bias_direction = control::GenerateOptions{}.bias_direction;
 };
 
 int run(const ControlArgs& a) {
@@ -26,6 +28,8 @@ int run(const ControlArgs& a) {
   control::GenerateOptions options;
   options.seconds = a.seconds;
   options.style = a.style;
+  options.bias_position = a.bias_position;
+  options.bias_direction = a.bias_direction;
   const auto t0 = std::chrono::steady_clock::now();
   auto generated = control::generate_along_path(controller, path, options);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -52,6 +56,13 @@ std::function<int()> setup(CLI::App& sub) {
       ->capture_default_str();
   sub.add_option("--seconds", a->seconds, "length of the motion")->capture_default_str();
   sub.add_option("--style", a->style, "style label (default: the controller's first)");
+  sub.add_option("--bias-position", a->bias_position,
+                 "how far the near future trajectory is pulled from the controller's own guess to the path "
+                 "(> 0; PFNN's responsive mode: 2)")
+      ->capture_default_str();
+  sub.add_option("--bias-direction", a->bias_direction,
+                 "the same for the facing direction (> 0; PFNN's responsive mode: 5)")
+      ->capture_default_str();
   sub.add_option("--fps", a->fps, "frame rate of the written BVH (default: the controller's)");
   sub.add_option("--out", a->out, "BVH file to write")->required();
   return [a] { return run(*a); };

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include <torch/torch.h>
@@ -217,6 +219,10 @@ Generated generate_along_path(TrainedController& controller, const ControlPath& 
   const auto& info = controller.info;
   const auto& L = info.layout;
   if (!(options.seconds > 0) || !std::isfinite(options.seconds)) throw Error("--seconds must be > 0");
+  for (auto [value, flag] : {std::pair{options.bias_position, "--bias-position"},
+                             std::pair{options.bias_direction, "--bias-direction"}})
+    if (!(value > 0) || !std::isfinite(value))
+      throw Error(std::string(flag) + " must be > 0 (got " + std::to_string(value) + ")");
   const int64_t frames = std::max<int64_t>(2, std::llround(options.seconds * info.fps));
   // Style and start state.
   const StyleChoice style = choose_style(info, options.style);

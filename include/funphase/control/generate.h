@@ -19,7 +19,9 @@ struct GenerateOptions {
   double seconds = 10;       // length of the motion, > 0
   std::string style;         // one of the run's styles; "" = its first
   // Blend of the predicted future toward the target (PFNN): sample i of F
-  // takes weight 1 − (1 − i/F)^bias of the target.
+  // takes weight 1 − (1 − i/F)^bias of the target, so the last sample is the
+  // target and a larger bias (> 0) hands the near samples to it too. PFNN's
+  // defaults; its "responsive" mode is 2 and 5.
   double bias_position = 0.75;
   double bias_direction = 1.25;
 };
