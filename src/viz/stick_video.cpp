@@ -12,6 +12,7 @@
 #include <torch/torch.h>
 
 #include "funphase/core/error.h"
+#include "funphase/data/sides.h"
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
 #include "funphase/viz/process.h"
@@ -24,18 +25,13 @@ namespace {
 constexpr double kAzimuth = 35.0 * M_PI / 180.0;
 constexpr double kElevation = 15.0 * M_PI / 180.0;
 
-bool contains(const std::string& haystack, const std::string& needle) {
-  return haystack.find(needle) != std::string::npos;
-}
-
+// -1 left, 1 right, 0 midline: training's reading of joint names (sides.h).
 int side_of(const std::string& name) {
-  std::string lower;
-  for (char c : name) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (contains(lower, "left") || (name.size() > 2 && (name.rfind("_L") == name.size() - 2 || name.rfind("L_", 0) == 0)))
-    return -1;
-  if (contains(lower, "right") || (name.size() > 2 && (name.rfind("_R") == name.size() - 2 || name.rfind("R_", 0) == 0)))
-    return 1;
-  return 0;
+  switch (data::sided_name(name).side) {
+    case data::Side::Left: return -1;
+    case data::Side::Right: return 1;
+    default: return 0;
+  }
 }
 
 // A motion's frames projected once: screen (x, y, depth) per frame and joint.

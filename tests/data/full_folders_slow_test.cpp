@@ -72,7 +72,8 @@ TEST(FullFolders, Style100AllThree) {
 // and the mirrored mean local rotations agree with the recorded ones
 // (1 + 2 cos of the angle between them; measured 2.79 to 2.97: 2.5 is 41
 // degrees). The chicken's rig leans its spine bone 0.351 cm off the midline,
-// so its spine and all above land up to 2 x 0.351 cm off (mirror_test.cpp).
+// so its spine, neck, head and wings land about 2 x 0.351 cm off, measured
+// as the worst (mirror_test.cpp).
 TEST(FullFolders, EverySetMirrorsOntoItsPartners) {
   for (const char* folder : {"bandai_namco", "100style_sample", "mann_dog", "truebones_chicken"}) {
     SCOPED_TRACE(folder);

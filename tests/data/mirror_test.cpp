@@ -1,10 +1,15 @@
 #include "funphase/data/mirror.h"
 
+#include <string>
+#include <tuple>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "data/data_test_util.h"
 #include "funphase/data/dataset.h"
 #include "funphase/data/loaders.h"
+#include "funphase/data/sides.h"
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
 
@@ -44,6 +49,23 @@ data::MotionDataset bandai_dataset() {
 }
 
 }  // namespace
+
+// Each rule of sides.h: the side, and the key a joint shares with its partner.
+TEST(SidedName, ReadsEveryMarkerAndKeepsTheRestAsTheKey) {
+  const std::vector<std::tuple<std::string, data::Side, std::string>> cases = {
+      {"LeftUpLeg", data::Side::Left, "upleg"},         {"RightHand", data::Side::Right, "hand"},
+      {"UpperArm_L", data::Side::Left, "upperarm"},      {"upperarm.R", data::Side::Right, "upperarm"},
+      {"L_Toe", data::Side::Left, "toe"},                {"Bip01_L_Thigh", data::Side::Left, "bip01_thigh"},
+      {"Bip01_R_Thigh", data::Side::Right, "bip01_thigh"}, {"BN_Finger_R_01", data::Side::Right, "bn_finger_01"},
+      {"Bip01_Spine", data::Side::None, "bip01_spine"},  {"Hips", data::Side::None, "hips"},
+      {"Bip01_L_Arm_R_x", data::Side::Left, "bip01_arm_r_x"},  // "_L_" is looked for first
+  };
+  for (const auto& [name, side, key] : cases) {
+    const auto read = data::sided_name(name);
+    EXPECT_EQ(read.side, side) << name;
+    EXPECT_EQ(read.key, key) << name;
+  }
+}
 
 TEST(MirrorPartners, PairsJointsByTheirSidesAndKeepsTheMidline) {
   auto s = tree({"Hips", "LeftUpLeg", "RightUpLeg", "Spine", "UpperArm_L", "UpperArm_R", "L_Toe", "R_Toe"},
@@ -155,10 +177,13 @@ TEST(MirrorPartners, PairsTheBipedNamesOfATruebonesChicken) {
 }
 
 // The mirror maps estimated from the chicken's own clips put each mirrored
-// joint where its partner was, reflected, except for what the rig itself
-// leaves off the midline: Bip01_Spine's bone (2.495, 0.440, -0.351) leans
-// 0.351 cm sideways, so the spine and everything it carries land 2 x 0.351
-// cm from their reflected partners, and nothing lands farther.
+// joint where its partner was, reflected, up to what the rig itself leaves
+// off the midline: Bip01_Spine's bone (2.495, 0.440, -0.351) leans 0.351 cm
+// sideways, so the spine and what it carries (neck, head, wings) land 2 x
+// 0.351 cm from their reflected partners. The thighs' own small asymmetry
+// partly cancels it on the legs (measured about 0.25-0.33 cm), and nothing
+// lands farther than the spine (measured, on these clips: a spine turned far
+// from the pelvis could add up to the sum of both offsets).
 TEST(MirrorMotion, MirrorsTheTruebonesChickenUpToItsRigsAsymmetry) {
   std::vector<data::Clip> clips;
   for (const char* stem : {"Chicken_Walk", "Chicken_IdlePecking", "Chicken_EggLaying"})

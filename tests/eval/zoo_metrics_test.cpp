@@ -98,8 +98,7 @@ TEST(ZooMetrics, CanonicalWindowsIgnoreWhereTheMotionIsAndWhichWayItFaces) {
   EXPECT_EQ(canonical_windows(motion(walker(3)), options()).size(0), 0);
 }
 
-// Without a left/right pair (the chicken's Bip01_L_Thigh is not read as one)
-// the facing is the root rotation's +Z, as in training's canonical windows:
+// Without a left/right pair the facing is the root rotation's +Z, as in training's canonical windows:
 // the same clip turned about +Y gives the same windows.
 TEST(ZooMetrics, WithoutAJointPairTheRootRotationGivesTheFacing) {
   data::Clip clip;

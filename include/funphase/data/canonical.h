@@ -22,10 +22,9 @@ struct FacingJoints {
   bool found() const { return left >= 0 && right >= 0; }
 };
 
-// Left/right pair used for facing. Sides are recognised from names
-// containing "left"/"right" (any case) or ending in "_L"/"_R", ".L"/".R"
-// (or starting "L_"/"R_"); the two joints of a pair have the same name once
-// the side marker is removed. Hip pairs (up-leg, upper-leg, thigh, hip) are
+// Left/right pair used for facing. Sides are read from names as sides.h
+// says (Left/Right, _L/_R, .L/.R, L_/R_, Bip01_L_Thigh); the two joints of a
+// pair have the same name once the side marker is removed. Hip pairs (up-leg, upper-leg, thigh, hip) are
 // preferred over shoulder pairs (shoulder, collar, clavicle, arm); among
 // several, the one closest to the root wins. {-1, -1} when none.
 FacingJoints find_facing_joints(const motion::Skeleton& skeleton);
