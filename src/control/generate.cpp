@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <utility>
 #include <vector>
@@ -215,14 +216,20 @@ FollowingError following_error(const data::Clip& clip, const ControlPath& path) 
   return e;
 }
 
+void GenerateOptions::validate() const {
+  for (auto [value, flag] : {std::pair{seconds, "--seconds"}, std::pair{bias_position, "--bias-position"},
+                             std::pair{bias_direction, "--bias-direction"}}) {
+    if (value > 0 && std::isfinite(value)) continue;
+    char got[32];
+    std::snprintf(got, sizeof got, "%g", value);
+    throw Error(std::string(flag) + " must be a finite number > 0 (got " + got + ")");
+  }
+}
+
 Generated generate_along_path(TrainedController& controller, const ControlPath& path, const GenerateOptions& options) {
   const auto& info = controller.info;
   const auto& L = info.layout;
-  if (!(options.seconds > 0) || !std::isfinite(options.seconds)) throw Error("--seconds must be > 0");
-  for (auto [value, flag] : {std::pair{options.bias_position, "--bias-position"},
-                             std::pair{options.bias_direction, "--bias-direction"}})
-    if (!(value > 0) || !std::isfinite(value))
-      throw Error(std::string(flag) + " must be > 0 (got " + std::to_string(value) + ")");
+  options.validate();
   const int64_t frames = std::max<int64_t>(2, std::llround(options.seconds * info.fps));
   // Style and start state.
   const StyleChoice style = choose_style(info, options.style);

@@ -26,8 +26,13 @@ cli_test(train_controller_bad_phase 1 "unknown phase source 'contact'" REQUIRES 
   COMMAND train-controller --ae ${OUT}/run --phase contact --out ${OUT}/never_controller)
 cli_test(control_line 0 "trajectory error: mean root distance to the path [0-9.]+ cm" REQUIRES cli_controller_resumed
   COMMAND control ${OUT}/controller --path line --speed 130 --seconds 3 --style walk --out ${OUT}/control_line.bvh)
-cli_test(control_bad_bias 1 "--bias-position must be > 0 \\(got 0" REQUIRES cli_controller
-  COMMAND control ${OUT}/controller --path line --bias-position 0 --out ${OUT}/never.bvh)
+# Refused before the run is read: the folder does not exist.
+cli_test(control_bad_bias 1 "--bias-position must be a finite number > 0 \\(got 0\\)"
+  COMMAND control ${OUT}/no_controller --path line --bias-position 0 --out ${OUT}/never.bvh)
+cli_test(control_bad_bias_direction 1 "--bias-direction must be a finite number > 0 \\(got nan\\)"
+  COMMAND control ${OUT}/no_controller --path line --bias-direction nan --out ${OUT}/never.bvh)
+cli_test(control_negative_bias 1 "--bias-position must be a finite number > 0 \\(got -1e-09\\)"
+  COMMAND control ${OUT}/no_controller --path line --bias-position -1e-9 --out ${OUT}/never.bvh)
 cli_test(control_unknown_path 1 "unknown path 'spiral'" REQUIRES cli_controller
   COMMAND control ${OUT}/controller --path spiral --out ${OUT}/never.bvh)
 cli_test(control_unknown_style 1 "unknown style 'moonwalk'" REQUIRES cli_controller

@@ -24,6 +24,10 @@ struct GenerateOptions {
   // defaults; its "responsive" mode is 2 and 5.
   double bias_position = 0.75;
   double bias_direction = 1.25;
+
+  // Throws funphase::Error naming the flag (--seconds, --bias-position,
+  // --bias-direction) of the first value that is not a finite number > 0.
+  void validate() const;
 };
 
 struct FollowingError {
