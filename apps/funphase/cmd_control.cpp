@@ -23,14 +23,14 @@ struct ControlArgs {
 
 int run(const ControlArgs& a) {
   // Bad input fails before any loading.
-  auto path = control::make_path(a.path, a.speed, a.seconds);
-  if (a.fps < 0 || !std::isfinite(a.fps)) throw Error("--fps must be > 0");
   control::GenerateOptions options;
   options.seconds = a.seconds;
   options.style = a.style;
   options.bias_position = a.bias_position;
   options.bias_direction = a.bias_direction;
   options.validate();
+  auto path = control::make_path(a.path, a.speed, a.seconds);
+  if (a.fps < 0 || !std::isfinite(a.fps)) throw Error("--fps must be > 0");
   auto controller = control::load_trained_controller(a.run);
   const auto t0 = std::chrono::steady_clock::now();
   auto generated = control::generate_along_path(controller, path, options);

@@ -55,7 +55,8 @@ TEST(SidedName, ReadsEveryMarkerAndKeepsTheRestAsTheKey) {
   const std::vector<std::tuple<std::string, data::Side, std::string>> cases = {
       {"LeftUpLeg", data::Side::Left, "upleg"},         {"RightHand", data::Side::Right, "hand"},
       {"UpperArm_L", data::Side::Left, "upperarm"},      {"upperarm.R", data::Side::Right, "upperarm"},
-      {"L_Toe", data::Side::Left, "toe"},                {"Bip01_L_Thigh", data::Side::Left, "bip01_thigh"},
+      {"L_Toe", data::Side::Left, "toe"},                {"R_Toe", data::Side::Right, "toe"},
+      {"Hand_R", data::Side::Right, "hand"},             {"upperarm.L", data::Side::Left, "upperarm"},                {"Bip01_L_Thigh", data::Side::Left, "bip01_thigh"},
       {"Bip01_R_Thigh", data::Side::Right, "bip01_thigh"}, {"BN_Finger_R_01", data::Side::Right, "bn_finger_01"},
       {"Bip01_Spine", data::Side::None, "bip01_spine"},  {"Hips", data::Side::None, "hips"},
       {"Bip01_L_Arm_R_x", data::Side::Left, "bip01_arm_r_x"},  // "_L_" is looked for first
@@ -181,7 +182,7 @@ TEST(MirrorPartners, PairsTheBipedNamesOfATruebonesChicken) {
 // off the midline: Bip01_Spine's bone (2.495, 0.440, -0.351) leans 0.351 cm
 // sideways, so the spine and what it carries (neck, head, wings) land 2 x
 // 0.351 cm from their reflected partners. The thighs' own small asymmetry
-// partly cancels it on the legs (measured about 0.25-0.33 cm), and nothing
+// partly cancels it on the legs (measured 0.24-0.33 cm), and nothing
 // lands farther than the spine (measured, on these clips: a spine turned far
 // from the pelvis could add up to the sum of both offsets).
 TEST(MirrorMotion, MirrorsTheTruebonesChickenUpToItsRigsAsymmetry) {
