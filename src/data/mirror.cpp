@@ -111,7 +111,8 @@ std::vector<int64_t> mirror_partners(const motion::Skeleton& skeleton) {
   }
   if (!any_side)
     throw Error("skeleton '" + skeleton.name +
-                "': no joint name says its side (Left/Right, _L/_R, .L/.R, L_/R_, _L_/_R_), so there is no mirror image to make");
+                "': no joint name says its side (Left/Right, _L/_R, .L/.R, L_/R_, _L_/_R_), so there is no mirror "
+                "image to make");
   for (int64_t j = 0; j < count; ++j) {
     const int64_t parent = skeleton.parents[j];
     if (parent < 0 && partner[j] != j) throw Error(joint_at(skeleton, j) + " is a root but names a side");

@@ -53,12 +53,19 @@ data::MotionDataset bandai_dataset() {
 // Each rule of sides.h: the side, and the key a joint shares with its partner.
 TEST(SidedName, ReadsEveryMarkerAndKeepsTheRestAsTheKey) {
   const std::vector<std::tuple<std::string, data::Side, std::string>> cases = {
-      {"LeftUpLeg", data::Side::Left, "upleg"},         {"RightHand", data::Side::Right, "hand"},
-      {"UpperArm_L", data::Side::Left, "upperarm"},      {"upperarm.R", data::Side::Right, "upperarm"},
-      {"L_Toe", data::Side::Left, "toe"},                {"R_Toe", data::Side::Right, "toe"},
-      {"Hand_R", data::Side::Right, "hand"},             {"upperarm.L", data::Side::Left, "upperarm"},                {"Bip01_L_Thigh", data::Side::Left, "bip01_thigh"},
-      {"Bip01_R_Thigh", data::Side::Right, "bip01_thigh"}, {"BN_Finger_R_01", data::Side::Right, "bn_finger_01"},
-      {"Bip01_Spine", data::Side::None, "bip01_spine"},  {"Hips", data::Side::None, "hips"},
+      {"LeftUpLeg", data::Side::Left, "upleg"},
+      {"RightHand", data::Side::Right, "hand"},
+      {"UpperArm_L", data::Side::Left, "upperarm"},
+      {"upperarm.R", data::Side::Right, "upperarm"},
+      {"Hand_R", data::Side::Right, "hand"},
+      {"upperarm.L", data::Side::Left, "upperarm"},
+      {"L_Toe", data::Side::Left, "toe"},
+      {"R_Toe", data::Side::Right, "toe"},
+      {"Bip01_L_Thigh", data::Side::Left, "bip01_thigh"},
+      {"Bip01_R_Thigh", data::Side::Right, "bip01_thigh"},
+      {"BN_Finger_R_01", data::Side::Right, "bn_finger_01"},
+      {"Bip01_Spine", data::Side::None, "bip01_spine"},
+      {"Hips", data::Side::None, "hips"},
       {"Bip01_L_Arm_R_x", data::Side::Left, "bip01_arm_r_x"},  // "_L_" is looked for first
   };
   for (const auto& [name, side, key] : cases) {
