@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include <torch/torch.h>
 
 #include "funphase/data/clip.h"
+#include "funphase/data/dataset.h"
 #include "funphase/io/bvh.h"
 #include "support/test_support.h"
 
@@ -87,6 +89,21 @@ inline std::filesystem::path chicken_file(const std::string& stem = "Chicken_Wal
 
 // A chain skeleton of `joints` joints: Hips at the root, then LeftUpLeg /
 // RightUpLeg beside it (left at +X) and a spine chain; euler orders ZXY.
+// Largest distance (cm), over a dataset's training windows of its first
+// skeleton, between a mirrored window's joints and the original window's
+// partners reflected across x = 0 (mirror.h): 0 for an exactly symmetric rig.
+inline double largest_mirror_miss_cm(const data::MotionDataset& dataset) {
+  const auto partner = torch::tensor(dataset.mirror_map(0).partner, torch::kInt64);
+  double worst = 0;
+  for (const auto& ref : dataset.windows(data::Split::Train)) {
+    data::WindowRef mirrored = ref;
+    mirrored.mirrored = true;
+    const auto expected = dataset.window(ref).positions.index_select(1, partner) * torch::tensor({-1.0f, 1.0f, 1.0f});
+    worst = std::max(worst, (dataset.window(mirrored).positions - expected).abs().max().item<double>());
+  }
+  return worst;
+}
+
 inline motion::Skeleton test_skeleton(int64_t joints) {
   motion::Skeleton s;
   for (int64_t j = 0; j < joints; ++j) {

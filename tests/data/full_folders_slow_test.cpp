@@ -85,14 +85,6 @@ TEST(FullFolders, EverySetMirrorsOntoItsPartners) {
     const auto& map = ds.mirror_map(0);
     for (size_t j = 0; j < map.agreement.size(); ++j)
       EXPECT_GT(map.agreement[j], 2.5) << ds.skeletons()[0].names[j];
-    const auto partner = torch::tensor(map.partner, torch::kInt64);
-    double worst = 0;
-    for (const auto& ref : ds.windows(data::Split::Train)) {
-      data::WindowRef mirrored = ref;
-      mirrored.mirrored = true;
-      const auto expected = ds.window(ref).positions.index_select(1, partner) * torch::tensor({-1.0f, 1.0f, 1.0f});
-      worst = std::max(worst, (ds.window(mirrored).positions - expected).abs().max().item<double>());
-    }
-    EXPECT_LT(worst, std::string(folder) == "truebones_chicken" ? 2 * 0.351 + 0.005 : 0.5);
+    EXPECT_LT(largest_mirror_miss_cm(ds), std::string(folder) == "truebones_chicken" ? 2 * 0.351 + 0.005 : 0.5);
   }
 }

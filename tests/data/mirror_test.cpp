@@ -206,14 +206,5 @@ TEST(MirrorMotion, MirrorsTheTruebonesChickenUpToItsRigsAsymmetry) {
   const auto& map = dataset.mirror_map(0);
   for (size_t j = 0; j < map.agreement.size(); ++j)
     EXPECT_GT(map.agreement[j], 2.5) << dataset.skeletons()[0].names[j];
-  const auto partner = torch::tensor(map.partner, torch::kInt64);
-  double worst = 0;
-  for (const auto& ref : dataset.windows(data::Split::Train)) {
-    data::WindowRef mirrored_ref = ref;
-    mirrored_ref.mirrored = true;
-    const auto original = dataset.window(ref), mirrored = dataset.window(mirrored_ref);
-    const auto expected = original.positions.index_select(1, partner) * torch::tensor({-1.0f, 1.0f, 1.0f});
-    worst = std::max(worst, (mirrored.positions - expected).abs().max().item<double>());
-  }
-  EXPECT_NEAR(worst, 2 * 0.350589, 0.005);
+  EXPECT_NEAR(largest_mirror_miss_cm(dataset), 2 * 0.350589, 0.005);
 }
