@@ -107,6 +107,11 @@ const std::vector<std::string>& table1_columns() {
   return columns;
 }
 
+const std::vector<std::string>& per_clip_columns() {
+  static const std::vector<std::string> columns{"position_cm", "rotation_rad"};
+  return columns;
+}
+
 data::DatasetOptions runs_cut(const std::vector<Method*>& methods) {
   if (methods.empty()) throw Error("no runs to evaluate");
   const auto& first = methods.front()->dataset_options();
@@ -204,6 +209,19 @@ std::vector<std::vector<data::Clip>> reconstruct_all(const std::vector<Method*>&
   return recon;
 }
 
+// Every metric over all clips into row.values, and per_clip_columns() on
+// each clip alone into row.per_clip.
+void score_row(const std::vector<std::unique_ptr<Metric>>& metrics, const std::vector<Motion>& pred,
+               const std::vector<Motion>& refs, MetricRow& row) {
+  const auto& per_clip = per_clip_columns();
+  for (const auto& metric : metrics) {
+    const std::string& name = metric->info().name;
+    row.values[name] = evaluate(*metric, pred, refs);
+    if (std::find(per_clip.begin(), per_clip.end(), name) == per_clip.end()) continue;
+    for (size_t i = 0; i < refs.size(); ++i) row.per_clip[name].push_back(evaluate(*metric, {pred[i]}, {refs[i]}));
+  }
+}
+
 }  // namespace
 
 EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data::Clip>& clips,
@@ -246,6 +264,7 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
   std::vector<Motion> ref_motions;
   for (size_t i = 0; i < refs.size(); ++i) {
     ref_motions.push_back(make_motion(first_frames(refs[i], frames[i]), feet[i]));
+    out.clip_frames.push_back(frames[i]);
     out.frames += frames[i];
     out.seconds_of_motion += frames[i] / refs[i].fps;
   }
@@ -264,7 +283,7 @@ EvalResults evaluate(const std::vector<Method*>& methods, const std::vector<data
     row.label = row_label(methods, m);
     row.run = methods[m]->run_dir().string();
     row.code_numbers = methods[m]->code_numbers();
-    for (const auto& metric : metrics) row.values[metric->info().name] = evaluate(*metric, pred, ref_motions);
+    score_row(metrics, pred, ref_motions, row);
     out.reconstruction.push_back(std::move(row));
   }
 

@@ -117,6 +117,27 @@ void inbetween_section(std::ostringstream& md, const EvalResults& r) {
   if (!r.inbetween_note.empty()) md << "\n" << r.inbetween_note << ".\n";
 }
 
+// Table 1's position error clip by clip, at the end: the table's mean can
+// hide one clip that carries a difference between runs.
+void per_clip_section(std::ostringstream& md, const EvalResults& r) {
+  if (r.reconstruction.empty() || r.clip_frames.size() != r.clips.size()) return;
+  md << "\n## Per clip\n\n" << metric_info(r, "position_cm").title
+     << " on each clip alone, reconstructed as in Table 1 (whose value is their frame-weighted mean where every "
+        "clip has the same joints).\n\n| Clip | Frames |";
+  for (const auto& row : r.reconstruction) md << " " << row.label << " |";
+  md << "\n|---|---:|";
+  for (size_t m = 0; m < r.reconstruction.size(); ++m) md << "---:|";
+  md << "\n";
+  for (size_t i = 0; i < r.clips.size(); ++i) {
+    md << "| " << r.clips[i] << " | " << r.clip_frames[i] << " |";
+    for (const auto& row : r.reconstruction) {
+      auto it = row.per_clip.find("position_cm");
+      md << " " << format_value(it == row.per_clip.end() ? kNaN : it->second.at(i), 2) << " |";
+    }
+    md << "\n";
+  }
+}
+
 }  // namespace
 
 std::string results_markdown(const EvalResults& r, const std::string& preamble) {
@@ -125,6 +146,7 @@ std::string results_markdown(const EvalResults& r, const std::string& preamble) 
   reconstruction_section(md, r);
   superres_section(md, r);
   inbetween_section(md, r);
+  per_clip_section(md, r);
   return md.str();
 }
 
@@ -145,6 +167,13 @@ nlohmann::json results_json(const EvalResults& r) {
     json j{{"label", row.label}, {"values", values}};
     if (!row.run.empty()) j["run"] = row.run;
     if (row.code_numbers > 0) j["code_numbers"] = row.code_numbers;
+    if (!row.per_clip.empty()) {
+      json per_clip = json::object();
+      for (const auto& [k, values] : row.per_clip) {
+        for (double v : values) per_clip[k].push_back(number(v));
+      }
+      j["per_clip"] = per_clip;
+    }
     return j;
   };
   json recon = json::array();
@@ -187,6 +216,7 @@ nlohmann::json results_json(const EvalResults& r) {
           {"reconstruction", recon},
           {"ground_truth", row_json(r.ground_truth)},
           {"clips", r.clips},
+          {"clip_frames", r.clip_frames},
           {"frames", r.frames},
           {"seconds_of_motion", r.seconds_of_motion},
           {"feet", r.feet},

@@ -46,7 +46,7 @@ cli_test(eval_split_all_in_time 0 "all 20 clips \\(no split reproduced\\), 1 of 
 cli_test(eval_superres 0 "resampled to the runs' 30 fps.*## Super-resolution.*\\| FunPhase-8C \\| decoded at 60 fps \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.na/]+ \\| [0-9.]+ \\|.*\\| DeepPhase-8C \\| resampled from 30 fps \\| [0-9.]+ \\|.*\\| PCA-32 \\| resampled from 30 fps \\| [0-9.]+ \\|.*\\| Ground truth \\| 60 fps \\| — \\| — \\| — \\| [0-9.]+ \\|"
   REQUIRES "cli_run;cli_deepphase_resumed"
   COMMAND eval --data synthetic --runs ${OUT}/run ${OUT}/deepphase_run --max-clips 1 --no-inbetween --out ${OUT}/eval_superres)
-# --no-superres: no such section (no heading after Table 1), one line saying so.
-cli_test(eval_no_superres 0 "Numbers per window in each code: [^#]*Super-resolution table: not computed \\(--no-superres\\)\\.[^#]*wrote .*results\\.md"
+# --no-superres: no such section (no heading between Table 1 and the per-clip table), one line saying so.
+cli_test(eval_no_superres 0 "Numbers per window in each code: [^#]*Super-resolution table: not computed \\(--no-superres\\)\\.[^#]*## Per clip[^#]*wrote .*results\\.md"
   REQUIRES cli_run
   COMMAND eval --data synthetic --runs ${OUT}/run --max-clips 1 --no-inbetween --no-pca --no-superres --out ${OUT}/eval_no_superres)

@@ -2,6 +2,7 @@
 // reconstruction, one that lifts the whole body by a fixed height, one that
 // sinks it; clip selection common to every run's split; the tables.
 #include <cmath>
+#include <map>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -33,13 +34,15 @@ class FakeMethod : public Method {
   data::Clip reconstruct(const data::Clip& clip) override {
     data::Clip out = clip;
     out.root_positions = clip.root_positions.clone();
-    out.root_positions.select(1, 1).add_(static_cast<float>(lift_));
+    auto own = lift_by_clip.find(clip.name);
+    out.root_positions.select(1, 1).add_(static_cast<float>(own == lift_by_clip.end() ? lift_ : own->second));
     ++calls;
     return out;
   }
   nlohmann::json describe() const override { return {{"dir", dir_.string()}, {"label", label()}}; }
   int calls = 0;
   data::DatasetOptions options;
+  std::map<std::string, double> lift_by_clip;  // clip name -> its own lift (cm) instead of `lift`
 
  private:
   std::string name_;
@@ -145,6 +148,39 @@ TEST(Evaluation, KnownReconstructionErrorsAndTables) {
       << md;
   EXPECT_NEAR(j["reconstruction"][1]["values"]["position_cm"].get<double>(), 2.0, 1e-4);
   EXPECT_EQ(j["metrics"].size(), 8u);
+}
+
+TEST(Evaluation, PerClipErrorsNameTheClipsThatCarryTheMean) {
+  auto clips = walks();
+  const std::vector<S> all_test{S::Test, S::Test, S::Test};
+  FakeMethod perfect("Perfect", 0.0, all_test), uneven("Uneven", 0.0, all_test);
+  uneven.lift_by_clip = {{"clip0", 1.0}, {"clip1", 2.0}, {"clip2", 6.0}};
+  EvalOptions options;
+  options.inbetween = false;
+  options.superres = false;
+  auto r = evaluate({&perfect, &uneven}, clips, common_clips({&perfect, &uneven}, clips, S::Test, 0), options);
+  ASSERT_EQ(r.clips, (std::vector<std::string>{"clip0", "clip1", "clip2"}));
+  ASSERT_EQ(r.clip_frames.size(), 3u);
+  for (auto f : r.clip_frames) EXPECT_EQ(f, clips[0].num_frames());
+  const auto& row = r.reconstruction[1];
+  ASSERT_EQ(row.per_clip.at("position_cm").size(), 3u);
+  EXPECT_NEAR(row.per_clip.at("position_cm")[0], 1.0, 1e-4);
+  EXPECT_NEAR(row.per_clip.at("position_cm")[1], 2.0, 1e-4);
+  EXPECT_NEAR(row.per_clip.at("position_cm")[2], 6.0, 1e-4);
+  for (double v : row.per_clip.at("rotation_rad")) EXPECT_NEAR(v, 0.0, 1e-6);
+  // Equal clips: the table's value is the per-clip mean, (1 + 2 + 6) / 3.
+  EXPECT_NEAR(row.values.at("position_cm"), 3.0, 1e-4);
+  for (double v : r.reconstruction[0].per_clip.at("position_cm")) EXPECT_NEAR(v, 0.0, 1e-9);
+  EXPECT_TRUE(r.ground_truth.per_clip.empty());
+
+  const auto md = results_markdown(r, "");
+  const std::string frames = std::to_string(clips[0].num_frames());
+  EXPECT_NE(md.find("| Clip | Frames | Perfect-8C | Uneven-8C |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| clip2 | " + frames + " | 0.00 | 6.00 |"), std::string::npos) << md;
+  const auto j = results_json(r);
+  EXPECT_NEAR(j["reconstruction"][1]["per_clip"]["position_cm"][2].get<double>(), 6.0, 1e-4);
+  EXPECT_EQ(j["clip_frames"].size(), 3u);
+  EXPECT_EQ(j["ground_truth"].count("per_clip"), 0u);
 }
 
 }  // namespace

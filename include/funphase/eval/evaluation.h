@@ -64,6 +64,10 @@ struct MetricRow {
   std::string run;                      // run folder ("" for ground truth, SLERP and PCA)
   std::map<std::string, double> values; // metric name -> value (NaN: undefined)
   int64_t code_numbers = 0;             // Method::code_numbers (0: ground truth)
+  // per_clip_columns() metric -> its value on each evaluated clip alone, in
+  // EvalResults::clips order (empty for the ground truth). A table's mean
+  // hides which clips carry it; these say.
+  std::map<std::string, std::vector<double>> per_clip;
 };
 
 struct InbetweenRowOut {
@@ -106,6 +110,7 @@ struct EvalResults {
   std::vector<MetricRow> reconstruction;  // one row per method, in the order given (PCA rows are methods too)
   MetricRow ground_truth;               // physical metrics of the reference clips
   std::vector<std::string> clips;       // names of the evaluated clips
+  std::vector<int64_t> clip_frames;     // frames scored on each of them (at the Table 1 rate)
   int64_t frames = 0;                   // reference frames evaluated, all clips
   double seconds_of_motion = 0;
   std::vector<std::string> feet;        // foot joint names (first clip's skeleton)
@@ -140,5 +145,8 @@ nlohmann::json results_json(const EvalResults& results);
 
 // Table 1's columns: position_cm, rotation_rad, npss, foot_sliding, penetration_cm, acl.
 const std::vector<std::string>& table1_columns();
+
+// The metrics also reported clip by clip (MetricRow::per_clip): position_cm, rotation_rad.
+const std::vector<std::string>& per_clip_columns();
 
 }  // namespace funphase::eval
