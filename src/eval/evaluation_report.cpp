@@ -122,8 +122,8 @@ void inbetween_section(std::ostringstream& md, const EvalResults& r) {
 void per_clip_section(std::ostringstream& md, const EvalResults& r) {
   if (r.reconstruction.empty() || r.clip_frames.size() != r.clips.size()) return;
   md << "\n## Per clip\n\n" << metric_info(r, "position_cm").title
-     << " on each clip alone, reconstructed as in Table 1 (whose value is their frame-weighted mean where every "
-        "clip has the same joints).\n\n| Clip | Frames |";
+     << " on each clip alone, reconstructed as in Table 1, whose value is their mean weighted by frames × joints "
+        "(by frames where every clip has the same skeleton).\n\n| Clip | Frames |";
   for (const auto& row : r.reconstruction) md << " " << row.label << " |";
   md << "\n|---|---:|";
   for (size_t m = 0; m < r.reconstruction.size(); ++m) md << "---:|";

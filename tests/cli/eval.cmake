@@ -1,6 +1,6 @@
 # funphase eval: Table 1 and Table 7 of a tiny run on the synthetic set's
 # held-out clips; an unknown run folder is a one-line error.
-cli_test(eval 0 "Position \\(cm\\) ↓ \\| Orientation \\(rad\\) ↓ \\| NPSS ↓ \\| Sliding ↓ \\| Penetration \\(cm\\) ↓ \\| ACL \\(m/s\\^2\\) ↓ \\|.*\\| FunPhase-8C \\| [0-9]+\\.[0-9]+ \\|.*\\| Ground truth \\| — \\| — \\| — \\| [0-9.]+ \\|.*\\| KF Dist\\. \\| 25 \\| 15 \\| 10 \\| 5 \\|.*\\| SLERP \\|.*\\| FunPhase-8C \\|.*wrote .*results\\.md and .*results\\.json"
+cli_test(eval 0 "Position \\(cm\\) ↓ \\| Orientation \\(rad\\) ↓ \\| NPSS ↓ \\| Sliding ↓ \\| Penetration \\(cm\\) ↓ \\| ACL \\(m/s\\^2\\) ↓ \\|.*\\| FunPhase-8C \\| [0-9]+\\.[0-9]+ \\|.*\\| Ground truth \\| — \\| — \\| — \\| [0-9.]+ \\|.*\\| KF Dist\\. \\| 25 \\| 15 \\| 10 \\| 5 \\|.*\\| SLERP \\|.*\\| FunPhase-8C \\| [0-9.]+ \\|.*## Per clip.*\\| Clip \\| Frames \\| FunPhase-8C \\|.*\\| synthetic_[a-z]+_[0-9]+ \\| [0-9]+ \\| [0-9.]+ \\|.*wrote .*results\\.md and .*results\\.json"
   REQUIRES cli_run
   COMMAND eval --data synthetic --runs ${OUT}/run --split test --max-clips 2 --max-windows 16 --out ${OUT}/eval)
 cli_test(eval_unknown_run 1 "no_such_run: not a run folder" REQUIRES cli_run

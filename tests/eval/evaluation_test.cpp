@@ -1,6 +1,8 @@
 // The evaluation loop with methods whose answers are known: a perfect
 // reconstruction, one that lifts the whole body by a fixed height, one that
-// sinks it; clip selection common to every run's split; the tables.
+// sinks it, one whose errors differ clip by clip (the per-clip table); clip
+// selection common to every run's split; the tables.
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -11,10 +13,20 @@
 #include "funphase/core/error.h"
 #include "funphase/data/synthetic.h"
 #include "funphase/eval/evaluation.h"
+#include "funphase/motion/rotation.h"
 #include "support/test_support.h"
 
 namespace funphase::eval {
 namespace {
+
+// The first joint that is no joint's parent.
+int64_t leaf_joint(const motion::Skeleton& skeleton) {
+  for (int64_t j = 0; j < skeleton.num_joints(); ++j) {
+    if (std::find(skeleton.parents.begin(), skeleton.parents.end(), j) == skeleton.parents.end()) return j;
+  }
+  ADD_FAILURE() << "a skeleton without a leaf";
+  return 0;
+}
 
 // Reconstructs by copying the clip, its root moved up by `lift` cm; the
 // split is given.
@@ -36,13 +48,23 @@ class FakeMethod : public Method {
     out.root_positions = clip.root_positions.clone();
     auto own = lift_by_clip.find(clip.name);
     out.root_positions.select(1, 1).add_(static_cast<float>(own == lift_by_clip.end() ? lift_ : own->second));
+    auto turn = turn_leaf_by_clip.find(clip.name);
+    if (turn != turn_leaf_by_clip.end()) {
+      // A joint without children: its turn moves no joint, so positions keep their error.
+      const int64_t leaf = leaf_joint(clip.skeleton);
+      const double half = turn->second / 2;
+      auto r = torch::tensor({std::cos(half), 0.0, std::sin(half), 0.0}, torch::kFloat32);
+      out.rotations = clip.rotations.clone();
+      out.rotations.select(1, leaf).copy_(motion::quat_multiply(clip.rotations.select(1, leaf), r.expand({clip.num_frames(), 4})));
+    }
     ++calls;
     return out;
   }
   nlohmann::json describe() const override { return {{"dir", dir_.string()}, {"label", label()}}; }
   int calls = 0;
   data::DatasetOptions options;
-  std::map<std::string, double> lift_by_clip;  // clip name -> its own lift (cm) instead of `lift`
+  std::map<std::string, double> lift_by_clip;       // clip name -> its own lift (cm) instead of `lift`
+  std::map<std::string, double> turn_leaf_by_clip;  // clip name -> a turn (rad) of its first leaf joint
 
  private:
   std::string name_;
@@ -152,34 +174,45 @@ TEST(Evaluation, KnownReconstructionErrorsAndTables) {
 
 TEST(Evaluation, PerClipErrorsNameTheClipsThatCarryTheMean) {
   auto clips = walks();
+  // A longer third clip: Table 1 weighs each clip by its frames (× joints).
+  clips[2] = data::synthesize_gait(data::default_gait_styles()[0], 3.0, 30.0, 2);
+  clips[2].name = "clip2";
   const std::vector<S> all_test{S::Test, S::Test, S::Test};
   FakeMethod perfect("Perfect", 0.0, all_test), uneven("Uneven", 0.0, all_test);
   uneven.lift_by_clip = {{"clip0", 1.0}, {"clip1", 2.0}, {"clip2", 6.0}};
+  uneven.turn_leaf_by_clip = {{"clip1", 0.6}};
   EvalOptions options;
   options.inbetween = false;
   options.superres = false;
   auto r = evaluate({&perfect, &uneven}, clips, common_clips({&perfect, &uneven}, clips, S::Test, 0), options);
   ASSERT_EQ(r.clips, (std::vector<std::string>{"clip0", "clip1", "clip2"}));
-  ASSERT_EQ(r.clip_frames.size(), 3u);
-  for (auto f : r.clip_frames) EXPECT_EQ(f, clips[0].num_frames());
+  ASSERT_EQ(r.clip_frames, (std::vector<int64_t>{60, 60, 90}));
   const auto& row = r.reconstruction[1];
-  ASSERT_EQ(row.per_clip.at("position_cm").size(), 3u);
-  EXPECT_NEAR(row.per_clip.at("position_cm")[0], 1.0, 1e-4);
-  EXPECT_NEAR(row.per_clip.at("position_cm")[1], 2.0, 1e-4);
-  EXPECT_NEAR(row.per_clip.at("position_cm")[2], 6.0, 1e-4);
-  for (double v : row.per_clip.at("rotation_rad")) EXPECT_NEAR(v, 0.0, 1e-6);
-  // Equal clips: the table's value is the per-clip mean, (1 + 2 + 6) / 3.
-  EXPECT_NEAR(row.values.at("position_cm"), 3.0, 1e-4);
+  const auto& position = row.per_clip.at("position_cm");
+  const auto& rotation = row.per_clip.at("rotation_rad");
+  ASSERT_EQ(position.size(), 3u);
+  ASSERT_EQ(rotation.size(), 3u);
+  EXPECT_NEAR(position[0], 1.0, 1e-4);
+  EXPECT_NEAR(position[1], 2.0, 1e-4);  // the leaf's turn moves no joint
+  EXPECT_NEAR(position[2], 6.0, 1e-4);
+  // One joint of J turned by 0.6 rad on every frame of clip1 alone.
+  const double joints = static_cast<double>(clips[1].skeleton.num_joints());
+  EXPECT_NEAR(rotation[0], 0.0, 1e-6);
+  EXPECT_NEAR(rotation[1], 0.6 / joints, 1e-5);
+  EXPECT_NEAR(rotation[2], 0.0, 1e-6);
+  // Table 1's values are the frame-weighted means: (60·1 + 60·2 + 90·6) / 210.
+  EXPECT_NEAR(row.values.at("position_cm"), (60 * 1.0 + 60 * 2.0 + 90 * 6.0) / 210, 1e-4);
+  EXPECT_NEAR(row.values.at("rotation_rad"), 60 * 0.6 / joints / 210, 1e-5);
   for (double v : r.reconstruction[0].per_clip.at("position_cm")) EXPECT_NEAR(v, 0.0, 1e-9);
   EXPECT_TRUE(r.ground_truth.per_clip.empty());
 
   const auto md = results_markdown(r, "");
-  const std::string frames = std::to_string(clips[0].num_frames());
   EXPECT_NE(md.find("| Clip | Frames | Perfect-8C | Uneven-8C |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| clip2 | " + frames + " | 0.00 | 6.00 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| clip2 | 90 | 0.00 | 6.00 |"), std::string::npos) << md;
   const auto j = results_json(r);
   EXPECT_NEAR(j["reconstruction"][1]["per_clip"]["position_cm"][2].get<double>(), 6.0, 1e-4);
-  EXPECT_EQ(j["clip_frames"].size(), 3u);
+  EXPECT_NEAR(j["reconstruction"][1]["per_clip"]["rotation_rad"][1].get<double>(), 0.6 / joints, 1e-5);
+  EXPECT_EQ(j["clip_frames"], nlohmann::json({60, 60, 90}));
   EXPECT_EQ(j["ground_truth"].count("per_clip"), 0u);
 }
 
