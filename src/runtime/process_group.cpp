@@ -67,6 +67,23 @@ void check(const ProcessGroupOptions& o) {
 
 }  // namespace
 
+// A process of the group that stopped (its own error, a kill) reaches the
+// others as a closed connection within moments, not as a wait until the
+// timeout: Gloo connects every pair at join. The closed socket is then not
+// the cause, so the message sends the reader to the first error of the
+// group's processes. Outside the Gloo block so that it is tested in every
+// build.
+std::string collective_failure_message(const ProcessGroupOptions& o, const std::string& what,
+                                       const std::string& detail) {
+  std::string message = where(o) + ": " + what + " failed: " + detail;
+  // "Broken pipe": a write to a peer that has gone, now that SIGPIPE is ignored.
+  if (detail.find("closed by peer") != std::string::npos || detail.find("reset by peer") != std::string::npos ||
+      detail.find("Broken pipe") != std::string::npos) {
+    message += " (another process of the group stopped: its own output says why)";
+  }
+  return message;
+}
+
 #if FUNPHASE_HAVE_GLOO
 
 struct ProcessGroup::Impl {
@@ -128,30 +145,15 @@ ProcessGroup::ProcessGroup(const ProcessGroupOptions& options) : options_(option
 
 namespace {
 
-// What a collective's failure says. A process of the group that stopped (its
-// own error, a kill) reaches the others as a closed connection within
-// moments, not as a wait until the timeout: Gloo connects every pair at
-// join. The closed socket is then not the cause, so the message sends the
-// reader to the first error of the group's processes.
-std::string collective_failure(const ProcessGroupOptions& o, const char* what, const std::string& detail) {
-  std::string message = where(o) + ": " + what + " failed: " + detail;
-  // "Broken pipe": a write to a peer that has gone, now that SIGPIPE is ignored.
-  if (detail.find("closed by peer") != std::string::npos || detail.find("reset by peer") != std::string::npos ||
-      detail.find("Broken pipe") != std::string::npos) {
-    message += " (another process of the group stopped: its own output says why)";
-  }
-  return message;
-}
-
 // Waits for a collective and turns whatever c10d or gloo throws (a peer gone,
 // a timeout) into one funphase::Error naming the process and the operation.
 void finish(const c10::intrusive_ptr<c10d::Work>& work, const ProcessGroupOptions& o, const char* what) {
   try {
     work->wait();
   } catch (const c10::Error& e) {
-    throw Error(collective_failure(o, what, e.what_without_backtrace()));
+    throw Error(collective_failure_message(o, what, e.what_without_backtrace()));
   } catch (const std::exception& e) {
-    throw Error(collective_failure(o, what, e.what()));
+    throw Error(collective_failure_message(o, what, e.what()));
   }
 }
 
@@ -161,9 +163,9 @@ void collective(const ProcessGroupOptions& o, const char* what, Call call) {
   try {
     work = call();
   } catch (const c10::Error& e) {
-    throw Error(collective_failure(o, what, e.what_without_backtrace()));
+    throw Error(collective_failure_message(o, what, e.what_without_backtrace()));
   } catch (const std::exception& e) {
-    throw Error(collective_failure(o, what, e.what()));
+    throw Error(collective_failure_message(o, what, e.what()));
   }
   finish(work, o, what);
 }

@@ -161,6 +161,23 @@ TEST(ProcessGroup, MeanMinAndMaxOfOneNumber) {
   });
 }
 
+// Every way a gone peer shows in Gloo's errors gets the pointer to the other
+// processes' output; a timeout does not (no peer is known to have stopped).
+TEST(ProcessGroup, AFailedCollectiveSaysWhenAPeerHasGone) {
+  ProcessGroupOptions o;
+  o.rank = 1;
+  o.world_size = 3;
+  const std::string hint = "(another process of the group stopped: its own output says why)";
+  for (const char* detail : {"[gloo/transport/tcp/pair.cc:598] Connection closed by peer [127.0.0.1]:4242",
+                             "Read error [127.0.0.1]:4242: Connection reset by peer", "Write error: Broken pipe"}) {
+    SCOPED_TRACE(detail);
+    const std::string message = collective_failure_message(o, "allreduce", detail);
+    EXPECT_EQ(message, std::string("process group (rank 1 of 3): allreduce failed: ") + detail + " " + hint);
+  }
+  const std::string timeout = collective_failure_message(o, "broadcast", "Timed out waiting 1800000ms for recv");
+  EXPECT_EQ(timeout, "process group (rank 1 of 3): broadcast failed: Timed out waiting 1800000ms for recv");
+}
+
 TEST(ProcessGroup, ReadsTorchrunsEnvironment) {
   ScopedEnv world("WORLD_SIZE", nullptr);
   EXPECT_FALSE(process_group_from_environment().has_value());  // no WORLD_SIZE: one process

@@ -60,6 +60,14 @@ struct ProcessGroupOptions {
 // Whether this build can join process groups (c10d with Gloo).
 bool process_groups_available();
 
+// The error text of a collective `what` ("allreduce") that failed with c10d's
+// or Gloo's `detail`: "process group (rank R of N): what failed: detail",
+// plus a pointer to the other processes' output where `detail` says a peer
+// closed or reset the connection or a write found the pipe broken (a peer
+// that stopped is seen so, not as the timeout).
+std::string collective_failure_message(const ProcessGroupOptions& o, const std::string& what,
+                                       const std::string& detail);
+
 // The group described by torchrun's variables (above): nullopt when
 // WORLD_SIZE is unset. Throws funphase::Error naming the variable when one
 // is malformed or missing (not an integer, RANK outside [0, WORLD_SIZE),
