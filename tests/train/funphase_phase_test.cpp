@@ -1,19 +1,19 @@
 // The phase known answer on the synthetic gaits for FunPhase itself (issue
 // 12, docs/fidelity.md): a tiny model whose latent curves come from the
 // frames (latent_from_frames: shift-equivariant), trained with the phase
-// consistency term, encodes a steady walk, jog and sneak it never saw with
-// a strongest channel whose phase turns at the gait's frequency (its steps,
-// twice the stride, or the stride itself) on a nearly circular path, and
-// whose FFT-layer frequency says the same. With the Perceiver encoders (the
-// default) no channel turns above 0.003 Hz with or without the term
-// (measured, the docs' tables), so this is the recipe under test.
+// consistency term at weight 10, encodes a steady walk, jog and sneak it
+// never saw with a strongest channel whose phase turns at the gait's
+// frequency (its steps, twice the stride, or the stride itself) on a nearly
+// circular path, and whose FFT-layer frequency says the same. With the
+// Perceiver encoders (the default) no channel turns above 0.003 Hz with or
+// without the term (measured, the docs' tables), so this is the recipe
+// under test. It is asserted on every LibTorch version.
 #include <cmath>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
-#include <torch/version.h>
 
 #include "funphase/data/loaders.h"
 #include "funphase/data/sources.h"
@@ -43,14 +43,6 @@ Turning turning(const train::PhaseTrack& track, int64_t c) {
 }
 
 TEST(FunPhaseKnownAnswer, StrongestChannelTurnsWithTheGait) {
-#if TORCH_VERSION_MAJOR >= 2
-  // Measured 2026-12-20: against the PyTorch 2.15 wheel (other random
-  // streams, the same code) this 1,200-step recipe leaves the jog's
-  // strongest channel standing still (5e-5 Hz), while walk and sneak pass.
-  // The recipe is not yet robust to the seed stream; until it is, the
-  // known answer is asserted on LibTorch 1.13 only (docs/fidelity.md).
-  GTEST_SKIP() << "the 1,200-step recipe is seed-stream sensitive; asserted on LibTorch 1.13";
-#endif
   train::RunConfig config;
   config.model = nn::load_preset("tiny");
   config.model.window_seconds = 2.0;  // a 0.6 Hz sneak needs more than one second to show a cycle
@@ -60,7 +52,7 @@ TEST(FunPhaseKnownAnswer, StrongestChannelTurnsWithTheGait) {
   config.dataset.fps = 30;
   config.dataset.window_frames = 60;
   config.dataset.stride = 1;
-  config.train.steps = 1200;  // 600 were too few for the jog (measured: its strongest channel stood still)
+  config.train.steps = 1200;  // at phase weight 1, 600 were too few for the jog (its strongest channel stood still)
   config.train.batch_size = 16;
   config.train.lr = 3e-3;
   config.train.warmup_steps = 50;
@@ -68,7 +60,12 @@ TEST(FunPhaseKnownAnswer, StrongestChannelTurnsWithTheGait) {
   config.train.checkpoint_every = 1200;
   config.train.input_time_fraction_min = 1.0;
   config.train.speed_augment = 0.3;
-  config.train.weights.phase = 1.0;
+  // The phase term's weight decides whether the phases turn at all, seed by
+  // seed (measured, docs/fidelity.md): at 1 they turned on one of five
+  // random streams (LibTorch 1.13 seeds 0-3, the 2.15 wheel's seed 0; on the
+  // others every channel stood still or went round irregularly), at 3 on
+  // four of six, at 10 on all eight tried (1.13 seeds 0-4, 2.15 seeds 0-2).
+  config.train.weights.phase = 10.0;
   config.train.seed = 0;
   data::MotionDataset dataset(data::load_clips("synthetic"), config.dataset);
   const auto dir = funphase::testing::temp_dir("funphase_known_answer");
@@ -90,8 +87,9 @@ TEST(FunPhaseKnownAnswer, StrongestChannelTurnsWithTheGait) {
     }
     const Turning& top = channels[strongest];
     // It follows the steps, twice the stride frequency (the left and right
-    // legs' half-stride offset; measured 1.999-2.001x on all three at this
-    // recipe), or the stride itself, within 5 %, on a nearly circular path.
+    // legs' half-stride offset; measured 2.000-2.001x on all three at this
+    // recipe, radius CV 0.02-0.04), or the stride itself, within 5 %, on a
+    // nearly circular path.
     const double ratio = top.hz / stride_hz;
     EXPECT_TRUE(std::abs(ratio / 2.0 - 1.0) < 0.05 || std::abs(ratio - 1.0) < 0.05)
         << "strongest channel " << strongest << " turns at " << top.hz << " Hz, stride " << stride_hz << " Hz";
@@ -99,9 +97,9 @@ TEST(FunPhaseKnownAnswer, StrongestChannelTurnsWithTheGait) {
     // The FFT layer's frequency (cycles per latent period, phase_layer.h; in
     // Hz over the 2-s window) names the same rhythm. It is a power-weighted
     // mean over bins, which leakage from a window's partial cycles pulls off
-    // the turning rate: measured +2.4 / -12.7 / +4.2 % (walk, jog, sneak)
-    // at this recipe, -2 to +3 % after 2,400 steps. So 20 % here, far from
-    // the next rhythm (the stride, half of it).
+    // the turning rate: measured +2.5 / -4.0 / -1.5 % (walk, jog, sneak)
+    // at this recipe (+2.4 / -12.7 / +4.2 % with the term at weight 1). So
+    // 20 % here, far from the next rhythm (the stride, half of it).
     const double fft_hz = top.fft_frequency * 2 * M_PI / config.model.window_seconds;
     EXPECT_NEAR(fft_hz / top.hz, 1.0, 0.2) << "FFT layer " << fft_hz << " Hz, turning " << top.hz << " Hz";
   }
