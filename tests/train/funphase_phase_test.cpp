@@ -7,7 +7,8 @@
 // circular path, and whose FFT-layer frequency says the same. With the
 // Perceiver encoders (the default) no channel turns above 0.003 Hz with or
 // without the term (measured, the docs' tables), so this is the recipe
-// under test. It is asserted on every LibTorch version.
+// under test. It is not skipped on any LibTorch version (CI's 2.x run
+// leaves the known-answer label out; `make test-torch2` runs it).
 #include <cmath>
 #include <string>
 #include <vector>
@@ -63,8 +64,9 @@ TEST(FunPhaseKnownAnswer, StrongestChannelTurnsWithTheGait) {
   // The phase term's weight decides whether the phases turn at all, seed by
   // seed (measured, docs/fidelity.md): at 1 they turned on one of five
   // random streams (LibTorch 1.13 seeds 0-3, the 2.15 wheel's seed 0; on the
-  // others every channel stood still or went round irregularly), at 3 on
-  // four of six, at 10 on all eight tried (1.13 seeds 0-4, 2.15 seeds 0-2).
+  // others, on some gaits every channel stood still or the path was
+  // irregular), at 3 on four of six, at 10 on all eight tried (1.13 seeds
+  // 0-4, 2.15 seeds 0-2).
   config.train.weights.phase = 10.0;
   config.train.seed = 0;
   data::MotionDataset dataset(data::load_clips("synthetic"), config.dataset);
@@ -87,7 +89,7 @@ TEST(FunPhaseKnownAnswer, StrongestChannelTurnsWithTheGait) {
     }
     const Turning& top = channels[strongest];
     // It follows the steps, twice the stride frequency (the left and right
-    // legs' half-stride offset; measured 2.000-2.001x on all three at this
+    // legs' half-stride offset; measured 2.000x on all three at this
     // recipe, radius CV 0.02-0.04), or the stride itself, within 5 %, on a
     // nearly circular path.
     const double ratio = top.hz / stride_hz;
