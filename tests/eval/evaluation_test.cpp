@@ -55,7 +55,8 @@ class FakeMethod : public Method {
       const double half = turn->second / 2;
       auto r = torch::tensor({std::cos(half), 0.0, std::sin(half), 0.0}, torch::kFloat32);
       out.rotations = clip.rotations.clone();
-      out.rotations.select(1, leaf).copy_(motion::quat_multiply(clip.rotations.select(1, leaf), r.expand({clip.num_frames(), 4})));
+      const auto turned = motion::quat_multiply(clip.rotations.select(1, leaf), r.expand({clip.num_frames(), 4}));
+      out.rotations.select(1, leaf).copy_(turned);
     }
     ++calls;
     return out;
