@@ -87,8 +87,6 @@ inline std::filesystem::path chicken_file(const std::string& stem = "Chicken_Wal
   return shared_data() / "truebones_chicken" / (stem + ".bvh");
 }
 
-// A chain skeleton of `joints` joints: Hips at the root, then LeftUpLeg /
-// RightUpLeg beside it (left at +X) and a spine chain; euler orders ZXY.
 // Largest distance (cm), over a dataset's training windows of its first
 // skeleton, between a mirrored window's joints and the original window's
 // partners reflected across x = 0 (mirror.h): 0 for an exactly symmetric rig.
@@ -104,6 +102,8 @@ inline double largest_mirror_miss_cm(const data::MotionDataset& dataset) {
   return worst;
 }
 
+// A chain skeleton of `joints` joints: Hips at the root, then LeftUpLeg /
+// RightUpLeg beside it (left at +X) and a spine chain; euler orders ZXY.
 inline motion::Skeleton test_skeleton(int64_t joints) {
   motion::Skeleton s;
   for (int64_t j = 0; j < joints; ++j) {
