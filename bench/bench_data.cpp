@@ -1,24 +1,34 @@
 // Loading the MANN dog folder (42 BVH files, 45 MiB) by parsing every file
-// versus from a warm clip cache; prints both times and the speed-up.
+// versus from a warm clip cache; prints both times and the speed-up. Then
+// what a training step spends building its batch of 16 one-second Bandai
+// Namco windows, as recorded, mirrored, played at another speed, or both
+// (the --mirror and --speed-augment recipes of docs/training.md).
 //   build/bench/bench_data [--benchmark_out=...]
 #include <benchmark/benchmark.h>
 
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
+#include <random>
+#include <string>
 
+#include "funphase/data/batch.h"
 #include "funphase/data/cache.h"
 #include "funphase/data/loaders.h"
+#include "funphase/train/trainer.h"
 
 namespace fs = std::filesystem;
 using namespace funphase;
 
 namespace {
 
-fs::path dog_folder() {
+fs::path shared_folder(const char* name) {
   const char* env = std::getenv("FUNPHASE_SHARED_DATA");
-  return fs::path(env ? env : FUNPHASE_SHARED_DATA) / "mann_dog";
+  return fs::path(env ? env : FUNPHASE_SHARED_DATA) / name;
 }
+
+fs::path dog_folder() { return shared_folder("mann_dog"); }
 
 fs::path bench_cache_dir() { return fs::temp_directory_path() / "funphase_bench_cache"; }
 
@@ -47,8 +57,59 @@ void BM_LoadDogWarmCache(benchmark::State& state) {
   }
 }
 
+// Bandai Namco at 30 fps, 1-s windows from every frame: the fidelity runs'
+// dataset (docs/fidelity.md), parsed once for every batch benchmark; null
+// (and `why` says so) where the folder cannot be read.
+const data::MotionDataset* bandai(std::string* why) {
+  static std::string error;
+  static const std::unique_ptr<data::MotionDataset> dataset = []() -> std::unique_ptr<data::MotionDataset> {
+    data::DatasetOptions options;
+    options.fps = 30;
+    options.window_frames = 30;
+    options.stride = 1;
+    try {
+      return std::make_unique<data::MotionDataset>(data::load_clips(shared_folder("bandai_namco")), options);
+    } catch (const std::exception& e) {
+      error = e.what();
+      return nullptr;
+    }
+  }();
+  *why = error;
+  return dataset.get();
+}
+
+// Args: percent of windows mirrored, speed augmentation in percent.
+void BM_TrainingBatch(benchmark::State& state) {
+  torch::set_num_threads(1);
+  std::string why;
+  const data::MotionDataset* loaded = bandai(&why);
+  if (!loaded) {
+    state.SkipWithError(("no Bandai Namco data: " + why).c_str());
+    return;
+  }
+  const data::MotionDataset& dataset = *loaded;
+  const train::TrainingWindows windows(dataset, dataset.windows(data::Split::Train));
+  train::TrainOptions opt;
+  opt.batch_size = 16;
+  opt.mirror_augment = static_cast<double>(state.range(0)) / 100;
+  opt.speed_augment = static_cast<double>(state.range(1)) / 100;
+  std::mt19937_64 rng(0);
+  for (auto _ : state) {
+    auto batch = data::make_batch(dataset, train::draw_training_windows(dataset, windows, opt, rng), torch::kCPU);
+    benchmark::DoNotOptimize(batch.positions.data_ptr());
+  }
+}
+
 BENCHMARK(BM_LoadDogParse)->Unit(benchmark::kMillisecond)->Iterations(2);
 BENCHMARK(BM_LoadDogWarmCache)->Unit(benchmark::kMillisecond)->Iterations(5);
+BENCHMARK(BM_TrainingBatch)
+    ->ArgNames({"mirror%", "speed%"})
+    ->Args({0, 0})
+    ->Args({50, 0})
+    ->Args({0, 10})
+    ->Args({50, 10})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 
