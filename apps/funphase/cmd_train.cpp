@@ -131,6 +131,8 @@ void extend_steps(const TrainArgs& a, train::TrainOptions& saved) {
 
 // The DeepPhase PAE baseline (train/deepphase_run.h).
 int run_deepphase(const TrainArgs& a, const CLI::App& sub) {
+  if (sub.count("--dropout"))
+    throw Error("--dropout: DeepPhase's Periodic Autoencoder has no transformer blocks to drop");
   train::DeepPhaseRunConfig config;
   if (a.resume) {
     config = train::load_deepphase_run_config(a.out);
@@ -163,6 +165,9 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
   train::RunConfig config;
   if (a.resume) {
     config = train::load_run_config(a.out);
+    if (sub.count("--dropout"))
+      throw Error(format_text("--dropout: a resumed run keeps the dropout it was started with (%g)",
+                              config.train.dropout));
     if (sub.count("--steps")) extend_steps(a, config.train);  // a resumed run may be extended
   } else {
     refuse_existing(a, train::RunKind::Autoencoder);
@@ -259,6 +264,10 @@ void add_recipe_options(CLI::App& sub, TrainArgs* a) {
                  "share of training windows shown as their left-right mirror image (0: as recorded; 0.5: "
                  "each motion and its mirror image equally often); joint names must say their side")
       ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  sub.add_option("--dropout", a->train.dropout,
+                 "residual dropout in [0, 1) in every transformer block of the FunPhase network, training steps only "
+                 "(0: none)")
       ->capture_default_str();
   sub.add_option("--continuous-times", a->train.continuous_query_times,
                  "decode at random times between frames against interpolated truth (1) or at frames (0)")

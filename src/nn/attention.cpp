@@ -110,16 +110,26 @@ TransformerBlockImpl::TransformerBlockImpl(int64_t dim, int64_t heads, double ml
   mlp = register_module("mlp", Mlp(dim, hidden, dim));
 }
 
+void TransformerBlockImpl::set_dropout(double p) {
+  TORCH_CHECK(p >= 0 && p < 1, "TransformerBlock: dropout must be in [0, 1), got ", p);
+  dropout_ = p;
+}
+
+torch::Tensor TransformerBlockImpl::residual_dropout(const torch::Tensor& branch) {
+  if (dropout_ == 0 || !is_training()) return branch;
+  return torch::dropout(branch, dropout_, /*train=*/true);
+}
+
 torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& context,
                                             const std::optional<torch::Tensor>& key_mask) {
   torch::Tensor h = layer_norm(norm_query, x);
   if (cross_) {
     TORCH_CHECK(context.defined(), "TransformerBlock: a cross block needs a context");
-    h = x + attention(h, layer_norm(norm_context, context), key_mask);
+    h = x + residual_dropout(attention(h, layer_norm(norm_context, context), key_mask));
   } else {
-    h = x + attention(h, h);
+    h = x + residual_dropout(attention(h, h));
   }
-  return h + mlp(layer_norm(norm_mlp, h));
+  return h + residual_dropout(mlp(layer_norm(norm_mlp, h)));
 }
 
 PreparedContext TransformerBlockImpl::prepare(const torch::Tensor& context) {
@@ -128,8 +138,8 @@ PreparedContext TransformerBlockImpl::prepare(const torch::Tensor& context) {
 }
 
 torch::Tensor TransformerBlockImpl::forward_prepared(const torch::Tensor& x, const PreparedContext& context) {
-  torch::Tensor h = x + attention->attend(layer_norm(norm_query, x), context);
-  return h + mlp(layer_norm(norm_mlp, h));
+  torch::Tensor h = x + residual_dropout(attention->attend(layer_norm(norm_query, x), context));
+  return h + residual_dropout(mlp(layer_norm(norm_mlp, h)));
 }
 
 void xavier_init(torch::nn::Module& module) {

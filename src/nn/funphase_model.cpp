@@ -323,4 +323,15 @@ int64_t FunPhaseImpl::parameter_count() const {
   return total;
 }
 
+int64_t FunPhaseImpl::set_dropout(double p) {
+  int64_t blocks = 0;
+  for (auto& module : modules(/*include_self=*/false)) {
+    if (auto* block = module->as<TransformerBlockImpl>()) {
+      block->set_dropout(p);
+      ++blocks;
+    }
+  }
+  return blocks;
+}
+
 }  // namespace funphase::nn

@@ -27,6 +27,7 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
                             torch::Device device, bool resume, const Reporting& reporting) {
   const TrainOptions& opt = config.train;
   validate(opt);
+  if (opt.dropout > 0) throw Error("DeepPhase training: the Periodic Autoencoder has no transformer blocks to drop");
   const auto& train_refs = training_windows(dataset);
   resolve_deepphase_config(config.model, dataset);
   const std::string mirroring = check_mirroring(opt, dataset);

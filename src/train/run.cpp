@@ -38,6 +38,10 @@ void to_json(json& j, const TrainOptions& o) {
            {"loss_weights",
             {{"rotation", o.weights.rotation}, {"root", o.weights.root}, {"fk", o.weights.fk}, {"foot", o.weights.foot},
              {"velocity", o.weights.velocity}, {"phase", o.weights.phase}}}};
+  // Written only when on, so the configs of runs made before the option
+  // existed read back as they were written (and older binaries read new
+  // runs that do not use it).
+  if (o.dropout > 0) j["dropout"] = o.dropout;
 }
 
 void validate(const TrainOptions& o) {
@@ -61,6 +65,7 @@ void validate(const TrainOptions& o) {
     if (!(v >= 0 && v <= 1)) refuse(std::string(name) + " must be in [0, 1]", v);
   }
   if (!(o.speed_augment >= 0 && o.speed_augment < 0.5)) refuse("speed_augment must be in [0, 0.5)", o.speed_augment);
+  if (!(o.dropout >= 0 && o.dropout < 1)) refuse("dropout must be in [0, 1)", o.dropout);
   if (o.query_time_fraction == 0 || o.query_joint_fraction == 0) {
     refuse("query_time_fraction and query_joint_fraction must be > 0", 0);
   }
@@ -106,6 +111,7 @@ void from_json(const json& j, TrainOptions& o) {
   r.optional("continuous_query_times", o.continuous_query_times);
   r.optional("speed_augment", o.speed_augment);
   r.optional("mirror_augment", o.mirror_augment);
+  r.optional("dropout", o.dropout);
   r.optional("val_every", o.val_every);
   r.optional("val_windows", o.val_windows);
   r.optional("checkpoint_every", o.checkpoint_every);

@@ -131,6 +131,11 @@ StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const 
     input.root = input.root.index_select(1, seen);
     input.times = input.times.index_select(1, seen);
   }
+  // Dropout draws from torch's generator: seeded from the step's sampler
+  // (whose state the checkpoint keeps) for exact resume, after the windows
+  // and queries, so that runs with and without dropout train on the same
+  // ones. Without dropout nothing is drawn and runs sample as before.
+  if (opt.dropout > 0) torch::manual_seed(rng());
   nn::EncodeResult encoded;
   nn::DecodeOutput out;
   {
@@ -299,6 +304,7 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
   torch::manual_seed(static_cast<uint64_t>(opt.seed));
   nn::FunPhase model(config.model);
   model->to(device);
+  const int64_t dropout_blocks = model->set_dropout(opt.dropout);
   auto skeletons = compute_skeleton_codes(config.model, dataset.skeletons());
   const TrainingWindows windows(dataset, train_refs, data::source_weights(config.sources));
   torch::optim::AdamW optimizer(model->parameters(),
@@ -322,6 +328,9 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
                static_cast<long long>(model->parameter_count()), train_refs.size(),
                dataset.windows(data::Split::Val).size(), first_step > 0 ? ("resuming at step " + std::to_string(first_step)).c_str() : "from scratch"));
   if (writer && !mirroring.empty()) reporting.say(mirroring);
+  if (writer && opt.dropout > 0)
+    reporting.say(format_text("residual dropout %g in %lld transformer blocks", opt.dropout,
+                              static_cast<long long>(dropout_blocks)));
 
   const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
   DriverHooks hooks;

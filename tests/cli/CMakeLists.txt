@@ -50,6 +50,14 @@ cli_test(train_unknown_preset 1 "huge" COMMAND train --config huge --data synthe
 cli_test(train_small_frames 0 "trained 3 steps" SETUP cli_run_frames REQUIRES cli_clean
   COMMAND train --config small_frames --data synthetic --out ${OUT}/run_frames --fps 30 --window 30 --stride 10
           --steps 3 --batch-size 4 --val-every 3 --checkpoint-every 3)
+# --dropout reaches the trainer (small_frames: the frame reader has no
+# transformer block, so only the joint decoder's 2 and the root decoder's 1),
+# and a resumed run keeps its own.
+cli_test(train_dropout 0 "residual dropout 0.1 in 3 transformer blocks" SETUP cli_run_dropout REQUIRES cli_clean
+  COMMAND train --config small_frames --data synthetic --out ${OUT}/run_dropout --fps 30 --window 30 --stride 10
+          --steps 2 --batch-size 4 --val-every 2 --checkpoint-every 2 --dropout 0.1)
+cli_test(train_dropout_resume 1 "a resumed run keeps the dropout it was started with \\(0.1\\)" REQUIRES cli_run_dropout
+  COMMAND train --out ${OUT}/run_dropout --resume --steps 3 --dropout 0.2)
 cli_test(inbetween_small_frames 0 "wrote [^ ]*jog_frames_inbetween.bvh \\(90 frames at 30 fps\\)" REQUIRES "cli_run_frames;cli_input"
   COMMAND inbetween ${OUT}/run_frames ${OUT}/jog.bvh --keyframe-every 10 --out ${OUT}/jog_frames_inbetween.bvh)
 # The diffusion and controller runs are built on the run as resumed here: they

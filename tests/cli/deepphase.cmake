@@ -21,6 +21,8 @@ cli_test(deepphase_funphase_preset 1 "paper.json: [a-z_]+: unknown key \\(is thi
   COMMAND train --model deepphase --config paper --data synthetic --out ${OUT}/never)
 cli_test(funphase_deepphase_preset 1 "deepphase_small.json: a DeepPhase preset: train it with --model deepphase"
   COMMAND train --config deepphase_small --data synthetic --out ${OUT}/never)
+cli_test(deepphase_dropout 1 "--dropout: DeepPhase's Periodic Autoencoder has no transformer blocks"
+  COMMAND train --model deepphase --config tiny --data synthetic --out ${OUT}/never --dropout 0.1)
 cli_test(deepphase_short_window 1 "at least 4 frames"
   COMMAND train --model deepphase --config tiny --data synthetic --out ${OUT}/never --window 3)
 cli_test(deepphase_skeleton_mismatch 1 "matches none of the run's training skeletons" REQUIRES cli_deepphase_resumed

@@ -92,6 +92,43 @@ TEST(Attention, BlockGradientsMatchFiniteDifferences) {
                                    1e-6);
 }
 
+// With the MLP branch silenced (its last layer zero), a self block in
+// training mode is x + D(a): every element of the output minus x is 0 or
+// a / (1 - p), where a = eval output - x; in eval mode, and at p = 0 in
+// training mode, dropout is the identity and draws nothing.
+TEST(Attention, ResidualDropoutZeroesAndRescalesTheBranchInTrainingOnly) {
+  torch::manual_seed(3);
+  TransformerBlock block(8, 2, 2.0, /*cross=*/false);
+  xavier_init(*block);
+  torch::NoGradGuard no_grad;
+  for (auto& p : block->named_parameters()) {
+    if (p.key().rfind("mlp.fc2.", 0) == 0) p.value().zero_();
+  }
+  const torch::Tensor x = torch::randn({2, 32, 8});
+  block->eval();
+  const torch::Tensor branch = block(x) - x;
+  block->train();
+  EXPECT_TRUE(torch::equal(block(x), x + branch)) << "p = 0 in training mode is the identity";
+  torch::manual_seed(11);
+  const torch::Tensor untouched = torch::rand({4});
+  torch::manual_seed(11);
+  block(x);
+  EXPECT_TRUE(torch::equal(torch::rand({4}), untouched)) << "p = 0 draws nothing from torch's generator";
+
+  block->set_dropout(0.25);
+  EXPECT_DOUBLE_EQ(block->dropout(), 0.25);
+  const torch::Tensor dropped = block(x) - x;
+  const torch::Tensor zero = dropped.abs() < 1e-7;
+  const torch::Tensor scaled = (dropped - branch / 0.75).abs() < 1e-5;
+  EXPECT_TRUE(zero.logical_or(scaled).all().item<bool>()) << "each element is 0 or the branch / (1 - p)";
+  const double dropped_share = zero.to(torch::kFloat64).mean().item<double>();
+  EXPECT_GT(dropped_share, 0.18) << "512 elements, p = 0.25";
+  EXPECT_LT(dropped_share, 0.32);
+  block->eval();
+  EXPECT_TRUE(torch::allclose(block(x), x + branch, 0, 1e-6)) << "eval mode drops nothing";
+  EXPECT_THROW(block->set_dropout(1.0), c10::Error);
+}
+
 TEST(Perceiver, ShapesAndQueryIndependence) {
   torch::manual_seed(3);
   PerceiverEncoder encoder(16, 5, 2, 1, 4, 2.0);

@@ -113,6 +113,31 @@ TEST(FunPhase, DecodingIsPerQueryAndDeterministic) {
   EXPECT_TRUE(torch::allclose(subset.root, full.root, 1e-5, 1e-6));
 }
 
+// set_dropout reaches every transformer block: the tiny preset's encoders
+// hold (1 + encoder_depth) blocks per Perceiver block (a cross-attention and
+// its self-attentions), its decoders one per decoder block. Dropout changes
+// the training-mode output and not the eval-mode one.
+TEST(FunPhase, DropoutReachesEveryTransformerBlockAndOnlyTraining) {
+  FunPhaseConfig c = load_preset("tiny");
+  torch::manual_seed(0);
+  FunPhase model(c);
+  const int64_t encoder_blocks = (1 + c.encoder_depth) * (c.joint_encoder_blocks + c.root_encoder_blocks);
+  MotionInput in = random_input(c, 2, 9, 6, 5);
+  torch::NoGradGuard no_grad;
+  model->eval();
+  const DecodeOutput before = model->forward(in, query_of(in));
+  EXPECT_EQ(model->set_dropout(0.3), encoder_blocks + c.joint_decoder_blocks + c.root_decoder_blocks);
+  const DecodeOutput eval = model->forward(in, query_of(in));
+  EXPECT_TRUE(torch::equal(eval.rot6d, before.rot6d));
+  EXPECT_TRUE(torch::equal(eval.root, before.root));
+  model->train();
+  const DecodeOutput trained = model->forward(in, query_of(in));
+  EXPECT_FALSE(torch::allclose(trained.rot6d, before.rot6d, 1e-3, 1e-4));
+  model->set_dropout(0);
+  const DecodeOutput none = model->forward(in, query_of(in));
+  EXPECT_TRUE(torch::equal(none.rot6d, before.rot6d));
+}
+
 TEST(FunPhase, APreparedWindowDecodesFrameByFrameAsAWhole) {
   FunPhaseConfig c = load_preset("small");
   c.root_trend = true;

@@ -62,7 +62,9 @@ int run(const std::string& argument, const std::string& out_path) {
   if (trained_run) {
     train::TrainedModel trained = train::load_trained_model(argument.substr(4), torch::kCPU);
     model = trained.model;
-    model->train();  // as the other fixtures: the model has no dropout, so this changes nothing
+    // As the other fixtures: dropout is 0 (a training recipe this fixture
+    // does not set), so training mode changes nothing.
+    model->train();
     // A copy beside the fixture: the CLI tests resume this run later, which
     // rewrites its weights file, and the peer must read the weights used here.
     weights_file = out_path + ".weights.safetensors";

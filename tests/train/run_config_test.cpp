@@ -39,6 +39,9 @@ TEST(TrainOptionsValidation, RefusesOptionsThatCannotTrainAndNamesThem) {
   o.mirror_augment = 1.5;
   EXPECT_NE(message(o).find("mirror_augment must be in [0, 1] (got 1.5)"), std::string::npos) << message(o);
   o = TrainOptions{};
+  o.dropout = 1.0;
+  EXPECT_NE(message(o).find("dropout must be in [0, 1) (got 1)"), std::string::npos) << message(o);
+  o = TrainOptions{};
   o.weights.fk = -1;
   EXPECT_NE(message(o).find("loss weight fk"), std::string::npos);
   o = TrainOptions{};
@@ -57,6 +60,11 @@ TEST(RunConfig, TrainOptionsAreReadStrictlyAndErrorsNameTheFile) {
   EXPECT_EQ(load_run_config(dir).train.steps, c.train.steps);
   EXPECT_EQ(load_run_config(dir).train.speed_augment, 0.2);
   EXPECT_EQ(load_run_config(dir).train.mirror_augment, 0.5);
+  // Dropout is written only when on: runs without it read as before.
+  EXPECT_FALSE(nlohmann::json::parse(read_file(dir / "config.json"))["train"].contains("dropout"));
+  c.train.dropout = 0.1;
+  save_run_config(dir, c);
+  EXPECT_EQ(load_run_config(dir).train.dropout, 0.1);
   auto with_train = [&](const char* key, nlohmann::json value) {
     auto j = nlohmann::json::parse(read_file(dir / "config.json"));
     j["train"][key] = value;

@@ -209,6 +209,45 @@ TEST(Trainer, PhaseConsistencyIsLoggedAndResumesExactly) {
   std::filesystem::remove_all(resumed);
 }
 
+// Dropout's masks come from torch's generator, seeded from the step's
+// sampler after its windows and queries are drawn: a resumed run trains what
+// the uninterrupted one did, and a run without dropout trains on the same
+// windows, so the weights differ by the masks alone.
+TEST(Trainer, DropoutIsRecordedAndResumesExactly) {
+  auto dataset = small_dataset();
+  auto config_of = [](int64_t steps, double dropout) {
+    auto c = tiny_config(steps);
+    c.train.dropout = dropout;
+    return c;
+  };
+  auto straight = funphase::testing::temp_dir("train_dropout_straight");
+  auto resumed = funphase::testing::temp_dir("train_dropout_resumed");
+  auto plain = funphase::testing::temp_dir("train_dropout_none");
+  std::vector<std::string> notes;
+  Reporting reporting;
+  reporting.quiet = true;
+  reporting.note = [&](const std::string& line) { notes.push_back(line); };
+  train_autoencoder(config_of(4, 0.2), dataset, straight, torch::kCPU, false, reporting);
+  EXPECT_EQ(load_run_config(straight).train.dropout, 0.2);
+  // The tiny preset: (1 + encoder_depth) x 2 encoder blocks and 2 decoder blocks.
+  EXPECT_NE(std::find(notes.begin(), notes.end(), "residual dropout 0.2 in 6 transformer blocks"), notes.end());
+  train_autoencoder(config_of(2, 0.2), dataset, resumed, torch::kCPU, false);
+  auto config = load_run_config(resumed);
+  config.train.steps = 4;
+  train_autoencoder(config, dataset, resumed, torch::kCPU, true);
+  train_autoencoder(config_of(4, 0), dataset, plain, torch::kCPU, false);
+  nn::FunPhase a(config_of(4, 0).model), b(config_of(4, 0).model), none(config_of(4, 0).model);
+  load_checkpoint(straight / run_files::kCheckpoint, *a, nullptr, torch::kCPU);
+  load_checkpoint(resumed / run_files::kCheckpoint, *b, nullptr, torch::kCPU);
+  load_checkpoint(plain / run_files::kCheckpoint, *none, nullptr, torch::kCPU);
+  funphase::testing::expect_same_parameters(*a, *b);
+  double largest = 0;
+  for (const auto& p : a->named_parameters())
+    largest = std::max(largest, (p.value() - none->named_parameters()[p.key()]).abs().max().item<double>());
+  EXPECT_GT(largest, 1e-6) << "dropout 0.2 trained the same weights as none";
+  for (const auto& dir : {straight, resumed, plain}) std::filesystem::remove_all(dir);
+}
+
 TEST(Trainer, RefusesACheckpointWhoseModelConfigWasEditedSince) {
   auto dataset = small_dataset();
   auto dir = funphase::testing::temp_dir("train_edited_config");

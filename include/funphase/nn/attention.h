@@ -79,11 +79,18 @@ class MlpImpl : public torch::nn::Module {
 TORCH_MODULE(Mlp);
 
 // Pre-norm transformer block:
-//   x = x + Attn(LN(x), LN_kv(context))   (cross)   or   x + Attn(LN(x), LN(x))   (self)
-//   x = x + MLP(LN(x))
+//   x = x + D(Attn(LN(x), LN_kv(context)))   (cross)   or   x + D(Attn(LN(x), LN(x)))   (self)
+//   x = x + D(MLP(LN(x)))
+// D is residual dropout (each branch's output zeroed per element with
+// probability dropout(), the rest scaled by 1 / (1 - p)) in training mode
+// only; at p = 0, the default, and in eval mode it is the identity and draws
+// nothing from torch's generator.
 class TransformerBlockImpl : public torch::nn::Module {
  public:
   TransformerBlockImpl(int64_t dim, int64_t heads, double mlp_ratio, bool cross);
+  // p in [0, 1); a training recipe, not part of the weights.
+  void set_dropout(double p);
+  double dropout() const { return dropout_; }
   // context/key_mask are used by cross blocks only; a self block ignores them.
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& context = {},
                         const std::optional<torch::Tensor>& key_mask = std::nullopt);
@@ -95,7 +102,9 @@ class TransformerBlockImpl : public torch::nn::Module {
   bool is_cross() const { return cross_; }
 
  private:
+  torch::Tensor residual_dropout(const torch::Tensor& branch);
   bool cross_;
+  double dropout_ = 0.0;
   torch::nn::LayerNorm norm_query{nullptr}, norm_context{nullptr}, norm_mlp{nullptr};
   Attention attention{nullptr};
   Mlp mlp{nullptr};

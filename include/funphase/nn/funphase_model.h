@@ -105,6 +105,13 @@ class FunPhaseImpl : public torch::nn::Module {
 
   const FunPhaseConfig& config() const { return config_; }
   int64_t parameter_count() const;
+  // Residual dropout p in [0, 1) in every transformer block (attention.h),
+  // in training mode only: the Perceiver encoders, the time readers of
+  // latent_time_queries and the decoders (the frame reader of
+  // latent_from_frames has none). A training recipe (train.dropout), so it
+  // is not in config() and a model built from a config has none; returns
+  // the blocks it reached.
+  int64_t set_dropout(double p);
   // The phase layer; empty (is_empty() true) for the Function AE.
   PhaseLayer& phase_layer() { return phase_; }
   const FourierTimeEncoding& time_encoding() const { return time_encoding_; }

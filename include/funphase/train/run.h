@@ -69,6 +69,11 @@ struct TrainOptions {
   // equally often, twice the motion to learn from. 0 = as recorded; 0..1.
   // Needs joint names that say their side (every skeleton of the data).
   double mirror_augment = 0.0;
+  // Residual dropout in every transformer block of the FunPhase network
+  // (nn::FunPhaseImpl::set_dropout), training steps only; 0 = none. In
+  // [0, 1). Each step with dropout seeds torch's generator from the run's
+  // sampler, so a resumed run draws the same masks.
+  double dropout = 0.0;
   int64_t val_every = 100;        // steps between validations (0: only at the end)
   int64_t val_windows = 64;       // validation windows, spread evenly over the val split
   int64_t checkpoint_every = 200; // steps between checkpoints (and always at the end)
