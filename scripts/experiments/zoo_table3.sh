@@ -3,19 +3,20 @@
 # five skeletons, diffusion conditioned on the skeleton, 32 generated motions
 # of 2 s per body, AnyTop's metrics against one half of each body's folder,
 # and the same protocol with real motion from the other half in place of the
-# generated ("real motion" row). One core's work: about 1.5 h.
+# generated ("real motion" row). About 1 h 45 min on one thread.
 #   scripts/experiments/zoo_table3.sh FUNPHASE WORK [SHARED_DATA]
 # FUNPHASE: the binary; WORK: where chicken/, halves/, real_pieces/, runs/,
 # gen/ and eval/ go (created); SHARED_DATA: ../shared/data by default.
-# THREADS (default 1) is passed to every command.
+# THREADS (default 1) is passed to every command (the doc's table used 1 for
+# the autoencoder and 2 for diffusion, generation and eval-zoo).
 set -euo pipefail
 fp=$(realpath "$1")
-work=$2
+mkdir -p "$2"
+work=$(realpath "$2")  # absolute: the chicken's folder is named from inside it
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 data=$(realpath "${3:-$here/../shared/data}")
 threads=${THREADS:-1}
 bodies=(mann_dog bandai_namco 100style_sample chicken)
-mkdir -p "$work"
 cd "$work"
 
 # chicken/: the Truebones chicken's three motion clips (its 3-frame T-pose gives no window).
@@ -34,6 +35,10 @@ for name in "${bodies[@]}"; do
     ln -sfn "$file" "halves/${name}_$half/$(basename "$file")"
     i=$((i + 1))
   done < <(find -L "$(folder_of "$name")" -name '*.bvh' | LC_ALL=C sort)
+  # find's failure inside <( ) escapes set -e: an empty half stops here, not after the training.
+  for half in A B; do
+    [ -n "$(ls -A "halves/${name}_$half")" ] || { echo "zoo_table3: halves/${name}_$half is empty" >&2; exit 1; }
+  done
 done
 
 # real_pieces/NAME: up to 32 non-overlapping 2-s pieces of NAME_A, resampled to
@@ -72,7 +77,7 @@ done
   --data "$data/100style_sample" --data chicken --data synthetic --fps 30 --steps 6000 --seed 0 --out runs/zoo5
 "$fp" --threads "$threads" train-diffusion --ae runs/zoo5 --condition skeleton --config small --steps 2000 \
   --out runs/zoo5-diff
-for name in "${bodies[@]}"; do
+for name in "${bodies[@]}" synthetic; do  # synthetic: generated, not in the table's mean
   "$fp" --threads "$threads" generate runs/zoo5-diff --skeleton "$name" --count 32 --seconds 2 --steps 100 \
     --out "gen/$name"
 done
