@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include "app_common.h"
 #include "command.h"
@@ -33,6 +34,7 @@ struct TrainArgs {
   bool function_ae = false;
   std::string model = "funphase";  // funphase, function-ae, deepphase
   std::string device = "cpu";
+  std::string prefetch = "auto";  // --prefetch: on, off, auto (train/batch_prefetch.h)
   std::string format = "auto";
   std::string label_pattern;
   std::string cache_dir;
@@ -119,6 +121,31 @@ void print_result(const TrainArgs& a, const train::TrainResult& result) {
   std::printf("run folder: %s\n", a.out.c_str());
 }
 
+// Training processes on this machine: LOCAL_WORLD_SIZE as torchrun and
+// --nproc set it (runtime/process_group.h), else 1.
+int local_processes() {
+  const char* value = std::getenv("LOCAL_WORLD_SIZE");
+  const int n = value ? std::atoi(value) : 1;
+  return n > 0 ? n : 1;
+}
+
+// --prefetch auto builds batches on a second thread where there is a core
+// for it beside torch's threads of every training process here, or a GPU
+// computes the steps. One run on this 2-core machine at --threads 1 has one;
+// --nproc 2 has none. Two runs started side by side (unpinned) cannot see
+// each other and would each take a second thread on the other's core.
+bool prefetch_batches(const std::string& mode, const torch::Device& device) {
+  if (mode == "on") return true;
+  if (mode == "off") return false;
+  return device.is_cuda() || usable_cpus() > thread_count() * local_processes();
+}
+
+void say_prefetch(bool on) {
+  if (on && primary_process())
+    std::fprintf(stderr, "funphase train: every step's batch after the first is built on a second thread while the "
+                         "step before runs backward (--prefetch off: in the step)\n");
+}
+
 void refuse_existing(const TrainArgs& a, train::RunKind kind) {
   train::RunFolder(a.out).check_open(kind, false);
   if (a.data.empty()) throw Error("--data is required (a folder of BVH files, 'synthetic', or a manifest .json)");
@@ -149,7 +176,9 @@ int run_deepphase(const TrainArgs& a, const CLI::App& sub) {
     }
   }
   auto device = training_device(a.device);
+  config.train.prefetch = prefetch_batches(a.prefetch, device);  // not saved: chosen by each invocation
   auto dataset = load_dataset(a, config.sources, config.dataset, kDefaultWindowSeconds);
+  say_prefetch(config.train.prefetch);
   print_result(a, train::train_deepphase(config, dataset, a.out, device, a.resume, command_reporting("train")));
   return 0;
 }
@@ -195,7 +224,9 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
     }
   }
   auto device = training_device(a.device);
+  config.train.prefetch = prefetch_batches(a.prefetch, device);  // not saved: chosen by each invocation
   auto dataset = load_dataset(a, config.sources, config.dataset, config.model.window_seconds, &config.model);
+  say_prefetch(config.train.prefetch);
   print_result(a, train::train_autoencoder(config, dataset, a.out, device, a.resume, command_reporting("train")));
   return 0;
 }
@@ -222,6 +253,12 @@ void add_run_options(CLI::App& sub, TrainArgs* a) {
       ->check(CLI::IsMember({"laplacian", "heat"}));
   sub.add_flag("--function-ae", a->function_ae, "train the Function AE ablation (same as --model function-ae)");
   sub.add_option("--device", a->device, "cpu, cuda, cuda:N or auto")->capture_default_str();
+  sub.add_option("--prefetch", a->prefetch,
+                 "build each step's batch on a second thread while the step before runs backward: on, off, or auto (on "
+                 "where the process may use more CPUs than --threads times the training processes on this machine, "
+                 "or trains on a GPU); the same batches either way")
+      ->check(CLI::IsMember({"auto", "on", "off"}))
+      ->capture_default_str();
   sub.add_option("--format", a->format, "auto, bandai, 100style, dog, generic, synthetic (every --data folder)")
       ->capture_default_str();
   sub.add_option("--label-pattern", a->label_pattern, "generic folders: regex with one capture group for the label");

@@ -25,17 +25,20 @@ void set_blas_threads(int threads) {
 
 }  // namespace
 
-int configure_threads(int threads) {
-  if (threads <= 0) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    if (sched_getaffinity(0, sizeof(set), &set) == 0) {
-      threads = CPU_COUNT(&set);
-    } else {
-      threads = static_cast<int>(std::thread::hardware_concurrency());
-    }
-    if (threads <= 0) threads = 1;
+int usable_cpus() {
+  int cpus = 0;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) == 0) {
+    cpus = CPU_COUNT(&set);
+  } else {
+    cpus = static_cast<int>(std::thread::hardware_concurrency());
   }
+  return cpus > 0 ? cpus : 1;
+}
+
+int configure_threads(int threads) {
+  if (threads <= 0) threads = usable_cpus();
   at::set_num_threads(threads);
   set_blas_threads(threads);
   return at::get_num_threads();

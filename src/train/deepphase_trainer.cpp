@@ -64,8 +64,10 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
   const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
   DriverHooks hooks;
   hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
+  BatchPrefetcher batches = training_batches(dataset, windows, opt, device);
+  if (opt.prefetch) hooks.ahead = [&](int64_t, const std::mt19937_64& rng) { batches.start(rng); };
   hooks.step = [&](int64_t, std::mt19937_64& rng) {
-    auto batch = data::make_batch(dataset, draw_training_windows(dataset, windows, opt, rng), device);
+    auto batch = batches.take(rng);
     auto x = deepphase_batch_features(batch);
     nn::DeepPhaseOutput out;
     {
@@ -77,10 +79,12 @@ TrainResult train_deepphase(DeepPhaseRunConfig config, const data::MotionDataset
                {"mean_amplitude", out.params.amplitude.detach().mean()}};
     return r;
   };
-  return run_autoencoder_steps(
+  TrainResult result = run_autoencoder_steps(
       driver, hooks, *model, optimizer, first_step, opt, dataset, dir,
       [&](const std::vector<data::WindowRef>& refs) { return evaluate_deepphase(model, dataset, refs, device); },
       json{{"kind", run_kind_name(RunKind::DeepPhase)}});
+  result.prefetched_batches = batches.prefetched();
+  return result;
 }
 
 }  // namespace funphase::train

@@ -265,6 +265,7 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
     const auto t0 = std::chrono::steady_clock::now();
     auto rng = step_rng(seed, step);
     StepResult out = hooks.step(step, rng);
+    if (hooks.ahead && step + 1 < o.steps) hooks.ahead(step + 1, step_rng(seed, step + 1));
     const double loss = out.loss.item<double>();
     const double lr = hooks.learning_rate(step);
     set_learning_rate(optimizer, lr);

@@ -113,10 +113,10 @@ std::pair<std::vector<data::WindowRef>, torch::Tensor> moved_windows(const data:
 // whole window or a subset of its frames), the decoder's queries (times,
 // continuous or on the grid, and joints) and the loss against the truth there.
 StepResult autoencoder_step(nn::FunPhase& model, const TrainOptions& opt, const data::MotionDataset& dataset,
-                            const std::vector<SkeletonCodes>& skeletons, const TrainingWindows& train_refs,
+                            const std::vector<SkeletonCodes>& skeletons, BatchPrefetcher& batches,
                             torch::Device device, std::mt19937_64& rng) {
-  const auto refs = draw_training_windows(dataset, train_refs, opt, rng);
-  auto batch = data::make_batch(dataset, refs, device);
+  auto batch = batches.take(rng);
+  const auto& refs = batch.refs;
   const int64_t T = batch.times.size(1), J = batch.rot6d.size(2);
   const int64_t Q = std::clamp<int64_t>(std::llround(opt.query_time_fraction * T), std::min<int64_t>(2, T), T);
   const int64_t Jq = std::clamp<int64_t>(std::llround(opt.query_joint_fraction * J), 1, J);
@@ -335,13 +335,17 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
   const CosineSchedule schedule{opt.lr, opt.min_lr, opt.warmup_steps, opt.steps};
   DriverHooks hooks;
   hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
+  BatchPrefetcher batches = training_batches(dataset, windows, opt, device);
+  if (opt.prefetch) hooks.ahead = [&](int64_t, const std::mt19937_64& rng) { batches.start(rng); };
   hooks.step = [&](int64_t, std::mt19937_64& rng) {
-    return autoencoder_step(model, opt, dataset, skeletons, windows, device, rng);
+    return autoencoder_step(model, opt, dataset, skeletons, batches, device, rng);
   };
-  return run_autoencoder_steps(driver, hooks, *model, optimizer, first_step, opt, dataset, dir,
-                               [&](const std::vector<data::WindowRef>& refs) {
-                                 return evaluate_reconstruction(model, dataset, skeletons, refs, opt.weights, device);
-                               });
+  TrainResult result = run_autoencoder_steps(
+      driver, hooks, *model, optimizer, first_step, opt, dataset, dir, [&](const std::vector<data::WindowRef>& refs) {
+        return evaluate_reconstruction(model, dataset, skeletons, refs, opt.weights, device);
+      });
+  result.prefetched_batches = batches.prefetched();
+  return result;
 }
 
 namespace {

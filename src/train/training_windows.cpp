@@ -73,6 +73,13 @@ std::vector<data::WindowRef> draw_training_windows(const data::MotionDataset& da
   return refs;
 }
 
+BatchPrefetcher training_batches(const data::MotionDataset& dataset, const TrainingWindows& windows,
+                                 const TrainOptions& opt, torch::Device device) {
+  return BatchPrefetcher(
+      dataset, [&dataset, &windows, &opt](std::mt19937_64& rng) { return draw_training_windows(dataset, windows, opt, rng); },
+      device, opt.prefetch);
+}
+
 std::string check_mirroring(const TrainOptions& opt, const data::MotionDataset& dataset) {
   if (opt.mirror_augment <= 0) return "";
   std::string line = format_text("mirror images of %.0f%% of the training windows", 100 * opt.mirror_augment);

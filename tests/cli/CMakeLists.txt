@@ -58,6 +58,13 @@ cli_test(train_dropout 0 "residual dropout 0.1 in 3 transformer blocks" SETUP cl
           --steps 2 --batch-size 4 --val-every 2 --checkpoint-every 2 --dropout 0.1)
 cli_test(train_dropout_resume 1 "a resumed run keeps the dropout it was started with \\(0.1\\)" REQUIRES cli_run_dropout
   COMMAND train --out ${OUT}/run_dropout --resume --steps 3 --dropout 0.2)
+# --prefetch on: the batches are built on a second thread (the same batches:
+# tests/train's PrefetchedBatches and DeepPhaseRun tests check the weights).
+cli_test(train_prefetch_deepphase 0 "trained 3 steps.*every step's batch after the first is built on a second thread" REQUIRES cli_clean
+  COMMAND train --model deepphase --config deepphase_tiny --data synthetic --out ${OUT}/run_prefetch --fps 30
+          --window 30 --stride 10 --steps 3 --batch-size 4 --val-every 3 --checkpoint-every 3 --prefetch on)
+cli_test(train_prefetch_unknown 1 "--prefetch: maybe not in \\{auto,on,off\\}" REQUIRES cli_clean
+  COMMAND train --data synthetic --out ${OUT}/never --prefetch maybe)
 cli_test(inbetween_small_frames 0 "wrote [^ ]*jog_frames_inbetween.bvh \\(90 frames at 30 fps\\)" REQUIRES "cli_run_frames;cli_input"
   COMMAND inbetween ${OUT}/run_frames ${OUT}/jog.bvh --keyframe-every 10 --out ${OUT}/jog_frames_inbetween.bvh)
 # The diffusion and controller runs are built on the run as resumed here: they

@@ -1,5 +1,5 @@
 funphase_add_test(train_test
-  SOURCES schedule_test.cpp losses_test.cpp checkpoint_test.cpp training_loop_test.cpp step_driver_test.cpp data_parallel_test.cpp mixed_skeleton_test.cpp query_targets_test.cpp trainer_test.cpp clip_codec_test.cpp run_config_test.cpp run_folder_test.cpp same_statistics_test.cpp
+  SOURCES schedule_test.cpp losses_test.cpp checkpoint_test.cpp training_loop_test.cpp step_driver_test.cpp data_parallel_test.cpp mixed_skeleton_test.cpp query_targets_test.cpp trainer_test.cpp batch_prefetch_test.cpp clip_codec_test.cpp run_config_test.cpp run_folder_test.cpp same_statistics_test.cpp
   DEPENDS funphase_train)
 funphase_add_test(deepphase_train_test
   SOURCES deepphase_run_test.cpp

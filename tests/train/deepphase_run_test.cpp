@@ -96,13 +96,16 @@ TEST(DeepPhaseRun, WritesTheRunFolderAndResumesExactly) {
   EXPECT_GT(metrics["test"]["position_error_cm"].get<double>(), 0.0);
   EXPECT_GT(metrics["val"]["windows"].get<int64_t>(), 0);
 
-  // Five steps, "killed", then resumed to ten: same weights and log as ten straight.
+  // Five steps, "killed", then resumed to ten with the batches built ahead
+  // on a second thread: same weights and log as ten straight built inline.
   train_deepphase(tiny_deepphase_config(5), dataset, resumed, torch::kCPU, false);
   auto config = load_deepphase_run_config(resumed);
   config.train.steps = 10;
+  config.train.prefetch = true;
   auto result = train_deepphase(config, dataset, resumed, torch::kCPU, true);
   EXPECT_EQ(result.first_step, 5);
   EXPECT_EQ(result.steps_done, 5);
+  EXPECT_EQ(result.prefetched_batches, 4);  // steps 6 to 9: the invocation's first was built in its step
   nn::DeepPhase a(saved.model), b(saved.model);
   EXPECT_EQ(load_checkpoint(straight / run_files::kCheckpoint, *a, nullptr, torch::kCPU), 10);
   EXPECT_EQ(load_checkpoint(resumed / run_files::kCheckpoint, *b, nullptr, torch::kCPU), 10);

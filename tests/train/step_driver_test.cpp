@@ -242,6 +242,33 @@ TEST(StepDriver, AResumedRunEqualsTheUninterruptedOne) {
   EXPECT_EQ(lines_of(a / "log.jsonl").size(), lines_of(b / "log.jsonl").size());
 }
 
+TEST(StepDriver, AheadGetsTheNextStepsGeneratorOnceThisStepsHookReturns) {
+  Line m;
+  torch::optim::SGD sgd(m.parameters(), torch::optim::SGDOptions(0.01));
+  std::vector<std::pair<int64_t, std::mt19937_64>> ahead;
+  std::vector<std::string> order;
+  DriverHooks h;
+  h.learning_rate = [](int64_t) { return 0.01; };
+  h.ahead = [&](int64_t s, const std::mt19937_64& rng) {
+    ahead.push_back({s, rng});
+    order.push_back("ahead " + std::to_string(s));
+  };
+  std::vector<std::mt19937_64> given;
+  h.step = [&](int64_t s, std::mt19937_64& rng) {
+    given.push_back(rng);
+    order.push_back("step " + std::to_string(s));
+    return line_step(m, rng);
+  };
+  run_steps(quiet_options(5), h, m, sgd, 2);  // a resumed invocation: steps 2, 3, 4
+  ASSERT_EQ(ahead.size(), 2u);  // nothing ahead of the first step run, nor past the last
+  EXPECT_EQ(order, (std::vector<std::string>{"step 2", "ahead 3", "step 3", "ahead 4", "step 4"}));
+  ASSERT_EQ(given.size(), 3u);
+  EXPECT_EQ(ahead[0].first, 3);
+  EXPECT_TRUE(ahead[0].second == given[1]);  // the generator step 3 is then given, untouched
+  EXPECT_TRUE(ahead[1].second == given[2]);
+  EXPECT_FALSE(given[1] == given[2]);
+}
+
 TEST(StepDriver, RefusesOptionsThatCannotDriveARun) {
   DriverOptions o;
   o.steps = 0;

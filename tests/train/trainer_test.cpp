@@ -248,6 +248,40 @@ TEST(Trainer, DropoutIsRecordedAndResumesExactly) {
   for (const auto& dir : {straight, resumed, plain}) std::filesystem::remove_all(dir);
 }
 
+TEST(Trainer, PrefetchedBatchesTrainTheSameWeightsAndAreNotRecorded) {
+  auto dataset = small_dataset();
+  auto config_of = [](int64_t steps, bool prefetch) {
+    auto c = tiny_config(steps);
+    c.train.speed_augment = 0.2;  // every draw a step makes: windows, speeds, mirrors,
+    c.train.mirror_augment = 0.5;  // queries, input frames, dropout masks, the phase term's moved windows
+    c.train.dropout = 0.1;
+    c.train.weights.phase = 1.0;
+    c.train.prefetch = prefetch;
+    c.train.val_every = 2;  // the next batch is built while validation runs
+    return c;
+  };
+  auto inline_dir = funphase::testing::temp_dir("train_prefetch_off");
+  auto ahead_dir = funphase::testing::temp_dir("train_prefetch_on");
+  auto resumed_dir = funphase::testing::temp_dir("train_prefetch_resumed");
+  EXPECT_EQ(train_autoencoder(config_of(5, false), dataset, inline_dir, torch::kCPU, false).prefetched_batches, 0);
+  EXPECT_EQ(train_autoencoder(config_of(5, true), dataset, ahead_dir, torch::kCPU, false).prefetched_batches,
+            4);  // every step's but the first
+  train_autoencoder(config_of(3, true), dataset, resumed_dir, torch::kCPU, false);
+  auto config = load_run_config(resumed_dir);
+  EXPECT_FALSE(config.train.prefetch);  // a speed setting, not part of the run
+  EXPECT_FALSE(read_run_json(resumed_dir / run_files::kConfig)["train"].contains("prefetch"));
+  config.train.steps = 5;
+  config.train.prefetch = true;
+  EXPECT_EQ(train_autoencoder(config, dataset, resumed_dir, torch::kCPU, true).prefetched_batches, 1);  // step 4's
+  nn::FunPhase a(config.model), b(config.model), c(config.model);
+  load_checkpoint(inline_dir / run_files::kCheckpoint, *a, nullptr, torch::kCPU);
+  load_checkpoint(ahead_dir / run_files::kCheckpoint, *b, nullptr, torch::kCPU);
+  load_checkpoint(resumed_dir / run_files::kCheckpoint, *c, nullptr, torch::kCPU);
+  funphase::testing::expect_same_parameters(*a, *b);  // bit for bit
+  funphase::testing::expect_same_parameters(*a, *c);
+  for (const auto& dir : {inline_dir, ahead_dir, resumed_dir}) std::filesystem::remove_all(dir);
+}
+
 TEST(Trainer, RefusesACheckpointWhoseModelConfigWasEditedSince) {
   auto dataset = small_dataset();
   auto dir = funphase::testing::temp_dir("train_edited_config");

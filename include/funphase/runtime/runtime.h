@@ -14,6 +14,10 @@ namespace funphase {
 int configure_threads(int threads = 0);
 // The intra-op thread count in effect (what the last configure_threads set).
 int thread_count();
+// The CPUs this process may run on: its affinity mask (so `taskset -c 0`
+// gives 1), std::thread::hardware_concurrency where that cannot be read;
+// at least 1.
+int usable_cpus();
 
 // Parses "cpu", "cuda", "cuda:N" or "auto" (CUDA when available, else CPU).
 // Throws funphase::Error for anything else, or for "cuda" when no CUDA device

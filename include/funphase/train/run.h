@@ -74,6 +74,11 @@ struct TrainOptions {
   // [0, 1). Each step with dropout seeds torch's generator from the run's
   // sampler, so a resumed run draws the same masks.
   double dropout = 0.0;
+  // Build each step's batch on a second thread during the backward pass of the
+  // step before it (train/batch_prefetch.h). Changes nothing a run computes, only
+  // its speed, so it is not part of config.json: each invocation chooses
+  // (the CLI's --prefetch). Worth it where a core is free.
+  bool prefetch = false;
   int64_t val_every = 100;        // steps between validations (0: only at the end)
   int64_t val_windows = 64;       // validation windows, spread evenly over the val split
   int64_t checkpoint_every = 200; // steps between checkpoints (and always at the end)

@@ -136,6 +136,13 @@ struct DriverHooks {
   // Required. Step `step` (0-based) of the run: build its batch from `rng`
   // (the same (seed, step) always gives the same draws) and return the loss.
   std::function<StepResult(int64_t step, std::mt19937_64& rng)> step;
+  // Optional: called with the generator step `step` will be given (a copy)
+  // once step `step - 1`'s hook has returned (its batch built, its forward
+  // pass done), before that step's backward pass and optimizer step, so that
+  // a trainer can draw and build step `step`'s batch on another thread
+  // meanwhile (train/batch_prefetch.h). Not called for an invocation's
+  // first step nor past the last.
+  std::function<void(int64_t step, const std::mt19937_64& rng)> ahead;
   // Required. Learning rate of step `step`, set on every parameter group.
   std::function<double(int64_t step)> learning_rate;
   // Optional, after the optimizer step (an EMA update): fields for the log line.

@@ -21,6 +21,7 @@
 
 #include "funphase/data/batch.h"
 #include "funphase/data/dataset.h"
+#include "funphase/train/batch_prefetch.h"
 #include "funphase/train/query_targets.h"
 #include "funphase/train/run.h"
 #include "funphase/train/step_driver.h"
@@ -124,6 +125,11 @@ class TrainingWindows {
 // before). Shared by the autoencoder and DeepPhase trainers.
 std::vector<data::WindowRef> draw_training_windows(const data::MotionDataset& dataset, const TrainingWindows& windows,
                                                    const TrainOptions& opt, std::mt19937_64& rng);
+// The training steps' batches: draw_training_windows' windows built on
+// `device`, each on a background thread ahead of its step when opt.prefetch
+// (train/batch_prefetch.h). `dataset`, `windows` and `opt` must outlive it.
+BatchPrefetcher training_batches(const data::MotionDataset& dataset, const TrainingWindows& windows,
+                                 const TrainOptions& opt, torch::Device device);
 // Before a run starts: throws funphase::Error naming the skeleton and why
 // when opt.mirror_augment > 0 and a skeleton with train windows cannot be
 // mirrored. Returns a line for the user ("" when mirroring is off): the
@@ -150,6 +156,7 @@ struct TrainResult {
   int64_t steps_done = 0;     // optimizer steps taken by this call
   double windows_per_second = 0;
   ReconstructionMetrics val;  // at the end
+  int64_t prefetched_batches = 0;  // steps whose batch was built ahead (TrainOptions::prefetch)
 };
 
 // Reconstruction metrics of a model on a set of windows.
