@@ -2,7 +2,9 @@
 // versus from a warm clip cache; prints both times and the speed-up. Then
 // what a training step spends building its batch of 16 one-second Bandai
 // Namco windows, as recorded, mirrored, played at another speed, or both
-// (the --mirror and --speed-augment recipes of docs/training.md).
+// (the --mirror and --speed-augment recipes of docs/training.md), and 60
+// training steps with that batch built in the step or on a second thread
+// (--prefetch).
 //   build/bench/bench_data [--benchmark_out=...]
 #include <benchmark/benchmark.h>
 
@@ -16,6 +18,8 @@
 #include "funphase/data/batch.h"
 #include "funphase/data/cache.h"
 #include "funphase/data/loaders.h"
+#include "funphase/nn/deepphase.h"
+#include "funphase/train/deepphase_run.h"
 #include "funphase/train/trainer.h"
 
 namespace fs = std::filesystem;
@@ -100,6 +104,54 @@ void BM_TrainingBatch(benchmark::State& state) {
   }
 }
 
+// Args: model (0 small_frames, 1 deepphase_small), --prefetch (0 off, 1 on).
+// 60 training steps of 16 Bandai Namco windows with --mirror 0.5
+// --speed-augment 0.1, one thread, into a scratch run folder; "ms_per_step"
+// is the driver's own step time (validation and checkpoints excluded), so
+// the on / off ratio is what docs/performance.md measures with the CLI.
+void BM_TrainStepsPrefetch(benchmark::State& state) {
+  torch::set_num_threads(1);
+  std::string why;
+  const data::MotionDataset* loaded = bandai(&why);
+  if (!loaded) {
+    state.SkipWithError(("no Bandai Namco data: " + why).c_str());
+    return;
+  }
+  train::TrainOptions opt;
+  opt.steps = 60;
+  opt.batch_size = 16;
+  opt.warmup_steps = 10;
+  opt.val_every = 0;
+  opt.val_windows = 8;
+  opt.checkpoint_every = 1000;
+  opt.log_every = 1000;
+  opt.mirror_augment = 0.5;
+  opt.speed_augment = 0.1;
+  opt.prefetch = state.range(1) != 0;
+  const fs::path dir = fs::temp_directory_path() / "funphase_bench_prefetch";
+  train::Reporting quiet;
+  quiet.quiet = true;
+  double ms = 0;
+  for (auto _ : state) {
+    fs::remove_all(dir);
+    train::TrainResult result;
+    if (state.range(0) == 0) {
+      train::RunConfig config;
+      config.model = nn::load_preset("small_frames");
+      config.train = opt;
+      result = train::train_autoencoder(config, *loaded, dir, torch::kCPU, false, quiet);
+    } else {
+      train::DeepPhaseRunConfig config;
+      config.model = nn::load_deepphase_preset("small");
+      config.train = opt;
+      result = train::train_deepphase(config, *loaded, dir, torch::kCPU, false, quiet);
+    }
+    ms = 1000.0 * static_cast<double>(opt.batch_size) / result.windows_per_second;
+  }
+  state.counters["ms_per_step"] = ms;
+  fs::remove_all(dir);
+}
+
 BENCHMARK(BM_LoadDogParse)->Unit(benchmark::kMillisecond)->Iterations(2);
 BENCHMARK(BM_LoadDogWarmCache)->Unit(benchmark::kMillisecond)->Iterations(5);
 BENCHMARK(BM_TrainingBatch)
@@ -108,6 +160,15 @@ BENCHMARK(BM_TrainingBatch)
     ->Args({50, 0})
     ->Args({0, 10})
     ->Args({50, 10})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_TrainStepsPrefetch)
+    ->ArgNames({"deepphase", "prefetch"})
+    ->Args({0, 0})
+    ->Args({0, 1})
+    ->Args({1, 0})
+    ->Args({1, 1})
+    ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
