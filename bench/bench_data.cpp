@@ -82,15 +82,20 @@ const data::MotionDataset* bandai(std::string* why) {
   return dataset.get();
 }
 
-// Args: percent of windows mirrored, speed augmentation in percent.
-void BM_TrainingBatch(benchmark::State& state) {
+// bandai() for a benchmark on one thread; null, and the benchmark marked
+// skipped with the reason, where the folder cannot be read.
+const data::MotionDataset* bandai_on_one_thread(benchmark::State& state) {
   torch::set_num_threads(1);
   std::string why;
-  const data::MotionDataset* loaded = bandai(&why);
-  if (!loaded) {
-    state.SkipWithError(("no Bandai Namco data: " + why).c_str());
-    return;
-  }
+  const data::MotionDataset* dataset = bandai(&why);
+  if (!dataset) state.SkipWithError(("no Bandai Namco data: " + why).c_str());
+  return dataset;
+}
+
+// Args: percent of windows mirrored, speed augmentation in percent.
+void BM_TrainingBatch(benchmark::State& state) {
+  const data::MotionDataset* loaded = bandai_on_one_thread(state);
+  if (!loaded) return;
   const data::MotionDataset& dataset = *loaded;
   const train::TrainingWindows windows(dataset, dataset.windows(data::Split::Train));
   train::TrainOptions opt;
@@ -110,13 +115,8 @@ void BM_TrainingBatch(benchmark::State& state) {
 // is the driver's own step time (validation and checkpoints excluded), so
 // the on / off ratio is what docs/performance.md measures with the CLI.
 void BM_TrainStepsPrefetch(benchmark::State& state) {
-  torch::set_num_threads(1);
-  std::string why;
-  const data::MotionDataset* loaded = bandai(&why);
-  if (!loaded) {
-    state.SkipWithError(("no Bandai Namco data: " + why).c_str());
-    return;
-  }
+  const data::MotionDataset* loaded = bandai_on_one_thread(state);
+  if (!loaded) return;
   train::TrainOptions opt;
   opt.steps = 60;
   opt.batch_size = 16;

@@ -61,6 +61,11 @@ void BatchPrefetcher::start(const std::mt19937_64& rng) {
   changed_.notify_all();
 }
 
+std::function<void(int64_t, const std::mt19937_64&)> BatchPrefetcher::ahead_hook() {
+  if (!enabled_) return {};
+  return [this](int64_t, const std::mt19937_64& rng) { start(rng); };
+}
+
 data::Batch BatchPrefetcher::take(std::mt19937_64& rng) {
   if (enabled_) {
     std::unique_lock<std::mutex> lock(mutex_);

@@ -336,7 +336,7 @@ TrainResult train_autoencoder(const RunConfig& config, const data::MotionDataset
   DriverHooks hooks;
   hooks.learning_rate = [&](int64_t step) { return schedule.at(step); };
   BatchPrefetcher batches = training_batches(dataset, windows, opt, device);
-  if (opt.prefetch) hooks.ahead = [&](int64_t, const std::mt19937_64& rng) { batches.start(rng); };
+  hooks.ahead = batches.ahead_hook();
   hooks.step = [&](int64_t, std::mt19937_64& rng) {
     return autoencoder_step(model, opt, dataset, skeletons, batches, device, rng);
   };

@@ -64,6 +64,8 @@ TEST_F(TrainingBatches, APrefetchedBatchIsTheOneTheStepWouldHaveBuilt) {
   }
   EXPECT_EQ(prefetched_batches.prefetched(), 3);
   EXPECT_EQ(inline_batches.prefetched(), 0);
+  EXPECT_FALSE(inline_batches.ahead_hook());  // disabled: no driver hook to call
+  EXPECT_TRUE(prefetched_batches.ahead_hook());
   inline_batches.start(std::mt19937_64(7));  // disabled: start does nothing
   std::mt19937_64 rng(7);
   inline_batches.take(rng);

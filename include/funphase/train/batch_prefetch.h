@@ -53,6 +53,10 @@ class BatchPrefetcher {
   // (waited for; an error it threw is rethrown here), else drawn and built
   // now. The same batch and generator state either way.
   data::Batch take(std::mt19937_64& rng);
+  // The step driver's DriverHooks::ahead for this prefetcher: start() with
+  // the next step's generator; empty when disabled, so that the driver does
+  // not even derive that generator.
+  std::function<void(int64_t step, const std::mt19937_64& rng)> ahead_hook();
   // Batches take() got from the background thread (for tests and logs).
   int64_t prefetched() const { return prefetched_; }
 
