@@ -13,6 +13,7 @@
 #include "funphase/runtime/process_group.h"
 #include "funphase/runtime/runtime.h"
 #include "funphase/data/cache.h"
+#include "funphase/train/batch_prefetch.h"
 #include "funphase/train/deepphase_run.h"
 #include "funphase/train/run_folder.h"
 #include "funphase/train/trainer.h"
@@ -129,15 +130,13 @@ int local_processes() {
   return n > 0 ? n : 1;
 }
 
-// --prefetch auto builds batches on a second thread where there is a core
-// for it beside torch's threads of every training process here, or a GPU
-// computes the steps. One run on this 2-core machine at --threads 1 has one;
-// --nproc 2 has none. Two runs started side by side (unpinned) cannot see
-// each other and would each take a second thread on the other's core.
+// --prefetch auto: train::prefetch_pays for this process. Two runs started
+// side by side (unpinned) cannot see each other and would each take a second
+// thread on the other's core.
 bool prefetch_batches(const std::string& mode, const torch::Device& device) {
   if (mode == "on") return true;
   if (mode == "off") return false;
-  return device.is_cuda() || usable_cpus() > thread_count() * local_processes();
+  return train::prefetch_pays(usable_cpus(), thread_count(), local_processes(), device.is_cuda());
 }
 
 void say_prefetch(bool on) {

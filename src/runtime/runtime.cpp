@@ -3,11 +3,13 @@
 #include <dlfcn.h>
 #include <sched.h>
 
+#include <algorithm>
 #include <thread>
 
 #include <torch/cuda.h>
 #include <ATen/Parallel.h>
 
+#include "funphase/core/cpu_quota.h"
 #include "funphase/core/error.h"
 
 namespace funphase {
@@ -34,7 +36,9 @@ int usable_cpus() {
   } else {
     cpus = static_cast<int>(std::thread::hardware_concurrency());
   }
-  return cpus > 0 ? cpus : 1;
+  cpus = cpus > 0 ? cpus : 1;
+  const int quota = cgroup_cpu_limit();
+  return quota > 0 ? std::min(cpus, quota) : cpus;
 }
 
 int configure_threads(int threads) {

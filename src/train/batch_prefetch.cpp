@@ -1,10 +1,16 @@
 #include "funphase/train/batch_prefetch.h"
 
+#include <algorithm>
 #include <utility>
 
 #include <torch/torch.h>
 
 namespace funphase::train {
+
+bool prefetch_pays(int usable_cpus, int threads_per_process, int processes, bool gpu) {
+  if (gpu) return true;
+  return std::max(usable_cpus, 1) > std::max(threads_per_process, 1) * std::max(processes, 1);
+}
 
 BatchPrefetcher::BatchPrefetcher(const data::MotionDataset& dataset, Draw draw, torch::Device device, bool enabled)
     : dataset_(dataset), draw_(std::move(draw)), device_(device), enabled_(enabled) {

@@ -5,13 +5,19 @@ set(FP $<TARGET_FILE:funphase>)
 set(CHECK ${PROJECT_SOURCE_DIR}/tests/apps/run_and_check.cmake)
 set(OUT ${CMAKE_CURRENT_BINARY_DIR}/cli_out)
 
-# cli_test(NAME RC REGEX [SETUP fixture] [REQUIRES fixtures...] COMMAND args...)
+# cli_test(NAME RC REGEX [SETUP fixture] [REQUIRES fixtures...] [REJECT regex]
+#          [LAUNCHER program args...] COMMAND args...): LAUNCHER runs funphase
+# (taskset -c 0); REJECT is output that must not appear.
 function(cli_test name rc regex)
-  cmake_parse_arguments(ARG "" "SETUP" "REQUIRES;COMMAND" ${ARGN})
-  string(REPLACE ";" "|" command "${FP};${ARG_COMMAND}")
+  cmake_parse_arguments(ARG "" "SETUP;REJECT" "REQUIRES;LAUNCHER;COMMAND" ${ARGN})
+  set(command ${ARG_LAUNCHER} ${FP} ${ARG_COMMAND})
+  string(REPLACE ";" "|" command "${command}")
   set(extra "")
   if(NOT rc EQUAL 0)
     set(extra -DEXPECT_LINES=1)
+  endif()
+  if(DEFINED ARG_REJECT)
+    list(APPEND extra "-DREJECT_REGEX=${ARG_REJECT}")
   endif()
   add_test(NAME cli_${name}
     COMMAND ${CMAKE_COMMAND} "-DCOMMAND=${command}" -DEXPECT_RC=${rc} "-DEXPECT_REGEX=${regex}" ${extra} -P ${CHECK})
@@ -63,6 +69,23 @@ cli_test(train_dropout_resume 1 "a resumed run keeps the dropout it was started 
 cli_test(train_prefetch_deepphase 0 "trained 3 steps.*every step's batch after the first is built on a second thread" REQUIRES cli_clean
   COMMAND train --model deepphase --config deepphase_tiny --data synthetic --out ${OUT}/run_prefetch --fps 30
           --window 30 --stride 10 --steps 3 --batch-size 4 --val-every 3 --checkpoint-every 3 --prefetch on)
+# --prefetch auto (the default) from the CPUs this process may use: pinned to
+# one, the batch is built in the step; with a second CPU free beside one
+# torch thread, on the second thread (registered where the machine has two).
+find_program(TASKSET taskset)
+if(TASKSET)
+  cli_test(train_prefetch_auto_one_cpu 0 "trained 3 steps" REQUIRES cli_clean
+    REJECT "built on a second thread" LAUNCHER ${TASKSET} -c 0
+    COMMAND --threads 1 train --model deepphase --config deepphase_tiny --data synthetic --out ${OUT}/run_auto_one
+            --fps 30 --window 30 --stride 10 --steps 3 --batch-size 4 --val-every 3 --checkpoint-every 3)
+  cmake_host_system_information(RESULT host_cpus QUERY NUMBER_OF_LOGICAL_CORES)
+  if(host_cpus GREATER_EQUAL 2)
+    cli_test(train_prefetch_auto_two_cpus 0 "trained 3 steps.*built on a second thread" REQUIRES cli_clean
+      LAUNCHER ${TASKSET} -c 0,1
+      COMMAND --threads 1 train --model deepphase --config deepphase_tiny --data synthetic --out ${OUT}/run_auto_two
+              --fps 30 --window 30 --stride 10 --steps 3 --batch-size 4 --val-every 3 --checkpoint-every 3)
+  endif()
+endif()
 cli_test(train_prefetch_unknown 1 "--prefetch: maybe not in \\{auto,on,off\\}" REQUIRES cli_clean
   COMMAND train --data synthetic --out ${OUT}/never --prefetch maybe)
 cli_test(inbetween_small_frames 0 "wrote [^ ]*jog_frames_inbetween.bvh \\(90 frames at 30 fps\\)" REQUIRES "cli_run_frames;cli_input"

@@ -142,3 +142,20 @@ TEST(BatchPrefetch, AnErrorOnTheBuildingThreadReachesTheStepThatTakesIt) {
   EXPECT_EQ(draws.load(), 1);  // thrown once, on the building thread, rethrown here
   batches.start(std::mt19937_64(4));  // the destructor waits for (and drops) one no step takes
 }
+
+namespace {
+
+// --prefetch auto's rule: a core of its own for the building thread, or a GPU.
+TEST(PrefetchPays, WhereTheBuildingThreadHasACoreOrAGpuComputes) {
+  EXPECT_TRUE(prefetch_pays(2, 1, 1, false));   // one run at --threads 1 on 2 CPUs
+  EXPECT_FALSE(prefetch_pays(2, 1, 2, false));  // --nproc 2 at 1 thread each
+  EXPECT_FALSE(prefetch_pays(1, 1, 1, false));  // pinned to one CPU (taskset -c 0)
+  EXPECT_FALSE(prefetch_pays(2, 2, 1, false));  // --threads 2 takes both
+  EXPECT_TRUE(prefetch_pays(16, 4, 3, false));  // 12 threads on 16 CPUs
+  EXPECT_FALSE(prefetch_pays(12, 4, 3, false));
+  EXPECT_TRUE(prefetch_pays(1, 1, 1, true));    // a GPU computes the steps
+  EXPECT_FALSE(prefetch_pays(0, 0, 0, false));  // counts under 1 count as 1
+  EXPECT_TRUE(prefetch_pays(2, 0, 0, false));
+}
+
+}  // namespace

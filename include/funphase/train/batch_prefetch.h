@@ -32,6 +32,15 @@
 
 namespace funphase::train {
 
+// What `--prefetch auto` decides: a second thread pays where a GPU computes
+// the steps (the CPU is otherwise idle), or where the usable CPUs
+// (runtime::usable_cpus: affinity and cgroup quota) outnumber the torch
+// threads of every training process on this machine, so that the building
+// thread has a core of its own. One run at 1 thread on 2 CPUs: yes; two
+// processes at 1 thread each on 2 CPUs, or one pinned to 1: no. All counts
+// at least 1 (smaller values count as 1).
+bool prefetch_pays(int usable_cpus, int threads_per_process, int processes, bool gpu);
+
 class BatchPrefetcher {
  public:
   // How a step draws its windows from its generator (draw_training_windows).
