@@ -48,6 +48,28 @@ function(funphase_target_settings target)
   endif()
 endfunction()
 
+# jemalloc for the executables that train and infer: the CLI and the
+# benchmarks. It keeps freed pages instead of returning a step's large
+# tensors to the kernel (apps/funphase/jemalloc_config.cpp holds its options
+# and says why). The options file is compiled once, as an object library, and
+# needs no torch. The test binaries stay on glibc's malloc, whose heap checks
+# stop a double free: jemalloc made them no faster in all (docs/building.md).
+# Where jemalloc is missing the executables use glibc's.
+find_library(JEMALLOC_LIBRARY NAMES jemalloc)
+if(JEMALLOC_LIBRARY)
+  add_library(funphase_jemalloc OBJECT ${PROJECT_SOURCE_DIR}/apps/funphase/jemalloc_config.cpp)
+  target_link_libraries(funphase_jemalloc INTERFACE ${JEMALLOC_LIBRARY})
+  funphase_target_settings(funphase_jemalloc NO_TORCH)
+  set_target_properties(funphase_jemalloc PROPERTIES EXCLUDE_FROM_ALL ON)  # built for the executables that link it
+endif()
+# funphase_link_jemalloc(TARGET): an executable allocates with jemalloc and
+# its options (a linked object library adds its object to the executable).
+function(funphase_link_jemalloc target)
+  if(TARGET funphase_jemalloc)
+    target_link_libraries(${target} PRIVATE funphase_jemalloc)
+  endif()
+endfunction()
+
 # funphase_add_module(NAME SOURCES ... DEPENDS ... [NO_TORCH]): a static
 # library funphase_<NAME> whose public headers live in include/funphase/<NAME>/.
 # NO_TORCH: the module neither includes nor links LibTorch (nor may any

@@ -11,11 +11,6 @@ endforeach()
 target_link_libraries(funphase PRIVATE ${FUNPHASE_APP_LIBS} CLI11::CLI11)
 # jemalloc keeps freed pages instead of returning large tensors to the kernel
 # every step (measured 2-3x faster training here than glibc malloc).
-find_library(JEMALLOC_LIBRARY NAMES jemalloc)
-if(JEMALLOC_LIBRARY)
-  target_link_libraries(funphase PRIVATE ${JEMALLOC_LIBRARY})
-  # ...and keeps them for good (jemalloc_config.cpp says why).
-  target_sources(funphase PRIVATE jemalloc_config.cpp)
-endif()
+funphase_link_jemalloc(funphase)
 funphase_target_settings(funphase)
 set_target_properties(funphase PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

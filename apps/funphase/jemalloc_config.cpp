@@ -17,8 +17,9 @@
 // (muzzy pages purged at once) stayed flat at about 300 MB over the same
 // steps; 30 steps on mann_dog took 30.1 and 29.2 s against 31.4 and 25.7 s
 // with no decay (about 4 s more of system time).
-// Linked into the executables only (a static library's unreferenced object
-// would be dropped).
+// Linked into the CLI and the benchmarks as an object library
+// (funphase_link_jemalloc in cmake/funphase.cmake): a static library's
+// unreferenced object would be dropped.
 extern "C" {
 // NOLINTNEXTLINE: jemalloc looks this name up; it must be a mutable global of C linkage.
 const char* malloc_conf = "dirty_decay_ms:60000,muzzy_decay_ms:0";
