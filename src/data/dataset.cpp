@@ -205,6 +205,79 @@ const MirrorMap& MotionDataset::mirror_map(int64_t skeleton) const {
   return mirrors_[skeleton];
 }
 
+namespace {
+
+// One topology's running sums over its training windows' frames, float64.
+struct WindowSums {
+  torch::Tensor sum6, sq6;        // [J, 6]
+  torch::Tensor root_sum, root_sq;  // [3]
+  int64_t frames = 0;
+};
+
+// Adds to `sums` the canonical 6D rotations and root positions of the
+// windows of `clip` that start at `starts` (each `frames` long, speed 1, not
+// mirrored), the same values MotionDataset::window gives them, without
+// building each window. A window's canonical frame (canonicalize) changes
+// only the root joint's rotation and the root trajectory, so every other
+// joint's 6D is the clip's own, counted once for each window that covers
+// its frame; the root's are computed for a block of windows at once, with
+// window()'s operations in its order and dtypes. One window at a time, the
+// per-operation overhead of small tensors made this most of a dataset's
+// construction (44,244 Bandai Namco windows: about 20 s of one core).
+void add_window_sums(const Clip& clip, const torch::Tensor& positions, const FacingJoints& facing,
+                     const std::vector<int64_t>& starts, int64_t frames, WindowSums& sums) {
+  if (starts.empty()) return;
+  const auto real = clip.root_positions.options();
+  const int64_t clip_frames = clip.num_frames();
+  // Joints other than the root: each frame's 6D times the windows covering it.
+  std::vector<double> covering(static_cast<size_t>(clip_frames) + 1, 0.0);
+  for (int64_t start : starts) {
+    covering[static_cast<size_t>(start)] += 1;
+    covering[static_cast<size_t>(start + frames)] -= 1;
+  }
+  for (size_t f = 1; f < covering.size(); ++f) covering[f] += covering[f - 1];
+  covering.pop_back();
+  const torch::Tensor weight = torch::tensor(covering, torch::kFloat64).view({clip_frames, 1, 1});
+  const torch::Tensor own6 = motion::matrix_to_6d(motion::quat_to_matrix(clip.rotations))
+                                 .narrow(1, 1, clip.num_joints() - 1)
+                                 .to(torch::kFloat64);
+  sums.sum6.narrow(0, 1, own6.size(1)).add_((own6 * weight).sum(0));
+  sums.sq6.narrow(0, 1, own6.size(1)).add_((own6.square() * weight).sum(0));
+  // The root joint and trajectory, a block of windows at a time.
+  constexpr int64_t kBlock = 4096;
+  const torch::Tensor all_starts = torch::tensor(starts, torch::kInt64);
+  const torch::Tensor offsets = torch::arange(frames, torch::kInt64);
+  for (int64_t first = 0; first < all_starts.size(0); first += kBlock) {
+    const torch::Tensor block = all_starts.narrow(0, first, std::min(kBlock, all_starts.size(0) - first));
+    const int64_t n = block.size(0);
+    // Frame 0's facing and ground position, as canonicalize takes them.
+    const torch::Tensor facing_at_start = facing_directions(
+        positions.index_select(0, block), clip.rotations.index_select(0, block).select(1, 0), facing);
+    const torch::Tensor yaw = facing_yaw(facing_at_start).to(torch::kFloat64);
+    const torch::Tensor half = -yaw / 2;
+    const torch::Tensor zero = torch::zeros_like(half);
+    const torch::Tensor turn = torch::stack({half.cos(), zero, half.sin(), zero}, -1).to(real).unsqueeze(1);  // [n,1,4]
+    torch::Tensor origin = clip.root_positions.index_select(0, block).clone();
+    origin.select(1, 1).zero_();
+    const torch::Tensor index = (block.unsqueeze(1) + offsets).flatten();  // [n·frames]
+    const torch::Tensor root =
+        motion::quat_rotate(turn, clip.root_positions.index_select(0, index).view({n, frames, 3}) - origin.unsqueeze(1));
+    const torch::Tensor root_rotation =
+        motion::quat_multiply(turn.expand({n, frames, 4}),
+                              clip.rotations.select(1, 0).index_select(0, index).view({n, frames, 4}).to(real.dtype()))
+            .to(clip.rotations.scalar_type());
+    const torch::Tensor root6 = motion::matrix_to_6d(motion::quat_to_matrix(root_rotation)).to(torch::kFloat64);
+    sums.sum6.select(0, 0).add_(root6.flatten(0, 1).sum(0));
+    sums.sq6.select(0, 0).add_(root6.square().flatten(0, 1).sum(0));
+    const torch::Tensor root64 = root.to(torch::kFloat64);
+    sums.root_sum += root64.flatten(0, 1).sum(0);
+    sums.root_sq += root64.square().flatten(0, 1).sum(0);
+    sums.frames += n * frames;
+  }
+}
+
+}  // namespace
+
 Window MotionDataset::window(const WindowRef& ref) const {
   if (ref.clip < 0 || ref.clip >= static_cast<int64_t>(clips_.size()))
     throw Error("window: clip " + std::to_string(ref.clip) + " is not in the dataset of " +
@@ -253,33 +326,32 @@ Window MotionDataset::window(const WindowRef& ref) const {
 void MotionDataset::compute_statistics() {
   NormalizationStats& stats = meta_.stats;
   stats = NormalizationStats{};
-  // Running sums in float64, per topology for the 6D channels.
-  std::vector<torch::Tensor> sum6, sq6;
-  std::vector<int64_t> count6;
-  std::vector<torch::Tensor> root_sums, root_sqs;  // per topology
-  torch::Tensor root_sum = torch::zeros({3}, torch::kFloat64), root_sq = torch::zeros({3}, torch::kFloat64);
-  int64_t root_count = 0;
+  // Running sums in float64, per topology.
+  std::vector<WindowSums> sums;
   for (const auto& clip : clips_) {
     if (stats.topology_of(clip.skeleton) >= 0) continue;
     stats.topologies.push_back({clip.skeleton.names, clip.skeleton.parents, {}, {}, {}});
-    sum6.push_back(torch::zeros({clip.num_joints(), 6}, torch::kFloat64));
-    sq6.push_back(torch::zeros({clip.num_joints(), 6}, torch::kFloat64));
-    count6.push_back(0);
-    root_sums.push_back(torch::zeros({3}, torch::kFloat64));
-    root_sqs.push_back(torch::zeros({3}, torch::kFloat64));
+    sums.push_back({torch::zeros({clip.num_joints(), 6}, torch::kFloat64),
+                    torch::zeros({clip.num_joints(), 6}, torch::kFloat64), torch::zeros({3}, torch::kFloat64),
+                    torch::zeros({3}, torch::kFloat64), 0});
   }
-  for (const WindowRef& ref : windows(Split::Train)) {
-    Window w = window(ref);
-    const int64_t topology = stats.topology_of(clips_[ref.clip].skeleton);
-    torch::Tensor r6 = w.rot6d.to(torch::kFloat64), root = w.root.to(torch::kFloat64);
-    sum6[topology] += r6.sum(0);
-    sq6[topology] += r6.square().sum(0);
-    count6[topology] += r6.size(0);
-    root_sums[topology] += root.sum(0);
-    root_sqs[topology] += root.square().sum(0);
-    root_sum += root.sum(0);
-    root_sq += root.square().sum(0);
-    root_count += root.size(0);
+  // The train windows are clip-major: one pass per clip.
+  const auto& train = windows(Split::Train);
+  torch::NoGradGuard no_grad;
+  for (size_t first = 0; first < train.size();) {
+    const int64_t c = train[first].clip;
+    std::vector<int64_t> starts;
+    for (; first < train.size() && train[first].clip == c; ++first) starts.push_back(train[first].start);
+    const Clip& clip = clips_[static_cast<size_t>(c)];
+    add_window_sums(clip, positions_[static_cast<size_t>(c)], clip_facing_[static_cast<size_t>(c)], starts,
+                    options_.window_frames, sums[static_cast<size_t>(stats.topology_of(clip.skeleton))]);
+  }
+  torch::Tensor root_sum = torch::zeros({3}, torch::kFloat64), root_sq = torch::zeros({3}, torch::kFloat64);
+  int64_t root_count = 0;
+  for (const auto& t : sums) {
+    root_sum += t.root_sum;
+    root_sq += t.root_sq;
+    root_count += t.frames;
   }
   auto mean_std = [](const torch::Tensor& sum, const torch::Tensor& sq, int64_t n, double floor) {
     torch::Tensor mean = sum / static_cast<double>(n);
@@ -304,9 +376,10 @@ void MotionDataset::compute_statistics() {
     const int64_t joints = static_cast<int64_t>(topo.names.size());
     // A topology without train windows (its clips all held out) takes the
     // pooled root normalisation, as an unseen skeleton would.
-    topo.root = count6[t] > 0 ? root_normalization(root_sums[t], root_sqs[t], count6[t]) : pooled;
-    if (count6[t] > 0) {
-      auto [mean, std] = mean_std(sum6[t], sq6[t], count6[t], 1e-4);
+    const WindowSums& sum = sums[t];
+    topo.root = sum.frames > 0 ? root_normalization(sum.root_sum, sum.root_sq, sum.frames) : pooled;
+    if (sum.frames > 0) {
+      auto [mean, std] = mean_std(sum.sum6, sum.sq6, sum.frames, 1e-4);
       topo.rot6d_mean = mean.to(torch::kFloat32);
       topo.rot6d_std = std.to(torch::kFloat32);
     } else {

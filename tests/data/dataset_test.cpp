@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -10,6 +11,7 @@
 #include "data/data_test_util.h"
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
+#include "funphase/data/loaders.h"
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
 
@@ -259,6 +261,85 @@ TEST(MotionDataset, StatisticsAreOverTrainWindowsOnly) {
   EXPECT_EQ(ds.label_index("style", "even"), 0);
   EXPECT_EQ(ds.label_index("style", "purple"), -1);
   EXPECT_EQ(ds.label_index("mood", "odd"), -1);
+}
+
+namespace {
+
+// The statistics the dataset computes without building its windows, against
+// the same sums over every train window that window() builds.
+void expect_statistics_of_built_windows(const data::MotionDataset& ds) {
+  const auto& stats = ds.stats();
+  const size_t topologies = stats.topologies.size();
+  std::vector<torch::Tensor> sum6(topologies), sq6(topologies), root_sum(topologies), root_sq(topologies);
+  std::vector<int64_t> frames(topologies, 0);
+  for (const auto& ref : ds.windows(data::Split::Train)) {
+    const data::Window w = ds.window(ref);
+    const auto t = static_cast<size_t>(stats.topology_of(ds.clips()[static_cast<size_t>(ref.clip)].skeleton));
+    const torch::Tensor r6 = w.rot6d.to(torch::kFloat64), root = w.root.to(torch::kFloat64);
+    if (frames[t] == 0) {
+      sum6[t] = torch::zeros_like(r6[0]), sq6[t] = torch::zeros_like(r6[0]);
+      root_sum[t] = torch::zeros({3}, torch::kFloat64), root_sq[t] = torch::zeros({3}, torch::kFloat64);
+    }
+    sum6[t] += r6.sum(0), sq6[t] += r6.square().sum(0);
+    root_sum[t] += root.sum(0), root_sq[t] += root.square().sum(0);
+    frames[t] += r6.size(0);
+  }
+  for (size_t t = 0; t < topologies; ++t) {
+    SCOPED_TRACE("topology " + std::to_string(t));
+    ASSERT_GT(frames[t], 0);
+    const double n = static_cast<double>(frames[t]);
+    const torch::Tensor mean6 = sum6[t] / n, std6 = (sq6[t] / n - mean6.square()).clamp_min(0).sqrt().clamp_min(1e-4);
+    EXPECT_TRUE(torch::allclose(stats.topologies[t].rot6d_mean.to(torch::kFloat64), mean6, 0, 1e-6));
+    EXPECT_TRUE(torch::allclose(stats.topologies[t].rot6d_std.to(torch::kFloat64), std6, 1e-5, 1e-6));
+    const torch::Tensor mean = root_sum[t] / n, sd = (root_sq[t] / n - mean.square()).clamp_min(0).sqrt();
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_NEAR(stats.topologies[t].root.mean[a], mean[a].item<double>(), 1e-9 * (1 + std::abs(mean[a].item<double>())));
+      EXPECT_NEAR(stats.topologies[t].root.std[a], std::max(sd[a].item<double>(), 1e-3), 1e-9 * (1 + sd[a].item<double>()));
+    }
+  }
+}
+
+}  // namespace
+
+// Overlapping windows (stride 1) of clips that turn as they walk, on two
+// topologies: every joint's 6D and the root trajectory in each window's own
+// canonical frame.
+TEST(MotionDataset, StatisticsEqualThoseOfTheBuiltWindows) {
+  std::vector<data::Clip> clips;
+  for (int i = 0; i < 6; ++i) {
+    data::Clip clip = walking_clip("walk" + std::to_string(i), 37 + 5 * i, i % 2 ? 3 : 5, 0.4 * i, 1.0 + i);
+    // The root turns as it goes: each window's facing is its own.
+    const torch::Tensor yaw = 0.4 * i + 0.07 * torch::arange(clip.num_frames(), torch::kFloat64);
+    clip.rotations.select(1, 0).select(1, 0).copy_((yaw / 2).cos());
+    clip.rotations.select(1, 0).select(1, 2).copy_((yaw / 2).sin());
+    clips.push_back(clip);
+  }
+  data::DatasetOptions o = small_options();
+  o.stride = 1;
+  o.val_fraction = 0.2;
+  o.test_fraction = 0;
+  data::MotionDataset ds(clips, o);
+  ASSERT_EQ(ds.stats().topologies.size(), 2u);
+  expect_statistics_of_built_windows(ds);
+}
+
+// The same on real motion capture (two Bandai Namco takes and a dog clip,
+// two topologies), whose facing comes from the hips.
+TEST(MotionDataset, StatisticsEqualThoseOfTheBuiltWindowsOnRealClips) {
+  std::vector<data::Clip> clips;
+  for (const auto& file : {bandai1_file(), bandai2_file(), dog_file()}) {
+    if (!std::filesystem::is_regular_file(file)) GTEST_SKIP() << file << " is not there";
+    for (auto& clip : data::load_clips(file)) clips.push_back(std::move(clip));
+  }
+  data::DatasetOptions o;
+  o.fps = 30;
+  o.window_frames = 30;
+  o.stride = 1;
+  o.val_fraction = 0;
+  o.test_fraction = 0;
+  data::MotionDataset ds(clips, o);
+  ASSERT_EQ(ds.stats().topologies.size(), 2u);
+  expect_statistics_of_built_windows(ds);
 }
 
 TEST(MotionDataset, KeepsOneSkeletonPerTopologyAndOffsets) {
