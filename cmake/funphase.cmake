@@ -53,7 +53,7 @@ endfunction()
 # tensors to the kernel (apps/funphase/jemalloc_config.cpp holds its options
 # and says why). The options file is compiled once, as an object library, and
 # needs no torch. The test binaries stay on glibc's malloc, whose heap checks
-# stop a double free: jemalloc made them no faster in all (docs/building.md).
+# catch many double frees: jemalloc made them no faster (docs/building.md).
 # Where jemalloc is missing the executables use glibc's.
 find_library(JEMALLOC_LIBRARY NAMES jemalloc)
 if(JEMALLOC_LIBRARY)

@@ -139,10 +139,19 @@ bool prefetch_batches(const std::string& mode, const torch::Device& device) {
   return train::prefetch_pays(usable_cpus(), thread_count(), local_processes(), device.is_cuda());
 }
 
-void say_prefetch(bool on) {
-  if (on && primary_process())
+// What the batches will do, and for --prefetch auto's "off" why: a user who
+// pinned a run or started --nproc sees the choice was made for them.
+void say_prefetch(bool on, const std::string& mode) {
+  if (!primary_process()) return;
+  if (on) {
     std::fprintf(stderr, "funphase train: every step's batch after the first is built on a second thread while the "
                          "step before runs backward (--prefetch off: in the step)\n");
+  } else if (mode == "auto") {
+    std::fprintf(stderr,
+                 "funphase train: every step builds its batch itself (--prefetch auto: %d usable CPU(s), none to spare "
+                 "beside %d torch thread(s) x %d process(es); --prefetch on to use a second thread anyway)\n",
+                 usable_cpus(), thread_count(), local_processes());
+  }
 }
 
 void refuse_existing(const TrainArgs& a, train::RunKind kind) {
@@ -177,7 +186,7 @@ int run_deepphase(const TrainArgs& a, const CLI::App& sub) {
   auto device = training_device(a.device);
   config.train.prefetch = prefetch_batches(a.prefetch, device);  // not saved: chosen by each invocation
   auto dataset = load_dataset(a, config.sources, config.dataset, kDefaultWindowSeconds);
-  say_prefetch(config.train.prefetch);
+  say_prefetch(config.train.prefetch, a.prefetch);
   print_result(a, train::train_deepphase(config, dataset, a.out, device, a.resume, command_reporting("train")));
   return 0;
 }
@@ -225,7 +234,7 @@ int run_train(const TrainArgs& a, const CLI::App& sub) {
   auto device = training_device(a.device);
   config.train.prefetch = prefetch_batches(a.prefetch, device);  // not saved: chosen by each invocation
   auto dataset = load_dataset(a, config.sources, config.dataset, config.model.window_seconds, &config.model);
-  say_prefetch(config.train.prefetch);
+  say_prefetch(config.train.prefetch, a.prefetch);
   print_result(a, train::train_autoencoder(config, dataset, a.out, device, a.resume, command_reporting("train")));
   return 0;
 }

@@ -42,7 +42,10 @@ int v1_limit(const fs::path& folder) {
 // The smallest limit on the way from mount/path up to mount itself.
 int smallest_on_path(const fs::path& mount, const std::string& path, FolderLimit limit) {
   int smallest = 0;
-  fs::path relative = fs::path(path).relative_path();
+  // A path outside this cgroup namespace ("/../..") names nothing under the
+  // mount: start from its root.
+  fs::path relative = fs::path(path).relative_path().lexically_normal();
+  if (!relative.empty() && *relative.begin() == "..") relative.clear();
   while (true) {
     std::error_code error;
     const fs::path folder = mount / relative;
@@ -81,7 +84,9 @@ int cgroup_cpu_limit(const fs::path& root, const std::string& self_cgroup) {
     if (line.compare(0, first, "0") == 0 && controllers.empty()) {
       limit = smaller_limit(limit, smallest_on_path(root, path, v2_limit));
     } else if (names_cpu_controller(controllers)) {
-      for (const char* mount : {"cpu", "cpu,cpuacct", "cpuacct,cpu"})
+      // The controller's folder: usually named by the line's own list
+      // ("cpu,cpuacct"), with "cpu" as the common link to it.
+      for (const std::string& mount : {controllers, std::string("cpu")})
         limit = smaller_limit(limit, smallest_on_path(root / mount, path, v1_limit));
     }
   }

@@ -220,7 +220,7 @@ struct WindowSums {
 // building each window. A window's canonical frame (canonicalize) changes
 // only the root joint's rotation and the root trajectory, so every other
 // joint's 6D is the clip's own, counted once for each window that covers
-// its frame; the root's are computed for a block of windows at once, with
+// its frame; the root's are computed for blocks of windows at once, with
 // window()'s operations in its order and dtypes. One window at a time, the
 // per-operation overhead of small tensors made this most of a dataset's
 // construction (44,244 Bandai Namco windows: about 20 s of one core).
@@ -237,18 +237,21 @@ void add_window_sums(const Clip& clip, const torch::Tensor& positions, const Fac
   }
   for (size_t f = 1; f < covering.size(); ++f) covering[f] += covering[f - 1];
   covering.pop_back();
-  const torch::Tensor weight = torch::tensor(covering, torch::kFloat64).view({clip_frames, 1, 1});
+  const torch::Tensor weight = torch::tensor(covering, torch::kFloat64);  // [clip_frames]
+  const int64_t others = clip.num_joints() - 1;
   const torch::Tensor own6 = motion::matrix_to_6d(motion::quat_to_matrix(clip.rotations))
-                                 .narrow(1, 1, clip.num_joints() - 1)
-                                 .to(torch::kFloat64);
-  sums.sum6.narrow(0, 1, own6.size(1)).add_((own6 * weight).sum(0));
-  sums.sq6.narrow(0, 1, own6.size(1)).add_((own6.square() * weight).sum(0));
-  // The root joint and trajectory, a block of windows at a time.
-  constexpr int64_t kBlock = 4096;
+                                 .narrow(1, 1, others)
+                                 .to(torch::kFloat64)
+                                 .flatten(1);  // [clip_frames, others·6]
+  sums.sum6.narrow(0, 1, others).add_(weight.matmul(own6).view({others, 6}));
+  sums.sq6.narrow(0, 1, others).add_(weight.matmul(own6.square()).view({others, 6}));
+  // The root joint and trajectory, a block of windows at a time: about 2^18
+  // window frames, whatever the window length (tens of MB of temporaries).
+  const int64_t block_windows = std::max<int64_t>(1, (int64_t{1} << 18) / frames);
   const torch::Tensor all_starts = torch::tensor(starts, torch::kInt64);
   const torch::Tensor offsets = torch::arange(frames, torch::kInt64);
-  for (int64_t first = 0; first < all_starts.size(0); first += kBlock) {
-    const torch::Tensor block = all_starts.narrow(0, first, std::min(kBlock, all_starts.size(0) - first));
+  for (int64_t first = 0; first < all_starts.size(0); first += block_windows) {
+    const torch::Tensor block = all_starts.narrow(0, first, std::min(block_windows, all_starts.size(0) - first));
     const int64_t n = block.size(0);
     // Frame 0's facing and ground position, as canonicalize takes them.
     const torch::Tensor facing_at_start = facing_directions(

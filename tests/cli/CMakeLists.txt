@@ -70,21 +70,14 @@ cli_test(train_prefetch_deepphase 0 "trained 3 steps.*every step's batch after t
   COMMAND train --model deepphase --config deepphase_tiny --data synthetic --out ${OUT}/run_prefetch --fps 30
           --window 30 --stride 10 --steps 3 --batch-size 4 --val-every 3 --checkpoint-every 3 --prefetch on)
 # --prefetch auto (the default) from the CPUs this process may use: pinned to
-# one, the batch is built in the step; with a second CPU free beside one
-# torch thread, on the second thread (registered where the machine has two).
+# one, every step builds its batch itself, and says why (train::prefetch_pays
+# has the rule's known answers in train_test).
 find_program(TASKSET taskset)
 if(TASKSET)
-  cli_test(train_prefetch_auto_one_cpu 0 "trained 3 steps" REQUIRES cli_clean
-    REJECT "built on a second thread" LAUNCHER ${TASKSET} -c 0
+  cli_test(train_prefetch_auto_one_cpu 0 "trained 3 steps.*builds its batch itself \\(--prefetch auto: 1 usable CPU"
+    REQUIRES cli_clean REJECT "built on a second thread" LAUNCHER ${TASKSET} -c 0
     COMMAND --threads 1 train --model deepphase --config deepphase_tiny --data synthetic --out ${OUT}/run_auto_one
             --fps 30 --window 30 --stride 10 --steps 3 --batch-size 4 --val-every 3 --checkpoint-every 3)
-  cmake_host_system_information(RESULT host_cpus QUERY NUMBER_OF_LOGICAL_CORES)
-  if(host_cpus GREATER_EQUAL 2)
-    cli_test(train_prefetch_auto_two_cpus 0 "trained 3 steps.*built on a second thread" REQUIRES cli_clean
-      LAUNCHER ${TASKSET} -c 0,1
-      COMMAND --threads 1 train --model deepphase --config deepphase_tiny --data synthetic --out ${OUT}/run_auto_two
-              --fps 30 --window 30 --stride 10 --steps 3 --batch-size 4 --val-every 3 --checkpoint-every 3)
-  endif()
 endif()
 cli_test(train_prefetch_unknown 1 "--prefetch: maybe not in \\{auto,on,off\\}" REQUIRES cli_clean
   COMMAND train --data synthetic --out ${OUT}/never --prefetch maybe)

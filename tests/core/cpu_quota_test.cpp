@@ -70,6 +70,15 @@ TEST_F(FakeCgroupfs, V1ReadsTheCpuControllersQuotaAndPeriod) {
   EXPECT_EQ(cgroup_cpu_limit(root_, self), 0);
 }
 
+TEST_F(FakeCgroupfs, V1FindsACoMountedControllerAndIgnoresPathsAboveTheMount) {
+  write("cpu,cpuacct,cpuset/job/cpu.cfs_quota_us", "200000\n");
+  write("cpu,cpuacct,cpuset/job/cpu.cfs_period_us", "100000\n");
+  EXPECT_EQ(cgroup_cpu_limit(root_, "3:cpu,cpuacct,cpuset:/job\n"), 2);
+  write("cpu.max", "300000 100000\n");
+  fs::create_directories(root_ / "inner");
+  EXPECT_EQ(cgroup_cpu_limit(root_ / "inner", "0::/../..\n"), 0);  // never reads root_/cpu.max
+}
+
 TEST_F(FakeCgroupfs, NothingReadableOrMalformedIsNoLimit) {
   EXPECT_EQ(cgroup_cpu_limit(root_, ""), 0);
   EXPECT_EQ(cgroup_cpu_limit(root_, "0::/missing/folder\n"), 0);
@@ -79,10 +88,6 @@ TEST_F(FakeCgroupfs, NothingReadableOrMalformedIsNoLimit) {
   write("cpu.max", "200000\n");  // no period
   EXPECT_EQ(cgroup_cpu_limit(root_, "0::/\n"), 0);
   EXPECT_EQ(cgroup_cpu_limit(root_, "garbage without colons\n"), 0);
-}
-
-TEST(CgroupCpuLimit, ThisMachineGivesNoneOrAPositiveCount) {
-  EXPECT_GE(cgroup_cpu_limit(), 0);
 }
 
 }  // namespace

@@ -266,48 +266,69 @@ TEST(MotionDataset, StatisticsAreOverTrainWindowsOnly) {
 namespace {
 
 // The statistics the dataset computes without building its windows, against
-// the same sums over every train window that window() builds.
+// the same sums over every train window that window() builds: per topology,
+// and the root's pooled over all of them.
+struct WindowSumsOfOneTopology {
+  torch::Tensor sum6, sq6, root_sum = torch::zeros({3}, torch::kFloat64), root_sq = torch::zeros({3}, torch::kFloat64);
+  int64_t frames = 0;
+  void add(const torch::Tensor& r6, const torch::Tensor& root) {
+    if (!sum6.defined()) {
+      sum6 = torch::zeros_like(r6[0]);
+      sq6 = torch::zeros_like(r6[0]);
+    }
+    sum6 += r6.sum(0);
+    sq6 += r6.square().sum(0);
+    root_sum += root.sum(0);
+    root_sq += root.square().sum(0);
+    frames += r6.size(0);
+  }
+};
+
+void expect_root_normalization(const data::RootNormalization& r, const WindowSumsOfOneTopology& sums) {
+  const double n = static_cast<double>(sums.frames);
+  const torch::Tensor mean = sums.root_sum / n, sd = (sums.root_sq / n - mean.square()).clamp_min(0).sqrt();
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(r.mean[a], mean[a].item<double>(), 1e-9 * (1 + std::abs(mean[a].item<double>())));
+    EXPECT_NEAR(r.std[a], std::max(sd[a].item<double>(), 1e-3), 1e-9 * (1 + sd[a].item<double>()));
+  }
+}
+
 void expect_statistics_of_built_windows(const data::MotionDataset& ds) {
   const auto& stats = ds.stats();
-  const size_t topologies = stats.topologies.size();
-  std::vector<torch::Tensor> sum6(topologies), sq6(topologies), root_sum(topologies), root_sq(topologies);
-  std::vector<int64_t> frames(topologies, 0);
+  std::vector<WindowSumsOfOneTopology> topologies(stats.topologies.size());
+  WindowSumsOfOneTopology pooled;
   for (const auto& ref : ds.windows(data::Split::Train)) {
     const data::Window w = ds.window(ref);
     const auto t = static_cast<size_t>(stats.topology_of(ds.clips()[static_cast<size_t>(ref.clip)].skeleton));
     const torch::Tensor r6 = w.rot6d.to(torch::kFloat64), root = w.root.to(torch::kFloat64);
-    if (frames[t] == 0) {
-      sum6[t] = torch::zeros_like(r6[0]), sq6[t] = torch::zeros_like(r6[0]);
-      root_sum[t] = torch::zeros({3}, torch::kFloat64), root_sq[t] = torch::zeros({3}, torch::kFloat64);
-    }
-    sum6[t] += r6.sum(0), sq6[t] += r6.square().sum(0);
-    root_sum[t] += root.sum(0), root_sq[t] += root.square().sum(0);
-    frames[t] += r6.size(0);
+    topologies[t].add(r6, root);
+    pooled.add(r6.narrow(1, 0, 1), root);  // the root alone: topologies differ in joints
   }
-  for (size_t t = 0; t < topologies; ++t) {
+  for (size_t t = 0; t < topologies.size(); ++t) {
     SCOPED_TRACE("topology " + std::to_string(t));
-    ASSERT_GT(frames[t], 0);
-    const double n = static_cast<double>(frames[t]);
-    const torch::Tensor mean6 = sum6[t] / n, std6 = (sq6[t] / n - mean6.square()).clamp_min(0).sqrt().clamp_min(1e-4);
+    const WindowSumsOfOneTopology& sums = topologies[t];
+    ASSERT_GT(sums.frames, 0);
+    const double n = static_cast<double>(sums.frames);
+    const torch::Tensor mean6 = sums.sum6 / n;
+    const torch::Tensor std6 = (sums.sq6 / n - mean6.square()).clamp_min(0).sqrt().clamp_min(1e-4);
     EXPECT_TRUE(torch::allclose(stats.topologies[t].rot6d_mean.to(torch::kFloat64), mean6, 0, 1e-6));
     EXPECT_TRUE(torch::allclose(stats.topologies[t].rot6d_std.to(torch::kFloat64), std6, 1e-5, 1e-6));
-    const torch::Tensor mean = root_sum[t] / n, sd = (root_sq[t] / n - mean.square()).clamp_min(0).sqrt();
-    for (int a = 0; a < 3; ++a) {
-      EXPECT_NEAR(stats.topologies[t].root.mean[a], mean[a].item<double>(), 1e-9 * (1 + std::abs(mean[a].item<double>())));
-      EXPECT_NEAR(stats.topologies[t].root.std[a], std::max(sd[a].item<double>(), 1e-3), 1e-9 * (1 + sd[a].item<double>()));
-    }
+    expect_root_normalization(stats.topologies[t].root, sums);
   }
+  expect_root_normalization({stats.root_mean, stats.root_std}, pooled);
 }
 
 }  // namespace
 
-// Overlapping windows (stride 1) of clips that turn as they walk, on two
+// Overlapping windows (stride 1) of clips that turn as they walk, on three
 // topologies: every joint's 6D and the root trajectory in each window's own
 // canonical frame.
 TEST(MotionDataset, StatisticsEqualThoseOfTheBuiltWindows) {
   std::vector<data::Clip> clips;
   for (int i = 0; i < 6; ++i) {
-    data::Clip clip = walking_clip("walk" + std::to_string(i), 37 + 5 * i, i % 2 ? 3 : 5, 0.4 * i, 1.0 + i);
+    // Three topologies, one of them a single joint (the root alone).
+    const int64_t joints = i % 3 == 0 ? 5 : (i % 3 == 1 ? 3 : 1);
+    data::Clip clip = walking_clip("walk" + std::to_string(i), 37 + 5 * i, joints, 0.4 * i, 1.0 + i);
     // The root turns as it goes: each window's facing is its own.
     const torch::Tensor yaw = 0.4 * i + 0.07 * torch::arange(clip.num_frames(), torch::kFloat64);
     clip.rotations.select(1, 0).select(1, 0).copy_((yaw / 2).cos());
@@ -319,7 +340,7 @@ TEST(MotionDataset, StatisticsEqualThoseOfTheBuiltWindows) {
   o.val_fraction = 0.2;
   o.test_fraction = 0;
   data::MotionDataset ds(clips, o);
-  ASSERT_EQ(ds.stats().topologies.size(), 2u);
+  ASSERT_EQ(ds.stats().topologies.size(), 3u);
   expect_statistics_of_built_windows(ds);
 }
 

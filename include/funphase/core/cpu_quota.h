@@ -21,8 +21,9 @@ int cpus_for_quota(long long quota_us, long long period_us);
 // self_cgroup: the text of /proc/self/cgroup, whose lines are
 // "id:controllers:path". cgroup v2 ("0::path") reads root/path/cpu.max
 // ("max 100000" or "200000 100000"); v1 (a line whose controllers include
-// "cpu") reads cpu.cfs_quota_us and cpu.cfs_period_us under root/cpu/path or
-// root/cpu,cpuacct/path. Inside a container the path named may not exist
+// "cpu") reads cpu.cfs_quota_us and cpu.cfs_period_us under
+// root/CONTROLLERS/path (the line's own list, "cpu,cpuacct") or
+// root/cpu/path. Inside a container the path named may not exist
 // under root (a host path); folders that do not exist are skipped, so the
 // container's own root, reached by walking up, is still read. Unreadable
 // or malformed files count as no limit: this sizes thread pools, and must
