@@ -13,13 +13,9 @@ Batch make_batch(const MotionDataset& dataset, const std::vector<WindowRef>& ref
   torch::NoGradGuard no_grad;
   const int64_t batch = static_cast<int64_t>(refs.size());
   const int64_t frames = dataset.options().window_frames;
-  std::vector<Window> windows;
-  windows.reserve(batch);
+  const std::vector<Window> windows = dataset.windows_of(refs);
   int64_t joints = 0;
-  for (const WindowRef& ref : refs) {
-    windows.push_back(dataset.window(ref));
-    joints = std::max(joints, windows.back().rot6d.size(1));
-  }
+  for (const Window& w : windows) joints = std::max(joints, w.rot6d.size(1));
 
   Batch b;
   b.refs = refs;

@@ -99,4 +99,33 @@ CanonicalMotion canonicalize(const torch::Tensor& rotations, const torch::Tensor
   return out;
 }
 
+CanonicalMotion canonicalize_windows(const torch::Tensor& rotations, const torch::Tensor& root_positions,
+                                     const torch::Tensor& positions, const FacingJoints& joints) {
+  TORCH_CHECK(rotations.dim() == 4 && rotations.size(3) == 4, "canonicalize_windows: rotations must be [N, T, J, 4]");
+  TORCH_CHECK(root_positions.dim() == 3 && root_positions.size(2) == 3, "canonicalize_windows: root must be [N, T, 3]");
+  TORCH_CHECK(positions.dim() == 4 && positions.size(3) == 3, "canonicalize_windows: positions must be [N, T, J, 3]");
+  const int64_t n = rotations.size(0), frames = rotations.size(1);
+  auto opts = root_positions.options();
+  // Each window's facing at its frame 0, then its yaw, turn and origin with
+  // canonicalize's own scalar arithmetic (atan2 and cos/sin in double).
+  const torch::Tensor facing =
+      facing_directions(positions.select(1, 0), rotations.select(1, 0).select(1, 0), joints).contiguous();
+  const torch::Tensor first_root = root_positions.select(1, 0).to(torch::kFloat64).contiguous();
+  std::vector<double> turns, origins;
+  for (int64_t w = 0; w < n; ++w) {
+    const double yaw = facing_yaw(facing[w]).item<double>();
+    turns.insert(turns.end(), {std::cos(-yaw / 2), 0.0, std::sin(-yaw / 2), 0.0});
+    origins.insert(origins.end(), {first_root[w][0].item<double>(), 0.0, first_root[w][2].item<double>()});
+  }
+  const torch::Tensor turn = torch::tensor(turns, torch::kFloat64).to(opts.dtype()).view({n, 1, 4});
+  const torch::Tensor origin = torch::tensor(origins, torch::kFloat64).to(opts.dtype()).view({n, 1, 3});
+  CanonicalMotion out;
+  out.root_positions = motion::quat_rotate(turn, root_positions - origin);
+  out.positions = motion::quat_rotate(turn.unsqueeze(2), positions - origin.unsqueeze(2));
+  out.rotations = rotations.clone();
+  out.rotations.select(2, 0).copy_(
+      motion::quat_multiply(turn.expand({n, frames, 4}), rotations.select(2, 0).to(opts.dtype())));
+  return out;
+}
+
 }  // namespace funphase::data

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iterator>
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
@@ -281,7 +282,7 @@ void add_window_sums(const Clip& clip, const torch::Tensor& positions, const Fac
 
 }  // namespace
 
-Window MotionDataset::window(const WindowRef& ref) const {
+void MotionDataset::check_window_ref(const WindowRef& ref) const {
   if (ref.clip < 0 || ref.clip >= static_cast<int64_t>(clips_.size()))
     throw Error("window: clip " + std::to_string(ref.clip) + " is not in the dataset of " +
                 std::to_string(clips_.size()) + " clips");
@@ -293,37 +294,89 @@ Window MotionDataset::window(const WindowRef& ref) const {
   if (ref.start < 0 || last > static_cast<double>(clip.num_frames() - 1) + 1e-9)
     throw Error("window: frames [" + std::to_string(ref.start) + ", " + std::to_string(last) + "] are not inside clip '" +
                 clip.name + "' of " + std::to_string(clip.num_frames()) + " frames");
+  if (ref.mirrored) mirror_map(clip_skeleton_[ref.clip]);  // throws when this skeleton cannot be mirrored
+}
+
+Window MotionDataset::window(const WindowRef& ref) const { return std::move(windows_of({ref}).front()); }
+
+std::vector<Window> MotionDataset::windows_of(const std::vector<WindowRef>& refs) const {
+  for (const WindowRef& ref : refs) check_window_ref(ref);
   torch::NoGradGuard no_grad;
-  CanonicalMotion canonical;
-  if (ref.speed == 1.0) {
-    canonical =
-        canonicalize(clip.rotations.narrow(0, ref.start, frames), clip.root_positions.narrow(0, ref.start, frames),
-                     positions_[ref.clip].narrow(0, ref.start, frames), clip_facing_[ref.clip]);
-  } else {
-    const Clip played = played_at_speed(clip, ref.start, frames, ref.speed);
-    const torch::Tensor positions =
-        motion::forward_kinematics(motion::quat_to_matrix(played.rotations), played.root_positions, clip.skeleton)
-            .positions;
-    canonical = canonicalize(played.rotations, played.root_positions, positions, clip_facing_[ref.clip]);
+  std::vector<Window> out(refs.size());
+  std::map<int64_t, std::vector<size_t>> by_skeleton;
+  for (size_t i = 0; i < refs.size(); ++i) by_skeleton[clip_skeleton_[refs[i].clip]].push_back(i);
+  for (const auto& [skeleton, members] : by_skeleton) build_windows(refs, members, out);
+  return out;
+}
+
+void MotionDataset::build_windows(const std::vector<WindowRef>& refs, const std::vector<size_t>& members,
+                                  std::vector<Window>& out) const {
+  const int64_t frames = options_.window_frames, n = static_cast<int64_t>(members.size());
+  const int64_t first_clip = refs[members.front()].clip;
+  const motion::Skeleton& skeleton = clips_[first_clip].skeleton;  // the same offsets for every member
+  // Each window's frames in the clip's own frame; played at another speed,
+  // resampled, and their positions from one forward kinematics below.
+  std::vector<torch::Tensor> rotations, roots, positions;
+  std::vector<int64_t> played, mirrored;
+  for (int64_t k = 0; k < n; ++k) {
+    const WindowRef& ref = refs[members[k]];
+    const Clip& clip = clips_[ref.clip];
+    if (ref.mirrored) mirrored.push_back(k);
+    if (ref.speed == 1.0) {
+      rotations.push_back(clip.rotations.narrow(0, ref.start, frames));
+      roots.push_back(clip.root_positions.narrow(0, ref.start, frames));
+      positions.push_back(positions_[ref.clip].narrow(0, ref.start, frames));
+    } else {
+      Clip at_speed = played_at_speed(clip, ref.start, frames, ref.speed);
+      rotations.push_back(at_speed.rotations);
+      roots.push_back(at_speed.root_positions);
+      positions.push_back(torch::Tensor());
+      played.push_back(k);
+    }
   }
-  torch::Tensor local = motion::quat_to_matrix(canonical.rotations);
-  torch::Tensor root = canonical.root_positions, positions = canonical.positions;
-  if (ref.mirrored) {  // the canonical frame faces +Z: its mirror plane is x = 0
-    const auto mirrored = mirror_motion(local, root, clip.skeleton.parents, mirror_map(clip_skeleton_[ref.clip]));
-    local = mirrored.local_rotations;
-    root = mirrored.root_positions;
-    positions = motion::forward_kinematics(local, root, clip.skeleton).positions;
+  const torch::Tensor rotation = torch::stack(rotations), root = torch::stack(roots);  // [n,T,J,4], [n,T,3]
+  const int64_t joints = rotation.size(2);
+  // Forward kinematics of every played window's frames at once.
+  const auto fk_of = [&](const torch::Tensor& local, const torch::Tensor& root_positions) {
+    const int64_t count = local.size(0);
+    return motion::forward_kinematics(local.flatten(0, 1), root_positions.flatten(0, 1), skeleton)
+        .positions.view({count, frames, joints, 3});
+  };
+  if (!played.empty()) {
+    const torch::Tensor which = torch::tensor(played, torch::kInt64);
+    const torch::Tensor fk = fk_of(motion::quat_to_matrix(rotation.index_select(0, which)), root.index_select(0, which));
+    for (size_t m = 0; m < played.size(); ++m) positions[static_cast<size_t>(played[m])] = fk[static_cast<int64_t>(m)];
   }
-  Window w;
-  w.rot6d = motion::matrix_to_6d(local).contiguous();
-  w.root = root.contiguous();
-  w.positions = positions.contiguous();
-  w.times = torch::arange(frames, torch::kFloat64).div(clip.fps).to(torch::kFloat32);
-  w.clip_index = ref.clip;
-  w.start_frame = ref.start;
-  w.skeleton_index = clip_skeleton_[ref.clip];
-  w.labels = clip.labels;
-  return w;
+  const CanonicalMotion canonical =
+      canonicalize_windows(rotation, root, torch::stack(positions), clip_facing_[static_cast<size_t>(first_clip)]);
+  torch::Tensor local = motion::quat_to_matrix(canonical.rotations);  // [n,T,J,3,3]
+  torch::Tensor canonical_root = canonical.root_positions, canonical_positions = canonical.positions;
+  if (!mirrored.empty()) {  // the canonical frame faces +Z: its mirror plane is x = 0
+    const torch::Tensor which = torch::tensor(mirrored, torch::kInt64);
+    const int64_t count = which.size(0);
+    const auto image = mirror_motion(local.index_select(0, which).flatten(0, 1),
+                                     canonical_root.index_select(0, which).flatten(0, 1), skeleton.parents,
+                                     mirror_map(clip_skeleton_[static_cast<size_t>(first_clip)]));
+    const torch::Tensor image_local = image.local_rotations.view({count, frames, joints, 3, 3});
+    const torch::Tensor image_root = image.root_positions.view({count, frames, 3});
+    local.index_copy_(0, which, image_local);
+    canonical_root.index_copy_(0, which, image_root);
+    canonical_positions.index_copy_(0, which, fk_of(image_local, image_root));
+  }
+  const torch::Tensor rot6d = motion::matrix_to_6d(local);
+  for (int64_t k = 0; k < n; ++k) {
+    const WindowRef& ref = refs[members[k]];
+    const Clip& clip = clips_[ref.clip];
+    Window& w = out[members[k]];
+    w.rot6d = rot6d[k].contiguous();
+    w.root = canonical_root[k].contiguous();
+    w.positions = canonical_positions[k].contiguous();
+    w.times = torch::arange(frames, torch::kFloat64).div(clip.fps).to(torch::kFloat32);
+    w.clip_index = ref.clip;
+    w.start_frame = ref.start;
+    w.skeleton_index = clip_skeleton_[ref.clip];
+    w.labels = clip.labels;
+  }
 }
 
 void MotionDataset::compute_statistics() {

@@ -363,6 +363,53 @@ TEST(MotionDataset, StatisticsEqualThoseOfTheBuiltWindowsOnRealClips) {
   expect_statistics_of_built_windows(ds);
 }
 
+// A batch's windows built together are the ones window() builds alone, to
+// the bit: played at other speeds, mirrored, both, and neither, on two
+// skeletons (two Bandai Namco takes and a dog clip).
+TEST(MotionDataset, WindowsBuiltTogetherAreTheWindowsBuiltAlone) {
+  std::vector<data::Clip> clips;
+  for (const auto& file : {bandai1_file(), bandai2_file(), dog_file()}) {
+    if (!std::filesystem::is_regular_file(file)) GTEST_SKIP() << file << " is not there";
+    for (auto& clip : data::load_clips(file)) clips.push_back(std::move(clip));
+  }
+  data::DatasetOptions o;
+  o.fps = 30;
+  o.window_frames = 30;
+  o.stride = 4;
+  o.val_fraction = 0;
+  o.test_fraction = 0;
+  data::MotionDataset ds(clips, o);
+  std::vector<data::WindowRef> refs;
+  const auto& train = ds.windows(data::Split::Train);
+  for (size_t i = 0; i < train.size(); ++i) {
+    data::WindowRef ref = train[i];
+    const int64_t clip_frames = ds.clips()[static_cast<size_t>(ref.clip)].num_frames();
+    if (i % 2) ref = data::at_speed(ref, i % 4 == 1 ? 0.91 : 1.08, clip_frames, o.window_frames);
+    // The dog's joint names say no side: only the humans are mirrored.
+    ref.mirrored = (i % 5 < 2) && ds.skeleton_index_of(ref.clip) == ds.skeleton_index_of(0);
+    refs.push_back(ref);
+  }
+  ASSERT_GT(refs.size(), 20u);
+  const std::vector<data::Window> together = ds.windows_of(refs);
+  ASSERT_EQ(together.size(), refs.size());
+  for (size_t i = 0; i < refs.size(); ++i) {
+    SCOPED_TRACE("window " + std::to_string(i));
+    const data::Window alone = ds.window(refs[i]);
+    EXPECT_TRUE(torch::equal(together[i].rot6d, alone.rot6d));
+    EXPECT_TRUE(torch::equal(together[i].root, alone.root));
+    EXPECT_TRUE(torch::equal(together[i].positions, alone.positions));
+    EXPECT_TRUE(torch::equal(together[i].times, alone.times));
+    EXPECT_EQ(together[i].clip_index, alone.clip_index);
+    EXPECT_EQ(together[i].start_frame, alone.start_frame);
+    EXPECT_EQ(together[i].skeleton_index, alone.skeleton_index);
+    EXPECT_EQ(together[i].labels, alone.labels);
+  }
+  // A bad ref anywhere is refused before any window is built, as window() refuses it.
+  std::vector<data::WindowRef> bad = refs;
+  bad.back().start = ds.clips()[static_cast<size_t>(bad.back().clip)].num_frames();
+  EXPECT_THROW(ds.windows_of(bad), Error);
+}
+
 TEST(MotionDataset, KeepsOneSkeletonPerTopologyAndOffsets) {
   auto clips = many_clips(4, 20);
   clips[1].skeleton.offsets[3] = {0, 13, 1};  // another actor

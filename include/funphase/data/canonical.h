@@ -59,4 +59,14 @@ struct CanonicalMotion {
 CanonicalMotion canonicalize(const torch::Tensor& rotations, const torch::Tensor& root_positions,
                              const torch::Tensor& positions, const FacingJoints& joints);
 
+// canonicalize for N windows of one skeleton at once: rotations [N, T, J, 4],
+// root_positions [N, T, 3], positions [N, T, J, 3], each window put in its own
+// canonical frame (its frame 0's facing and ground position). The yaw and its
+// turn are computed per window with the same scalar functions as canonicalize,
+// so a window's result does not depend on how many share the call; the rest is
+// the same elementwise arithmetic on the whole block. Returns [N, ...] tensors
+// of the same shapes and dtypes (yaw and origins are not returned).
+CanonicalMotion canonicalize_windows(const torch::Tensor& rotations, const torch::Tensor& root_positions,
+                                     const torch::Tensor& positions, const FacingJoints& joints);
+
 }  // namespace funphase::data

@@ -198,6 +198,12 @@ class MotionDataset {
   // Builds a window (canonicalisation and FK slices); throws funphase::Error
   // for a ref outside the dataset, or a mirrored one on a skeleton without a mirror map.
   Window window(const WindowRef& ref) const;
+  // window() of every ref, in their order, built a skeleton at a time: one
+  // forward kinematics, canonicalisation and 6D conversion for all of a
+  // skeleton's windows instead of one each (the per-operation cost of small
+  // tensors was most of a training batch). The same windows as window()
+  // (which is this for one ref), to the bit; the same errors, before any is built.
+  std::vector<Window> windows_of(const std::vector<WindowRef>& refs) const;
   // How skeleton `skeleton` (index into skeletons()) is mirrored, estimated
   // from its train clips (mirror.h). Throws funphase::Error naming the
   // skeleton and why when it cannot be (joint names without sides, partners
@@ -215,6 +221,10 @@ class MotionDataset {
 
  private:
   void compute_statistics();
+  void check_window_ref(const WindowRef& ref) const;  // window()'s errors
+  // windows_of for the refs at `members`, all on one skeleton, into `out`.
+  void build_windows(const std::vector<WindowRef>& refs, const std::vector<size_t>& members,
+                     std::vector<Window>& out) const;
 
   DatasetOptions options_;
   std::vector<Clip> clips_;
