@@ -157,3 +157,41 @@ TEST(Canonicalize, SyntheticGaitAlongXWalksAlongZ) {
   // Sideways drift (sway, the pelvis twist at frame 0) stays small next to the distance walked.
   EXPECT_LT(std::abs(root[-1][0].item<double>()), 0.3 * travelled);
 }
+
+// canonicalize_windows on a stack of windows gives each window what
+// canonicalize gives it alone, to the bit: float32 and float64, facing from
+// the hips (a synthetic gait) and from the root's axis (a skeleton without
+// sides), windows that turn as they go.
+TEST(Canonicalize, WindowsTogetherEqualEachAlone) {
+  for (const bool sided : {true, false}) {
+    for (const auto dtype : {torch::kFloat32, torch::kFloat64}) {
+      SCOPED_TRACE(std::string(sided ? "hips" : "root axis") + (dtype == torch::kFloat32 ? ", float32" : ", float64"));
+      data::Clip clip = sided ? data::synthesize_gait(data::default_gait_styles().at(1), 3.0, 30.0, 5, 0.7)
+                              : walking_clip("plain", 90, 5, 0.3, 2.0);
+      if (!sided) {  // names that say no side, and a root that turns as it goes
+        for (size_t j = 0; j < clip.skeleton.names.size(); ++j) clip.skeleton.names[j] = "joint" + std::to_string(j);
+        const torch::Tensor yaw = 0.3 + 0.05 * torch::arange(clip.num_frames(), torch::kFloat64);
+        clip.rotations.select(1, 0).select(1, 0).copy_((yaw / 2).cos());
+        clip.rotations.select(1, 0).select(1, 2).copy_((yaw / 2).sin());
+      }
+      const data::FacingJoints joints = data::find_facing_joints(clip.skeleton);
+      ASSERT_EQ(joints.found(), sided);
+      const torch::Tensor rotations = clip.rotations.to(dtype), root = clip.root_positions.to(dtype);
+      const torch::Tensor positions = positions_of(clip).to(dtype);
+      std::vector<torch::Tensor> r, p, q;
+      for (int64_t start : {0, 7, 19, 33, 50}) {
+        r.push_back(rotations.narrow(0, start, 30));
+        p.push_back(root.narrow(0, start, 30));
+        q.push_back(positions.narrow(0, start, 30));
+      }
+      const auto together = data::canonicalize_windows(torch::stack(r), torch::stack(p), torch::stack(q), joints);
+      for (size_t k = 0; k < r.size(); ++k) {
+        const auto alone = data::canonicalize(r[k], p[k], q[k], joints);
+        const auto i = static_cast<int64_t>(k);
+        EXPECT_TRUE(torch::equal(together.rotations[i], alone.rotations)) << "window " << k;
+        EXPECT_TRUE(torch::equal(together.root_positions[i], alone.root_positions)) << "window " << k;
+        EXPECT_TRUE(torch::equal(together.positions[i], alone.positions)) << "window " << k;
+      }
+    }
+  }
+}

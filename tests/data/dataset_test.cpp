@@ -12,6 +12,7 @@
 #include "funphase/core/atomic_file.h"
 #include "funphase/core/error.h"
 #include "funphase/data/loaders.h"
+#include "funphase/data/synthetic.h"
 #include "funphase/motion/kinematics.h"
 #include "funphase/motion/rotation.h"
 
@@ -408,6 +409,42 @@ TEST(MotionDataset, WindowsBuiltTogetherAreTheWindowsBuiltAlone) {
   std::vector<data::WindowRef> bad = refs;
   bad.back().start = ds.clips()[static_cast<size_t>(bad.back().clip)].num_frames();
   EXPECT_THROW(ds.windows_of(bad), Error);
+}
+
+// The same on the synthetic gaits, which are always there: one topology
+// on two skeletons (a second actor, its bones a little longer), several
+// windows of each per call.
+TEST(MotionDataset, SyntheticWindowsBuiltTogetherAreTheWindowsBuiltAlone) {
+  std::vector<data::Clip> clips;
+  for (size_t s = 0; s < 3; ++s) clips.push_back(data::synthesize_gait(data::default_gait_styles().at(s), 3.0, 30.0, 11 + s));
+  clips.push_back(data::synthesize_gait(data::default_gait_styles().at(0), 3.0, 30.0, 21));
+  for (auto& offset : clips.back().skeleton.offsets)
+    for (auto& value : offset) value *= 1.1;
+  data::DatasetOptions o;
+  o.window_frames = 20;
+  o.stride = 5;
+  o.val_fraction = 0;
+  o.test_fraction = 0;
+  data::MotionDataset ds(clips, o);
+  ASSERT_EQ(ds.skeletons().size(), 2u);
+  std::vector<data::WindowRef> refs;
+  const auto& train = ds.windows(data::Split::Train);
+  for (size_t i = 0; i < train.size(); ++i) {
+    data::WindowRef ref = train[i];
+    const int64_t clip_frames = ds.clips()[static_cast<size_t>(ref.clip)].num_frames();
+    if (i % 3 == 1) ref = data::at_speed(ref, i % 2 ? 0.87 : 1.12, clip_frames, o.window_frames);
+    ref.mirrored = i % 4 < 2;
+    refs.push_back(ref);
+  }
+  const std::vector<data::Window> together = ds.windows_of(refs);
+  ASSERT_EQ(together.size(), refs.size());
+  for (size_t i = 0; i < refs.size(); ++i) {
+    const data::Window alone = ds.window(refs[i]);
+    EXPECT_TRUE(torch::equal(together[i].rot6d, alone.rot6d)) << "window " << i;
+    EXPECT_TRUE(torch::equal(together[i].root, alone.root)) << "window " << i;
+    EXPECT_TRUE(torch::equal(together[i].positions, alone.positions)) << "window " << i;
+    EXPECT_EQ(together[i].skeleton_index, alone.skeleton_index);
+  }
 }
 
 TEST(MotionDataset, KeepsOneSkeletonPerTopologyAndOffsets) {

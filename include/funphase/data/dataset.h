@@ -203,6 +203,8 @@ class MotionDataset {
   // skeleton's windows instead of one each (the per-operation cost of small
   // tensors was most of a training batch). The same windows as window()
   // (which is this for one ref), to the bit; the same errors, before any is built.
+  // A skeleton's windows are views of one block each (disjoint slices): a
+  // kept window keeps its block alive. Clips are float32 (every loader's).
   std::vector<Window> windows_of(const std::vector<WindowRef>& refs) const;
   // How skeleton `skeleton` (index into skeletons()) is mirrored, estimated
   // from its train clips (mirror.h). Throws funphase::Error naming the
