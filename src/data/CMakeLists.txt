@@ -1,5 +1,5 @@
 funphase_add_module(data
-  SOURCES clip.cpp clip_bytes.cpp bvh_edit.cpp loaders.cpp resample.cpp sides.cpp canonical.cpp mirror.cpp split.cpp dataset.cpp
+  SOURCES clip.cpp clip_bytes.cpp bvh_edit.cpp loaders.cpp resample.cpp sides.cpp canonical.cpp mirror.cpp split.cpp dataset.cpp dataset_statistics.cpp
           dataset_meta.cpp batch.cpp cache.cpp sources.cpp synthetic.cpp synthetic_styles.cpp synthetic_dataset.cpp
   DEPENDS funphase_io funphase_motion)
 # fuzz/ compiles clip_bytes.cpp itself (instrumented) and links the rest of
