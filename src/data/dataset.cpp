@@ -185,19 +185,6 @@ WindowRef at_speed(const WindowRef& ref, double speed, int64_t clip_frames, int6
   return out;
 }
 
-namespace {
-
-// `frames` frames of `clip` from `start`, `speed` clip frames apart: the span
-// the window covers, resampled (SLERP, linear root: data/resample.h) so that
-// one of its frames is `speed` of the clip's.
-Clip played_at_speed(const Clip& clip, int64_t start, int64_t frames, double speed) {
-  const double last = static_cast<double>(start) + static_cast<double>(frames - 1) * speed;
-  const int64_t end = std::min<int64_t>(clip.num_frames(), static_cast<int64_t>(std::floor(last)) + 2);
-  return cut(resample(cut(clip, start, end), clip.fps / speed), 0, frames);
-}
-
-}  // namespace
-
 const MirrorMap& MotionDataset::mirror_map(int64_t skeleton) const {
   if (skeleton < 0 || skeleton >= static_cast<int64_t>(mirrors_.size()))
     throw Error("mirror_map: skeleton " + std::to_string(skeleton) + " is not in the dataset");
@@ -238,24 +225,32 @@ void MotionDataset::build_windows(const std::vector<WindowRef>& refs, const std:
   const int64_t frames = options_.window_frames, n = static_cast<int64_t>(members.size());
   const int64_t first_clip = refs[members.front()].clip;
   const motion::Skeleton& skeleton = clips_[first_clip].skeleton;  // the same offsets for every member
-  // Each window's frames in the clip's own frame; played at another speed,
-  // resampled, and their positions from one forward kinematics below.
-  std::vector<torch::Tensor> rotations, roots, positions;
+  // Each window's frames in the clip's own frame; those played at another
+  // speed re-timed together (play_at_speeds), their positions from one
+  // forward kinematics below.
+  std::vector<torch::Tensor> rotations(static_cast<size_t>(n)), roots(static_cast<size_t>(n)),
+      positions(static_cast<size_t>(n));
   std::vector<int64_t> played, mirrored;
+  std::vector<PlayedSpan> spans;
   for (int64_t k = 0; k < n; ++k) {
     const WindowRef& ref = refs[members[k]];
     const Clip& clip = clips_[ref.clip];
     if (ref.mirrored) mirrored.push_back(k);
     if (ref.speed == 1.0) {
-      rotations.push_back(clip.rotations.narrow(0, ref.start, frames));
-      roots.push_back(clip.root_positions.narrow(0, ref.start, frames));
-      positions.push_back(positions_[ref.clip].narrow(0, ref.start, frames));
+      const auto i = static_cast<size_t>(k);
+      rotations[i] = clip.rotations.narrow(0, ref.start, frames);
+      roots[i] = clip.root_positions.narrow(0, ref.start, frames);
+      positions[i] = positions_[ref.clip].narrow(0, ref.start, frames);
     } else {
-      Clip at_speed = played_at_speed(clip, ref.start, frames, ref.speed);
-      rotations.push_back(at_speed.rotations);
-      roots.push_back(at_speed.root_positions);
-      positions.push_back(torch::Tensor());
+      spans.push_back({&clip, ref.start, frames, ref.speed});
       played.push_back(k);
+    }
+  }
+  if (!spans.empty()) {  // re-timed together: one interpolation for the batch
+    const PlayedFrames at_speed = play_at_speeds(spans);
+    for (size_t m = 0; m < played.size(); ++m) {
+      rotations[static_cast<size_t>(played[m])] = at_speed.rotations[static_cast<int64_t>(m)];
+      roots[static_cast<size_t>(played[m])] = at_speed.root_positions[static_cast<int64_t>(m)];
     }
   }
   const torch::Tensor rotation = torch::stack(rotations), root = torch::stack(roots);  // [n,T,J,4], [n,T,3]

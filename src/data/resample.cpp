@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <torch/torch.h>
 
@@ -52,32 +54,96 @@ ResampleGrid resample_grid(int64_t frames, int64_t joints, double from_fps, doub
   return grid;
 }
 
+namespace {
+
+// Rotations by SLERP and the root linearly between frames (q0, r0) and
+// (q1, r1) at weight w ([count], float64, in [0, 1)): q [count, J, 4], r
+// [count, 3], float64; exact copies of q0 where the weight is 0 (slerp's own
+// rounding aside). Float32 out. One function for resample and
+// play_at_speeds, so that both give the same bits.
+std::pair<torch::Tensor, torch::Tensor> blend_frames(const torch::Tensor& q0, const torch::Tensor& q1,
+                                                     const torch::Tensor& r0, const torch::Tensor& r1,
+                                                     const torch::Tensor& w) {
+  const int64_t count = w.size(0);
+  torch::Tensor blended = motion::quat_slerp(q0, q1, w.view({count, 1}).expand({count, q0.size(1)}));
+  torch::Tensor on_frame = (w == 0).view({count, 1, 1});
+  blended = torch::where(on_frame, q0, blended);
+  torch::Tensor root = r0 + (r1 - r0) * w.view({count, 1});
+  return {blended.to(torch::kFloat32).contiguous(), root.to(torch::kFloat32).contiguous()};
+}
+
+void check_span(const PlayedSpan& span, const PlayedSpan& first) {
+  if (span.clip == nullptr) throw Error("play_at_speeds: a span without a clip");
+  const Clip& clip = *span.clip;
+  const std::string who = "clip '" + clip.name + "'";
+  if (span.frames < 1 || span.frames != first.frames)
+    throw Error(who + ": every span needs the same number of frames >= 1, got " + std::to_string(span.frames) +
+                " and " + std::to_string(first.frames));
+  if (clip.num_joints() != first.clip->num_joints())
+    throw Error(who + ": " + std::to_string(clip.num_joints()) + " joints, the first span's clip '" +
+                first.clip->name + "' " + std::to_string(first.clip->num_joints()));
+  if (!std::isfinite(span.speed) || span.speed <= 0.0)
+    throw Error(who + ": speed " + std::to_string(span.speed) + " must be finite and > 0");
+  const double last = static_cast<double>(span.start) + static_cast<double>(span.frames - 1) * span.speed;
+  if (span.start < 0 || last > static_cast<double>(clip.num_frames() - 1) + 1e-9)
+    throw Error(who + ": frames [" + std::to_string(span.start) + ", " + std::to_string(last) +
+                "] are not inside its " + std::to_string(clip.num_frames()) + " frames");
+}
+
+}  // namespace
+
 Clip resample(const Clip& clip, double fps) {
   validate_clip(clip);
   const ResampleGrid grid = resample_grid(clip.num_frames(), clip.num_joints(), clip.fps, fps, "clip '" + clip.name + "'");
-  const int64_t count = grid.size();
-  const auto& lower = grid.lower;
-  const auto& upper = grid.upper;
-  const auto& weight = grid.weight;
-  torch::Tensor lo = torch::tensor(lower, torch::kLong), hi = torch::tensor(upper, torch::kLong);
-  torch::Tensor w = torch::tensor(weight, torch::kFloat64);
-
-  torch::Tensor q = clip.rotations.to(torch::kFloat64);
-  torch::Tensor q0 = q.index_select(0, lo), q1 = q.index_select(0, hi);
-  torch::Tensor blended = motion::quat_slerp(q0, q1, w.view({count, 1}).expand({count, q.size(1)}));
-  // Exact copies where the weight is zero (slerp's own rounding aside).
-  torch::Tensor on_frame = (w == 0).view({count, 1, 1});
-  blended = torch::where(on_frame, q0, blended);
-
-  torch::Tensor r = clip.root_positions.to(torch::kFloat64);
-  torch::Tensor r0 = r.index_select(0, lo), r1 = r.index_select(0, hi);
-  torch::Tensor root = r0 + (r1 - r0) * w.view({count, 1});
-
+  torch::Tensor lo = torch::tensor(grid.lower, torch::kLong), hi = torch::tensor(grid.upper, torch::kLong);
+  torch::Tensor w = torch::tensor(grid.weight, torch::kFloat64);
+  torch::Tensor q = clip.rotations.to(torch::kFloat64), r = clip.root_positions.to(torch::kFloat64);
+  auto [rotations, root] = blend_frames(q.index_select(0, lo), q.index_select(0, hi), r.index_select(0, lo),
+                                        r.index_select(0, hi), w);
   Clip out = clip;
   out.fps = fps;
-  out.rotations = blended.to(torch::kFloat32).contiguous();
-  out.root_positions = root.to(torch::kFloat32).contiguous();
+  out.rotations = rotations;
+  out.root_positions = root;
   return out;
+}
+
+PlayedFrames play_at_speeds(const std::vector<PlayedSpan>& spans) {
+  if (spans.empty()) throw Error("play_at_speeds: no spans");
+  const int64_t n = static_cast<int64_t>(spans.size()), frames = spans.front().frames;
+  // Each span's lower frames then its upper ones, gathered from its clip; the
+  // grid is resample's for the clip cut at the span (the frames from start
+  // to one past the last one needed), so the weights are its to the bit.
+  std::vector<torch::Tensor> rotations, roots;
+  std::vector<double> weights;
+  weights.reserve(static_cast<size_t>(n * frames));
+  for (const PlayedSpan& span : spans) {
+    check_span(span, spans.front());
+    const Clip& clip = *span.clip;
+    const double last = static_cast<double>(span.start) + static_cast<double>(frames - 1) * span.speed;
+    const int64_t end = std::min<int64_t>(clip.num_frames(), static_cast<int64_t>(std::floor(last)) + 2);
+    const ResampleGrid grid = resample_grid(end - span.start, clip.num_joints(), clip.fps, clip.fps / span.speed,
+                                            "clip '" + clip.name + "'");
+    if (grid.size() < frames)
+      throw Error("clip '" + clip.name + "': " + std::to_string(frames) + " frames at speed " +
+                  std::to_string(span.speed) + " from frame " + std::to_string(span.start) + " run past its end");
+    std::vector<int64_t> rows(static_cast<size_t>(2 * frames));
+    for (int64_t k = 0; k < frames; ++k) {
+      rows[static_cast<size_t>(k)] = span.start + grid.lower[static_cast<size_t>(k)];
+      rows[static_cast<size_t>(frames + k)] = span.start + grid.upper[static_cast<size_t>(k)];
+      weights.push_back(grid.weight[static_cast<size_t>(k)]);
+    }
+    const torch::Tensor index = torch::tensor(rows, torch::kLong);
+    rotations.push_back(clip.rotations.index_select(0, index));
+    roots.push_back(clip.root_positions.index_select(0, index));
+  }
+  const int64_t joints = spans.front().clip->num_joints();
+  const torch::Tensor q = torch::stack(rotations).to(torch::kFloat64);  // [n, 2F, J, 4]
+  const torch::Tensor r = torch::stack(roots).to(torch::kFloat64);      // [n, 2F, 3]
+  const auto lower = [&](const torch::Tensor& t) { return t.narrow(1, 0, frames).flatten(0, 1); };
+  const auto upper = [&](const torch::Tensor& t) { return t.narrow(1, frames, frames).flatten(0, 1); };
+  auto [rotation, root] =
+      blend_frames(lower(q), upper(q), lower(r), upper(r), torch::tensor(weights, torch::kFloat64));
+  return {rotation.view({n, frames, joints, 4}), root.view({n, frames, 3})};
 }
 
 Clip cut(const Clip& clip, int64_t first, int64_t last) {

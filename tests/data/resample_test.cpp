@@ -1,10 +1,15 @@
 #include "funphase/data/resample.h"
 
+#include <algorithm>
+#include <cmath>
+#include <random>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "data/data_test_util.h"
+#include "support/test_paths.h"
 #include "funphase/core/error.h"
 #include "funphase/motion/rotation.h"
 
@@ -99,6 +104,77 @@ TEST(Resample, SlerpTakesTheShortWay) {
   torch::Tensor mid = fine.rotations[1][1].to(torch::kFloat64);
   double angle = 2 * std::atan2(std::abs(mid[1].item<double>()), std::abs(mid[0].item<double>()));
   EXPECT_NEAR(angle, 2 * a, 1e-5);
+}
+
+namespace {
+
+// What play_at_speeds promises each span: the clip cut at the span, resampled
+// to clip.fps / speed, its first `frames` frames.
+data::Clip played_alone(const data::PlayedSpan& span) {
+  const data::Clip& clip = *span.clip;
+  const double last = static_cast<double>(span.start) + static_cast<double>(span.frames - 1) * span.speed;
+  const int64_t end = std::min<int64_t>(clip.num_frames(), static_cast<int64_t>(std::floor(last)) + 2);
+  return data::cut(data::resample(data::cut(clip, span.start, end), clip.fps / span.speed), 0, span.frames);
+}
+
+// A clip of random unit quaternions, so that SLERP takes its spherical
+// branch, and the shorter way round, between most frames.
+data::Clip tumbling_clip(const std::string& name, int64_t frames, int64_t joints, double fps) {
+  data::Clip clip = walking_clip(name, frames, joints, 0.4, 2.0, fps);
+  torch::manual_seed(3);
+  torch::Tensor q = torch::randn({frames, joints, 4}, torch::kFloat64);
+  clip.rotations = (q / q.norm(2, -1, true)).to(torch::kFloat32);
+  return clip;
+}
+
+}  // namespace
+
+TEST(PlayAtSpeeds, EverySpanIsItsClipResampledAloneToTheBit) {
+  const data::Clip walk = walking_clip("walk", 40, 5, 0.7, 3.0, 30.0);
+  const data::Clip tumble = tumbling_clip("tumble", 50, 5, 60.0);
+  const int64_t frames = 12;
+  std::vector<data::PlayedSpan> spans = {
+      {&walk, 0, frames, 1.0},                          // on the frames: copies
+      {&walk, 5, frames, 0.7},  {&tumble, 3, frames, 1.3},
+      {&tumble, 50 - 1 - 22, frames, 2.0},              // its last frame is the clip's last
+      {&walk, 40 - 1 - 33, frames, 3.0},                // the same for the other clip
+  };
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> speed(0.5, 1.5);
+  for (int i = 0; i < 24; ++i) {
+    const data::Clip* clip = i % 2 ? &walk : &tumble;
+    const double s = speed(rng);
+    const auto latest = static_cast<int64_t>(std::floor(clip->num_frames() - 1 - (frames - 1) * s));
+    spans.push_back({clip, std::uniform_int_distribution<int64_t>(0, latest)(rng), frames, s});
+  }
+  const data::PlayedFrames together = data::play_at_speeds(spans);
+  ASSERT_EQ(together.rotations.sizes(), (std::vector<int64_t>{static_cast<int64_t>(spans.size()), frames, 5, 4}));
+  ASSERT_EQ(together.root_positions.sizes(), (std::vector<int64_t>{static_cast<int64_t>(spans.size()), frames, 3}));
+  EXPECT_EQ(together.rotations.scalar_type(), torch::kFloat32);
+  for (size_t i = 0; i < spans.size(); ++i) {
+    SCOPED_TRACE("span " + std::to_string(i));
+    const data::Clip alone = played_alone(spans[i]);
+    EXPECT_TRUE(torch::equal(together.rotations[static_cast<int64_t>(i)], alone.rotations));
+    EXPECT_TRUE(torch::equal(together.root_positions[static_cast<int64_t>(i)], alone.root_positions));
+  }
+  // Speed 1 from frame 0: the clip's own frames.
+  EXPECT_TRUE(torch::equal(together.rotations[0], walk.rotations.narrow(0, 0, frames)));
+}
+
+TEST(PlayAtSpeeds, RejectsSpansOutsideTheirClipOrOfUnequalShape) {
+  const data::Clip walk = walking_clip("walk", 40, 5, 0.7, 3.0);
+  const data::Clip other = walking_clip("other", 40, 4, 0.7, 3.0);
+  const auto message = [](std::vector<data::PlayedSpan> spans) {
+    return error_message([&] { data::play_at_speeds(spans); });
+  };
+  // 12 frames 3.5 apart from frame 1 end at 39.5, past frame 39.
+  EXPECT_NE(message({{&walk, 1, 12, 3.5}}).find("clip 'walk': frames [1, 39.5"), std::string::npos);
+  EXPECT_NE(message({{&walk, -1, 12, 1.0}}).find("clip 'walk'"), std::string::npos);
+  EXPECT_NE(message({{&walk, 0, 12, 0.0}}).find("speed"), std::string::npos);
+  EXPECT_NE(message({{&walk, 0, 12, 1.0}, {&walk, 0, 11, 1.0}}).find("same number of frames"), std::string::npos);
+  EXPECT_NE(message({{&walk, 0, 12, 1.0}, {&other, 0, 12, 1.0}}).find("clip 'other': 4 joints"), std::string::npos);
+  EXPECT_NE(message({}).find("no spans"), std::string::npos);
+  EXPECT_NE(message({{nullptr, 0, 12, 1.0}}).find("without a clip"), std::string::npos);
 }
 
 TEST(Cut, KeepsHalfOpenRange) {

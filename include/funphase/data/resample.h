@@ -45,6 +45,30 @@ ResampleGrid resample_grid(int64_t frames, int64_t joints, double from_fps, doub
 // frames × joints.
 Clip resample(const Clip& clip, double fps);
 
+// A stretch of a clip played at another speed: `frames` (>= 1) frames from
+// clip frame `start`, `speed` (> 0) clip frames apart, the last of them at
+// start + (frames - 1) * speed <= the clip's last frame (within 1e-9). The clip
+// is borrowed and must outlive the call.
+struct PlayedSpan {
+  const Clip* clip = nullptr;
+  int64_t start = 0;
+  int64_t frames = 0;
+  double speed = 1.0;
+};
+
+// Every span's frames, to the bit what resample (SLERP, linear root) gives for
+// the clip cut at the span and resampled to clip.fps / speed, first `frames`
+// of it: rotations [n, frames, J, 4], root_positions [n, frames, 3], float32.
+// Computed together, one interpolation for all n spans, since a training
+// batch re-times most of its windows (speed augmentation). The spans share
+// one joint count J and one `frames`; their clips passed validate_clip (this
+// does not check their values again). Throws funphase::Error naming the clip
+// for a span outside it, and for spans of unequal shapes.
+struct PlayedFrames {
+  torch::Tensor rotations, root_positions;
+};
+PlayedFrames play_at_speeds(const std::vector<PlayedSpan>& spans);
+
 // Frames [first, last) of the clip (last exclusive), 0 <= first < last <= T.
 // Throws funphase::Error naming the clip and the range otherwise.
 Clip cut(const Clip& clip, int64_t first, int64_t last);
