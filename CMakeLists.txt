@@ -9,6 +9,10 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(FUNPHASE_BUILD_TESTS "Build the GoogleTest suite" ON)
+# The phase known answers (label known-answer) train models for minutes: a
+# tree whose ctest leaves them out (CI's 2.x tree, scripts/ci-torch2.sh) need
+# not compile them either.
+option(FUNPHASE_KNOWN_ANSWER_TESTS "Build the phase known-answer tests (with FUNPHASE_BUILD_TESTS)" ON)
 option(FUNPHASE_BUILD_BENCH "Define the Google Benchmark targets (built by make bench, not by default)" ON)
 # The project's own code builds without a warning (-Wall -Wextra); keep it so.
 # Turn off for a compiler newer than the one the tree is checked with.

@@ -44,8 +44,10 @@ prepare
 start=$(date +%s)
 # Without the phase known answers (label known-answer), which train models
 # for minutes: the 1.13 tree has just run them on the same code, and
-# `make test-torch2` still runs them against the wheel.
-TORCH_SPEC="$spec" CTEST_FLAGS="-LE known-answer" "$here/scripts/test-torch2.sh" "$build"
+# `make test-torch2` still runs them against the wheel. Nor are they
+# compiled (FUNPHASE_KNOWN_ANSWER_TESTS=OFF): a configured tree keeps its cache.
+TORCH_SPEC="$spec" CTEST_FLAGS="-LE known-answer" CMAKE_FLAGS="-DFUNPHASE_KNOWN_ANSWER_TESTS=OFF ${CMAKE_FLAGS:-}" \
+  "$here/scripts/test-torch2.sh" "$build"
 echo "ci-torch2: LibTorch 2.x tree built and tested in $(( $(date +%s) - start )) s"
 # Weights across the two trees, both ways (the 1.13 tree: $2, default build).
 status=0

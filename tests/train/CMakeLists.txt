@@ -4,15 +4,17 @@ funphase_add_test(train_test
 funphase_add_test(deepphase_train_test
   SOURCES deepphase_run_test.cpp
   DEPENDS funphase_train)
-# The phase known answer trains a PAE for 500 steps (about 30 s on one core).
-funphase_add_test(deepphase_phase_test
-  SOURCES deepphase_phase_test.cpp
-  DEPENDS funphase_train
-  LABELS slow known-answer
-  COST 30)
-# FunPhase's own: a tiny equivariant model for 1,200 steps (about 150 s on one core).
-funphase_add_test(funphase_phase_test
-  SOURCES funphase_phase_test.cpp
-  DEPENDS funphase_train
-  LABELS slow known-answer
-  COST 150)
+if(FUNPHASE_KNOWN_ANSWER_TESTS)
+  # The phase known answer trains a PAE for 500 steps (about 30 s on one core).
+  funphase_add_test(deepphase_phase_test
+    SOURCES deepphase_phase_test.cpp
+    DEPENDS funphase_train
+    LABELS slow known-answer
+    COST 30)
+  # FunPhase's own: a tiny equivariant model for 1,200 steps (about 150 s on one core).
+  funphase_add_test(funphase_phase_test
+    SOURCES funphase_phase_test.cpp
+    DEPENDS funphase_train
+    LABELS slow known-answer
+    COST 150)
+endif()
