@@ -44,8 +44,9 @@ prepare
 start=$(date +%s)
 # Without the phase known answers (label known-answer), which train models
 # for minutes: the 1.13 tree has just run them on the same code, and
-# `make test-torch2` still runs them against the wheel. Nor are they
-# compiled (FUNPHASE_KNOWN_ANSWER_TESTS=OFF): a configured tree keeps its cache.
+# `make test-torch2` still runs them against the wheel (it configures the
+# folder with them ON again). Nor are they compiled here
+# (FUNPHASE_KNOWN_ANSWER_TESTS=OFF, applied to a new or an existing folder).
 TORCH_SPEC="$spec" CTEST_FLAGS="-LE known-answer" CMAKE_FLAGS="-DFUNPHASE_KNOWN_ANSWER_TESTS=OFF ${CMAKE_FLAGS:-}" \
   "$here/scripts/test-torch2.sh" "$build"
 echo "ci-torch2: LibTorch 2.x tree built and tested in $(( $(date +%s) - start )) s"

@@ -28,8 +28,15 @@ wheel=$("$build/venv/bin/python" -c "import os, torch; print(os.path.dirname(tor
 echo "test-torch2: LibTorch $("$build/venv/bin/python" -c "import torch; print(torch.__version__)") at $wheel"
 generator=Ninja
 command -v ninja >/dev/null 2>&1 || generator="Unix Makefiles"
-[ -f "$build/CMakeCache.txt" ] || cmake -S "$here" -B "$build" -G "$generator" -DCMAKE_BUILD_TYPE=Release \
-  -DFUNPHASE_TORCH_WHEEL="$wheel" -DFUNPHASE_PEER_PYTHON="$build/venv/bin/python" ${CMAKE_FLAGS:-}
+# CMAKE_FLAGS: more CMake options, for a new folder and an existing one alike
+# (so that CI's -DFUNPHASE_KNOWN_ANSWER_TESTS=OFF and make test-torch2's ON
+# each get what they ask for in one shared folder).
+if [ -f "$build/CMakeCache.txt" ]; then
+  [ -z "${CMAKE_FLAGS:-}" ] || cmake "$build" ${CMAKE_FLAGS}
+else
+  cmake -S "$here" -B "$build" -G "$generator" -DCMAKE_BUILD_TYPE=Release \
+    -DFUNPHASE_TORCH_WHEEL="$wheel" -DFUNPHASE_PEER_PYTHON="$build/venv/bin/python" ${CMAKE_FLAGS:-}
+fi
 cmake --build "$build" -j"${JOBS:-$(nproc)}"
 # CTEST_FLAGS: more ctest arguments (CI passes "-LE known-answer", docs/building.md).
 cd "$build" && ctest --output-on-failure -j"${JOBS:-$(nproc)}" ${CTEST_FLAGS:-}

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -72,22 +74,32 @@ std::pair<torch::Tensor, torch::Tensor> blend_frames(const torch::Tensor& q0, co
   return {blended.to(torch::kFloat32).contiguous(), root.to(torch::kFloat32).contiguous()};
 }
 
-void check_span(const PlayedSpan& span, const PlayedSpan& first) {
-  if (span.clip == nullptr) throw Error("play_at_speeds: a span without a clip");
+// A number as the error messages print it: enough digits that a span just
+// outside its clip does not read as inside.
+std::string exact(double x) {
+  std::ostringstream out;
+  out << std::setprecision(12) << x;
+  return out.str();
+}
+
+void check_span(const PlayedSpan& span, size_t index, const PlayedSpan& first) {
+  const std::string who = "play_at_speeds: span " + std::to_string(index);
+  if (span.clip == nullptr) throw Error(who + " has no clip");
   const Clip& clip = *span.clip;
-  const std::string who = "clip '" + clip.name + "'";
-  if (span.frames < 1 || span.frames != first.frames)
-    throw Error(who + ": every span needs the same number of frames >= 1, got " + std::to_string(span.frames) +
-                " and " + std::to_string(first.frames));
+  const std::string of = who + " of clip '" + clip.name + "'";
+  if (span.frames < 1) throw Error(of + ": " + std::to_string(span.frames) + " frames (>= 1 expected)");
+  if (span.frames != first.frames)
+    throw Error(of + ": " + std::to_string(span.frames) + " frames, span 0 " + std::to_string(first.frames) +
+                " (every span needs the same number of frames)");
   if (clip.num_joints() != first.clip->num_joints())
-    throw Error(who + ": " + std::to_string(clip.num_joints()) + " joints, the first span's clip '" +
-                first.clip->name + "' " + std::to_string(first.clip->num_joints()));
+    throw Error(of + ": " + std::to_string(clip.num_joints()) + " joints, span 0's clip '" + first.clip->name +
+                "' " + std::to_string(first.clip->num_joints()));
   if (!std::isfinite(span.speed) || span.speed <= 0.0)
-    throw Error(who + ": speed " + std::to_string(span.speed) + " must be finite and > 0");
+    throw Error(of + ": speed " + exact(span.speed) + " must be finite and > 0");
   const double last = static_cast<double>(span.start) + static_cast<double>(span.frames - 1) * span.speed;
   if (span.start < 0 || last > static_cast<double>(clip.num_frames() - 1) + 1e-9)
-    throw Error(who + ": frames [" + std::to_string(span.start) + ", " + std::to_string(last) +
-                "] are not inside its " + std::to_string(clip.num_frames()) + " frames");
+    throw Error(of + ": frames [" + std::to_string(span.start) + ", " + exact(last) + "] are not inside its " +
+                std::to_string(clip.num_frames()) + " frames");
 }
 
 }  // namespace
@@ -116,16 +128,18 @@ PlayedFrames play_at_speeds(const std::vector<PlayedSpan>& spans) {
   std::vector<torch::Tensor> rotations, roots;
   std::vector<double> weights;
   weights.reserve(static_cast<size_t>(n * frames));
-  for (const PlayedSpan& span : spans) {
-    check_span(span, spans.front());
+  for (size_t i = 0; i < spans.size(); ++i) {
+    const PlayedSpan& span = spans[i];
+    check_span(span, i, spans.front());
     const Clip& clip = *span.clip;
     const double last = static_cast<double>(span.start) + static_cast<double>(frames - 1) * span.speed;
     const int64_t end = std::min<int64_t>(clip.num_frames(), static_cast<int64_t>(std::floor(last)) + 2);
     const ResampleGrid grid = resample_grid(end - span.start, clip.num_joints(), clip.fps, clip.fps / span.speed,
-                                            "clip '" + clip.name + "'");
-    if (grid.size() < frames)
-      throw Error("clip '" + clip.name + "': " + std::to_string(frames) + " frames at speed " +
-                  std::to_string(span.speed) + " from frame " + std::to_string(span.start) + " run past its end");
+                                            "play_at_speeds: span " + std::to_string(i) + " of clip '" + clip.name + "'");
+    if (grid.size() < frames)  // within check_span's 1e-9 clip frames but not the grid's 1e-9 result frames
+      throw Error("play_at_speeds: span " + std::to_string(i) + " of clip '" + clip.name + "': " +
+                  std::to_string(frames) + " frames at speed " + exact(span.speed) + " from frame " +
+                  std::to_string(span.start) + " run past its end");
     std::vector<int64_t> rows(static_cast<size_t>(2 * frames));
     for (int64_t k = 0; k < frames; ++k) {
       rows[static_cast<size_t>(k)] = span.start + grid.lower[static_cast<size_t>(k)];

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -109,7 +110,9 @@ TEST(Resample, SlerpTakesTheShortWay) {
 namespace {
 
 // What play_at_speeds promises each span: the clip cut at the span, resampled
-// to clip.fps / speed, its first `frames` frames.
+// to clip.fps / speed, its first `frames` frames; the path the dataset took
+// for each re-timed window before play_at_speeds (resample's operations,
+// shared with play_at_speeds since, are the same as then).
 data::Clip played_alone(const data::PlayedSpan& span) {
   const data::Clip& clip = *span.clip;
   const double last = static_cast<double>(span.start) + static_cast<double>(span.frames - 1) * span.speed;
@@ -138,6 +141,9 @@ TEST(PlayAtSpeeds, EverySpanIsItsClipResampledAloneToTheBit) {
       {&walk, 5, frames, 0.7},  {&tumble, 3, frames, 1.3},
       {&tumble, 50 - 1 - 22, frames, 2.0},              // its last frame is the clip's last
       {&walk, 40 - 1 - 33, frames, 3.0},                // the same for the other clip
+      // What at_speed gives a clip barely long enough: (T - 1) / (F - 1), whose
+      // last frame lands on the clip's last only by the grid's snapping.
+      {&tumble, 0, frames, 49.0 / 11}, {&walk, 0, frames, 39.0 / 11},
   };
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> speed(0.5, 1.5);
@@ -159,6 +165,11 @@ TEST(PlayAtSpeeds, EverySpanIsItsClipResampledAloneToTheBit) {
   }
   // Speed 1 from frame 0: the clip's own frames.
   EXPECT_TRUE(torch::equal(together.rotations[0], walk.rotations.narrow(0, 0, frames)));
+  // One frame a span: its start frame, whatever the speed.
+  const data::PlayedFrames single = data::play_at_speeds({{&walk, 7, 1, 0.8}, {&tumble, 49, 1, 1.3}});
+  EXPECT_TRUE(torch::equal(single.rotations[0][0], walk.rotations[7]));
+  EXPECT_TRUE(torch::equal(single.rotations[1][0], tumble.rotations[49]));
+  EXPECT_TRUE(torch::equal(single.root_positions[1][0], tumble.root_positions[49]));
 }
 
 TEST(PlayAtSpeeds, RejectsSpansOutsideTheirClipOrOfUnequalShape) {
@@ -167,14 +178,25 @@ TEST(PlayAtSpeeds, RejectsSpansOutsideTheirClipOrOfUnequalShape) {
   const auto message = [](std::vector<data::PlayedSpan> spans) {
     return error_message([&] { data::play_at_speeds(spans); });
   };
+  const auto says = [&](std::vector<data::PlayedSpan> spans, const std::string& text) {
+    const std::string m = message(spans);
+    EXPECT_NE(m.find(text), std::string::npos) << m;
+  };
   // 12 frames 3.5 apart from frame 1 end at 39.5, past frame 39.
-  EXPECT_NE(message({{&walk, 1, 12, 3.5}}).find("clip 'walk': frames [1, 39.5"), std::string::npos);
-  EXPECT_NE(message({{&walk, -1, 12, 1.0}}).find("clip 'walk'"), std::string::npos);
-  EXPECT_NE(message({{&walk, 0, 12, 0.0}}).find("speed"), std::string::npos);
-  EXPECT_NE(message({{&walk, 0, 12, 1.0}, {&walk, 0, 11, 1.0}}).find("same number of frames"), std::string::npos);
-  EXPECT_NE(message({{&walk, 0, 12, 1.0}, {&other, 0, 12, 1.0}}).find("clip 'other': 4 joints"), std::string::npos);
-  EXPECT_NE(message({}).find("no spans"), std::string::npos);
-  EXPECT_NE(message({{nullptr, 0, 12, 1.0}}).find("without a clip"), std::string::npos);
+  says({{&walk, 1, 12, 3.5}}, "span 0 of clip 'walk': frames [1, 39.5] are not inside its 40 frames");
+  // Just past the end, by more than the tolerance: the digits show it.
+  says({{&walk, 0, 12, 39.0 / 11 + 1e-8}}, "frames [0, 39.00000011]");
+  says({{&walk, 0, 12, 1.0}, {&walk, -1, 12, 1.0}}, "span 1 of clip 'walk': frames [-1");
+  says({{&walk, 0, 12, 0.0}}, "speed 0 must be finite and > 0");
+  says({{&walk, 0, 12, std::nan("")}}, "must be finite and > 0");
+  says({{&walk, 0, 12, std::numeric_limits<double>::infinity()}}, "must be finite and > 0");
+  says({{&walk, 0, 0, 1.0}}, "span 0 of clip 'walk': 0 frames (>= 1 expected)");
+  says({{&walk, 0, 12, 1.0}, {&walk, 0, 11, 1.0}}, "span 1 of clip 'walk': 11 frames, span 0 12");
+  says({{&walk, 0, 12, 1.0}, {&other, 0, 12, 1.0}}, "span 1 of clip 'other': 4 joints, span 0's clip 'walk' 5");
+  says({}, "no spans");
+  says({{nullptr, 0, 12, 1.0}}, "span 0 has no clip");
+  // A speed so low that the result would pass resample_grid's frame limit.
+  says({{&walk, 0, 2, 1e-7}}, "over the limit");
 }
 
 TEST(Cut, KeepsHalfOpenRange) {

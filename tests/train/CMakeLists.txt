@@ -17,4 +17,6 @@ if(FUNPHASE_KNOWN_ANSWER_TESTS)
     DEPENDS funphase_train
     LABELS slow known-answer
     COST 150)
+else()
+  message(STATUS "funphase: the phase known-answer tests are not built (FUNPHASE_KNOWN_ANSWER_TESTS=OFF)")
 endif()

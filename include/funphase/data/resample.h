@@ -46,9 +46,10 @@ ResampleGrid resample_grid(int64_t frames, int64_t joints, double from_fps, doub
 Clip resample(const Clip& clip, double fps);
 
 // A stretch of a clip played at another speed: `frames` (>= 1) frames from
-// clip frame `start`, `speed` (> 0) clip frames apart, the last of them at
-// start + (frames - 1) * speed <= the clip's last frame (within 1e-9). The clip
-// is borrowed and must outlive the call.
+// clip frame `start` (>= 0), `speed` (finite, > 0) clip frames apart, the last
+// of them at start + (frames - 1) * speed <= the clip's last frame (within
+// 1e-9 result frames, resample_grid's tolerance). The clip is borrowed and
+// must outlive the call.
 struct PlayedSpan {
   const Clip* clip = nullptr;
   int64_t start = 0;
@@ -58,12 +59,15 @@ struct PlayedSpan {
 
 // Every span's frames, to the bit what resample (SLERP, linear root) gives for
 // the clip cut at the span and resampled to clip.fps / speed, first `frames`
-// of it: rotations [n, frames, J, 4], root_positions [n, frames, 3], float32.
-// Computed together, one interpolation for all n spans, since a training
-// batch re-times most of its windows (speed augmentation). The spans share
-// one joint count J and one `frames`; their clips passed validate_clip (this
-// does not check their values again). Throws funphase::Error naming the clip
-// for a span outside it, and for spans of unequal shapes.
+// of it: rotations [n, frames, J, 4], root_positions [n, frames, 3], float32,
+// row i for spans[i], in new memory (no view of a clip). Computed together,
+// one interpolation for all n spans, since a training batch re-times most of
+// its windows (speed augmentation). The spans share one joint count J and one
+// `frames`; their clips passed validate_clip (this does not check their values
+// again). Throws funphase::Error, naming the span's index and clip, for no
+// spans, a span without a clip, frames < 1 or unlike the first span's, a
+// joint count unlike the first clip's, a speed that is not finite and > 0, a
+// span outside its clip, and a result over resample_grid's limits.
 struct PlayedFrames {
   torch::Tensor rotations, root_positions;
 };
