@@ -130,8 +130,11 @@ class Reporter {
       bar_->finish();
       return;
     }
+    // "val -" until the run's first validation (NaN before one).
+    char val[32] = "-";
+    if (std::isfinite(r.last_val_loss)) std::snprintf(val, sizeof val, "%.4f", r.last_val_loss);
     char extra[128];
-    std::snprintf(extra, sizeof extra, "loss %.4f val %.4f lr %.2e", r.loss, r.last_val_loss, r.lr);
+    std::snprintf(extra, sizeof extra, "loss %.4f val %s lr %.2e", r.loss, val, r.lr);
     bar_->update(r.step, extra);
   }
 
