@@ -20,12 +20,19 @@ if [ ! -x "$build/venv/bin/python" ]; then
   echo "test-torch2: creating $build/venv with $("$python" --version 2>&1)"
   "$python" -m venv "$build/venv"
 fi
-if ! "$build/venv/bin/python" -c "import torch" >/dev/null 2>&1; then
+# One import of torch (seconds: it loads the wheel's 1 GB of libraries) says
+# whether the venv has a working torch, its version and its folder.
+torch_info() {
+  "$build/venv/bin/python" -c "import os, torch; print(torch.__version__, os.path.dirname(torch.__file__))"
+}
+if ! info=$(torch_info 2>/dev/null); then
   echo "test-torch2: pip install $spec (the CUDA wheel and its runtime libraries, a few GB)"
   "$build/venv/bin/pip" install -q "$spec" numpy
+  info=$(torch_info)
 fi
-wheel=$("$build/venv/bin/python" -c "import os, torch; print(os.path.dirname(torch.__file__))")
-echo "test-torch2: LibTorch $("$build/venv/bin/python" -c "import torch; print(torch.__version__)") at $wheel"
+version=${info%% *}
+wheel=${info#* }
+echo "test-torch2: LibTorch $version at $wheel"
 generator=Ninja
 command -v ninja >/dev/null 2>&1 || generator="Unix Makefiles"
 # CMAKE_FLAGS: more CMake options, for a new folder and an existing one alike
