@@ -44,7 +44,7 @@ test-base: setup
 # under the build folder), in a second tree: docs/building.md.
 TORCH2_BUILD ?= build-torch2
 test-torch2:
-	JOBS=$(JOBS) CMAKE_FLAGS="-DFUNPHASE_KNOWN_ANSWER_TESTS=ON $(CMAKE_FLAGS)" scripts/test-torch2.sh $(TORCH2_BUILD)
+	JOBS=$(JOBS) scripts/test-torch2.sh $(TORCH2_BUILD)
 
 # The benchmarks are not in the default build (so not in test or demo):
 # scripts/bench.sh builds them in the same build folder, then runs them.

@@ -44,11 +44,9 @@ prepare
 start=$(date +%s)
 # Without the phase known answers (label known-answer), which train models
 # for minutes: the 1.13 tree has just run them on the same code, and
-# `make test-torch2` still runs them against the wheel (it configures the
-# folder with them ON again). Nor are they compiled here
-# (FUNPHASE_KNOWN_ANSWER_TESTS=OFF, applied to a new or an existing folder).
-TORCH_SPEC="$spec" CTEST_FLAGS="-LE known-answer" CMAKE_FLAGS="-DFUNPHASE_KNOWN_ANSWER_TESTS=OFF ${CMAKE_FLAGS:-}" \
-  "$here/scripts/test-torch2.sh" "$build"
+# `make test-torch2` still runs them against the wheel (it turns them on
+# again in the same folder). Nor are they compiled here (KNOWN_ANSWERS=OFF).
+TORCH_SPEC="$spec" CTEST_FLAGS="-LE known-answer" KNOWN_ANSWERS=OFF "$here/scripts/test-torch2.sh" "$build"
 echo "ci-torch2: LibTorch 2.x tree built and tested in $(( $(date +%s) - start )) s"
 # Weights across the two trees, both ways (the 1.13 tree: $2, default build).
 status=0

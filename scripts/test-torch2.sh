@@ -5,7 +5,8 @@
 # system-wide), the tree is configured with FUNPHASE_TORCH_WHEEL pointing at
 # the wheel's torch package (cmake/torch_wheel.cmake), and the whole suite
 # runs on the CPU. TORCH_SPEC picks another wheel ("torch==2.9.1") for a new
-# build folder (an existing one keeps its wheel and configuration); PYTHON
+# build folder (an existing one keeps its wheel and configuration, but for
+# KNOWN_ANSWERS below); PYTHON
 # the interpreter that makes the venv (python3 on PATH; Debian's needs
 # python3-venv). The Python peer tests (label peer) use the venv's torch.
 set -euo pipefail
@@ -35,14 +36,18 @@ wheel=${info#* }
 echo "test-torch2: LibTorch $version at $wheel"
 generator=Ninja
 command -v ninja >/dev/null 2>&1 || generator="Unix Makefiles"
-# CMAKE_FLAGS: more CMake options, for a new folder and an existing one alike
-# (so that CI's -DFUNPHASE_KNOWN_ANSWER_TESTS=OFF and make test-torch2's ON
-# each get what they ask for in one shared folder).
+# KNOWN_ANSWERS=OFF leaves the phase known-answer tests out (CI's run,
+# scripts/ci-torch2.sh); the default builds them. It is applied to an
+# existing folder too, so that one build-torch2/ serves both; CMAKE_FLAGS
+# only at first configure.
+known_answers=${KNOWN_ANSWERS:-ON}
 if [ -f "$build/CMakeCache.txt" ]; then
-  [ -z "${CMAKE_FLAGS:-}" ] || cmake "$build" ${CMAKE_FLAGS}
+  grep -q "^FUNPHASE_KNOWN_ANSWER_TESTS:BOOL=$known_answers\$" "$build/CMakeCache.txt" ||
+    cmake "$build" -DFUNPHASE_KNOWN_ANSWER_TESTS="$known_answers"
 else
   cmake -S "$here" -B "$build" -G "$generator" -DCMAKE_BUILD_TYPE=Release \
-    -DFUNPHASE_TORCH_WHEEL="$wheel" -DFUNPHASE_PEER_PYTHON="$build/venv/bin/python" ${CMAKE_FLAGS:-}
+    -DFUNPHASE_TORCH_WHEEL="$wheel" -DFUNPHASE_PEER_PYTHON="$build/venv/bin/python" \
+    -DFUNPHASE_KNOWN_ANSWER_TESTS="$known_answers" ${CMAKE_FLAGS:-}
 fi
 cmake --build "$build" -j"${JOBS:-$(nproc)}"
 # CTEST_FLAGS: more ctest arguments (CI passes "-LE known-answer", docs/building.md).

@@ -125,12 +125,12 @@ PlayedFrames play_at_speeds(const std::vector<PlayedSpan>& spans) {
   // Each span's lower frames then its upper ones, gathered from its clip; the
   // grid is resample's for the clip cut at the span (the frames from start
   // to one past the last one needed), so the weights are its to the bit.
+  for (size_t i = 0; i < spans.size(); ++i) check_span(spans[i], i, spans.front());
   std::vector<torch::Tensor> rotations, roots;
   std::vector<double> weights;
   weights.reserve(static_cast<size_t>(n * frames));
   for (size_t i = 0; i < spans.size(); ++i) {
     const PlayedSpan& span = spans[i];
-    check_span(span, i, spans.front());
     const Clip& clip = *span.clip;
     const double last = static_cast<double>(span.start) + static_cast<double>(frames - 1) * span.speed;
     const int64_t end = std::min<int64_t>(clip.num_frames(), static_cast<int64_t>(std::floor(last)) + 2);

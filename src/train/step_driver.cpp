@@ -130,9 +130,10 @@ class Reporter {
       bar_->finish();
       return;
     }
-    // "val -" until the run's first validation (NaN before one).
+    // "val -" until the run's first validation; after one its value, even
+    // a non-finite one.
     char val[32] = "-";
-    if (std::isfinite(r.last_val_loss)) std::snprintf(val, sizeof val, "%.4f", r.last_val_loss);
+    if (r.validated) std::snprintf(val, sizeof val, "%.4f", r.last_val_loss);
     char extra[128];
     std::snprintf(extra, sizeof extra, "loss %.4f val %s lr %.2e", r.loss, val, r.lr);
     bar_->update(r.step, extra);
@@ -263,6 +264,7 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
   if (!o.log.empty() && writer) log.open(o.log, std::ios::app);
   Reporter report(o, first_step);
   double last_val = std::nan("");
+  bool validated = false;
   model.train();
   for (int64_t step = first_step; step < o.steps; ++step) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -297,7 +299,10 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
     if (val_now) {
       json val = hooks.validate(done);
       model.train();
-      if (val.contains("val_loss") && val["val_loss"].is_number()) last_val = val["val_loss"].get<double>();
+      if (val.contains("val_loss") && val["val_loss"].is_number()) {
+        last_val = val["val_loss"].get<double>();
+        validated = true;
+      }
       line.update(val);
     }
     if (log.is_open() && !line.is_null()) {
@@ -305,9 +310,9 @@ DriverResult run_steps(const DriverOptions& o, const DriverHooks& hooks, torch::
       log.flush();
     }
     checkpoint_if_due(o, model, optimizer, log.is_open(), done);
-    report({step, first_step, o.steps, loss, lr, last_val, false});
+    report({step, first_step, o.steps, loss, lr, last_val, false, validated});
   }
-  report({o.steps - 1, first_step, o.steps, result.last_loss, 0, last_val, true});
+  report({o.steps - 1, first_step, o.steps, result.last_loss, 0, last_val, true, validated});
   const auto& recent = tally.recent;
   if (!recent.empty()) result.recent_loss = std::accumulate(recent.begin(), recent.end(), 0.0) / recent.size();
   return result;

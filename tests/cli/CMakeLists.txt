@@ -69,15 +69,15 @@ cli_test(train_dropout_resume 1 "a resumed run keeps the dropout it was started 
 cli_test(train_prefetch_deepphase 0 "trained 3 steps.*every step's batch after the first is built on a second thread" REQUIRES cli_clean
   COMMAND train --model deepphase --config deepphase_tiny --data synthetic --out ${OUT}/run_prefetch --fps 30
           --window 30 --stride 10 --steps 3 --batch-size 4 --val-every 3 --checkpoint-every 3 --prefetch on)
-# --prefetch auto (the default) from the CPUs this process may use: pinned to
-# one, every step builds its batch itself, and says why (train::prefetch_pays
-# has the rule's known answers in train_test).
-find_program(TASKSET taskset)
 # The progress line before the run's first validation: "val -", not "val nan".
 cli_test(train_progress_before_validation 0 "train step 1/3 loss [0-9.]+ val - lr"
   REQUIRES cli_clean REJECT "val nan"
   COMMAND --threads 1 train --config tiny --data synthetic --out ${OUT}/run_progress_val
           --fps 30 --window 30 --stride 10 --steps 3 --batch-size 4 --val-every 3 --checkpoint-every 3)
+# --prefetch auto (the default) from the CPUs this process may use: pinned to
+# one, every step builds its batch itself, and says why (train::prefetch_pays
+# has the rule's known answers in train_test).
+find_program(TASKSET taskset)
 if(TASKSET)
   cli_test(train_prefetch_auto_one_cpu 0 "trained 3 steps.*builds its batch itself \\(--prefetch auto: 1 usable CPU"
     REQUIRES cli_clean REJECT "built on a second thread" LAUNCHER ${TASKSET} -c 0

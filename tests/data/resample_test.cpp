@@ -191,6 +191,10 @@ TEST(PlayAtSpeeds, RejectsSpansOutsideTheirClipOrOfUnequalShape) {
   says({{&walk, 0, 12, std::nan("")}}, "must be finite and > 0");
   says({{&walk, 0, 12, std::numeric_limits<double>::infinity()}}, "must be finite and > 0");
   says({{&walk, 0, 0, 1.0}}, "span 0 of clip 'walk': 0 frames (>= 1 expected)");
+  says({{&walk, 0, -1, 1.0}}, "span 0 of clip 'walk': -1 frames (>= 1 expected)");
+  // Inside the clip by 1e-9 of its frames but not of the result's (speed 0.25):
+  // the grid's own tolerance decides.
+  says({{&walk, 0, 157, 0.25 + 0.9e-9 / 156}}, "from frame 0 run past its end");
   says({{&walk, 0, 12, 1.0}, {&walk, 0, 11, 1.0}}, "span 1 of clip 'walk': 11 frames, span 0 12");
   says({{&walk, 0, 12, 1.0}, {&other, 0, 12, 1.0}}, "span 1 of clip 'other': 4 joints, span 0's clip 'walk' 5");
   says({}, "no spans");

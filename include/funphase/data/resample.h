@@ -48,8 +48,8 @@ Clip resample(const Clip& clip, double fps);
 // A stretch of a clip played at another speed: `frames` (>= 1) frames from
 // clip frame `start` (>= 0), `speed` (finite, > 0) clip frames apart, the last
 // of them at start + (frames - 1) * speed <= the clip's last frame (within
-// 1e-9 result frames, resample_grid's tolerance). The clip is borrowed and
-// must outlive the call.
+// 1e-9 frames, of the clip and of the result: resample_grid's tolerance). The
+// clip is borrowed and must outlive the call.
 struct PlayedSpan {
   const Clip* clip = nullptr;
   int64_t start = 0;

@@ -83,6 +83,7 @@ struct StepReport {
   double lr = 0;                // this step's learning rate
   double last_val_loss = 0;     // latest validation's "val_loss" (NaN before one)
   bool finished = false;        // the last report of the run
+  bool validated = false;       // a validation has run in this invocation (last_val_loss is its)
 };
 
 // Where a run's messages go. Every trainer takes one from its caller (the
