@@ -227,7 +227,7 @@ void MotionDataset::build_windows(const std::vector<WindowRef>& refs, const std:
   const motion::Skeleton& skeleton = clips_[first_clip].skeleton;  // the same offsets for every member
   // Each window's frames in the clip's own frame; those played at another
   // speed re-timed together (play_at_speeds), their positions from one
-  // forward kinematics below.
+  // forward kinematics.
   std::vector<torch::Tensor> rotations(static_cast<size_t>(n)), roots(static_cast<size_t>(n)),
       positions(static_cast<size_t>(n));
   std::vector<int64_t> played, mirrored;
@@ -246,26 +246,23 @@ void MotionDataset::build_windows(const std::vector<WindowRef>& refs, const std:
       played.push_back(k);
     }
   }
-  if (!spans.empty()) {  // re-timed together: one interpolation for the batch
-    const PlayedFrames at_speed = play_at_speeds(spans);
-    for (size_t m = 0; m < played.size(); ++m) {
-      rotations[static_cast<size_t>(played[m])] = at_speed.rotations[static_cast<int64_t>(m)];
-      roots[static_cast<size_t>(played[m])] = at_speed.root_positions[static_cast<int64_t>(m)];
-    }
-  }
-  const torch::Tensor rotation = torch::stack(rotations), root = torch::stack(roots);  // [n,T,J,4], [n,T,3]
-  const int64_t joints = rotation.size(2);
-  // Forward kinematics of every played window's frames at once.
+  const int64_t joints = skeleton.num_joints();
   const auto fk_of = [&](const torch::Tensor& local, const torch::Tensor& root_positions) {
     const int64_t count = local.size(0);
     return motion::forward_kinematics(local.flatten(0, 1), root_positions.flatten(0, 1), skeleton)
         .positions.view({count, frames, joints, 3});
   };
-  if (!played.empty()) {
-    const torch::Tensor which = torch::tensor(played, torch::kInt64);
-    const torch::Tensor fk = fk_of(motion::quat_to_matrix(rotation.index_select(0, which)), root.index_select(0, which));
-    for (size_t m = 0; m < played.size(); ++m) positions[static_cast<size_t>(played[m])] = fk[static_cast<int64_t>(m)];
+  if (!spans.empty()) {  // re-timed together: one interpolation, one forward kinematics
+    const PlayedFrames at_speed = play_at_speeds(spans);
+    const torch::Tensor fk = fk_of(motion::quat_to_matrix(at_speed.rotations), at_speed.root_positions);
+    for (size_t m = 0; m < played.size(); ++m) {
+      const auto k = static_cast<size_t>(played[m]);
+      rotations[k] = at_speed.rotations[static_cast<int64_t>(m)];
+      roots[k] = at_speed.root_positions[static_cast<int64_t>(m)];
+      positions[k] = fk[static_cast<int64_t>(m)];
+    }
   }
+  const torch::Tensor rotation = torch::stack(rotations), root = torch::stack(roots);  // [n,T,J,4], [n,T,3]
   const CanonicalMotion canonical =
       canonicalize_windows(rotation, root, torch::stack(positions), clip_facing_[static_cast<size_t>(first_clip)]);
   torch::Tensor local = motion::quat_to_matrix(canonical.rotations);  // [n,T,J,3,3]

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 
 #include "data/data_test_util.h"
 #include "funphase/core/error.h"
@@ -81,15 +82,33 @@ std::vector<data::Clip> two_bandai_takes_and_a_dog() {
   return clips;
 }
 
-// 1-s windows at 30 fps every `stride` frames, every clip in training.
-data::DatasetOptions all_train_at_30_fps(int64_t stride) {
+// Windows of `frames` every `stride` frames, every clip in training; at
+// `fps` (0: each clip's own).
+data::DatasetOptions all_train(int64_t frames, int64_t stride, double fps = 0) {
   data::DatasetOptions o;
-  o.fps = 30;
-  o.window_frames = 30;
+  o.fps = fps;
+  o.window_frames = frames;
   o.stride = stride;
   o.val_fraction = 0;
   o.test_fraction = 0;
   return o;
+}
+
+// The training windows, window i played at speed_of(i) (1: as recorded) and
+// mirrored where mirrored_of(i, its ref) says.
+std::vector<data::WindowRef> varied_training_refs(const data::MotionDataset& ds,
+                                                  const std::function<double(size_t)>& speed_of,
+                                                  const std::function<bool(size_t, const data::WindowRef&)>& mirrored_of) {
+  std::vector<data::WindowRef> refs;
+  const auto& train = ds.windows(data::Split::Train);
+  for (size_t i = 0; i < train.size(); ++i) {
+    data::WindowRef ref = train[i];
+    const int64_t clip_frames = ds.clips()[static_cast<size_t>(ref.clip)].num_frames();
+    if (speed_of(i) != 1.0) ref = data::at_speed(ref, speed_of(i), clip_frames, ds.options().window_frames);
+    ref.mirrored = mirrored_of(i, ref);
+    refs.push_back(ref);
+  }
+  return refs;
 }
 
 // windows_of(refs) gives, ref by ref, what window() gives alone, to the bit.
@@ -142,7 +161,7 @@ TEST(MotionDataset, StatisticsEqualThoseOfTheBuiltWindows) {
 TEST(MotionDataset, StatisticsEqualThoseOfTheBuiltWindowsOnRealClips) {
   const std::vector<data::Clip> clips = two_bandai_takes_and_a_dog();
   if (clips.empty()) GTEST_SKIP() << "the Bandai Namco and dog files of ../shared/data are not there";
-  const data::DatasetOptions o = all_train_at_30_fps(1);
+  const data::DatasetOptions o = all_train(30, 1, 30);
   data::MotionDataset ds(clips, o);
   ASSERT_EQ(ds.stats().topologies.size(), 2u);
   expect_statistics_of_built_windows(ds);
@@ -154,18 +173,13 @@ TEST(MotionDataset, StatisticsEqualThoseOfTheBuiltWindowsOnRealClips) {
 TEST(MotionDataset, WindowsBuiltTogetherAreTheWindowsBuiltAlone) {
   const std::vector<data::Clip> clips = two_bandai_takes_and_a_dog();
   if (clips.empty()) GTEST_SKIP() << "the Bandai Namco and dog files of ../shared/data are not there";
-  const data::DatasetOptions o = all_train_at_30_fps(4);
-  data::MotionDataset ds(clips, o);
-  std::vector<data::WindowRef> refs;
-  const auto& train = ds.windows(data::Split::Train);
-  for (size_t i = 0; i < train.size(); ++i) {
-    data::WindowRef ref = train[i];
-    const int64_t clip_frames = ds.clips()[static_cast<size_t>(ref.clip)].num_frames();
-    if (i % 2) ref = data::at_speed(ref, i % 4 == 1 ? 0.91 : 1.08, clip_frames, o.window_frames);
-    // The dog's joint names say no side: only the humans are mirrored.
-    ref.mirrored = (i % 5 < 2) && ds.skeleton_index_of(ref.clip) == ds.skeleton_index_of(0);
-    refs.push_back(ref);
-  }
+  data::MotionDataset ds(clips, all_train(30, 4, 30));
+  const std::vector<data::WindowRef> refs = varied_training_refs(
+      ds, [](size_t i) { return i % 2 == 0 ? 1.0 : (i % 4 == 1 ? 0.91 : 1.08); },
+      // The dog's joint names say no side: only the humans are mirrored.
+      [&](size_t i, const data::WindowRef& ref) {
+        return i % 5 < 2 && ds.skeleton_index_of(ref.clip) == ds.skeleton_index_of(0);
+      });
   ASSERT_GT(refs.size(), 20u);
   expect_built_together_as_alone(ds, refs);
   // A bad ref anywhere is refused before any window is built, as window() refuses it.
@@ -183,22 +197,11 @@ TEST(MotionDataset, SyntheticWindowsBuiltTogetherAreTheWindowsBuiltAlone) {
   clips.push_back(data::synthesize_gait(data::default_gait_styles().at(0), 3.0, 30.0, 21));
   for (auto& offset : clips.back().skeleton.offsets)
     for (auto& value : offset) value *= 1.1;
-  data::DatasetOptions o;
-  o.window_frames = 20;
-  o.stride = 5;
-  o.val_fraction = 0;
-  o.test_fraction = 0;
-  data::MotionDataset ds(clips, o);
+  data::MotionDataset ds(clips, all_train(20, 5));
   ASSERT_EQ(ds.skeletons().size(), 2u);
-  std::vector<data::WindowRef> refs;
-  const auto& train = ds.windows(data::Split::Train);
-  for (size_t i = 0; i < train.size(); ++i) {
-    data::WindowRef ref = train[i];
-    const int64_t clip_frames = ds.clips()[static_cast<size_t>(ref.clip)].num_frames();
-    if (i % 3 == 1) ref = data::at_speed(ref, i % 2 ? 0.87 : 1.12, clip_frames, o.window_frames);
-    ref.mirrored = i % 4 < 2;
-    refs.push_back(ref);
-  }
-  expect_built_together_as_alone(ds, refs);
+  expect_built_together_as_alone(
+      ds, varied_training_refs(
+              ds, [](size_t i) { return i % 3 != 1 ? 1.0 : (i % 2 ? 0.87 : 1.12); },
+              [](size_t i, const data::WindowRef&) { return i % 4 < 2; }));
 }
 
